@@ -1,0 +1,2 @@
+# The medial-axis pipeline (sections, coarse cage, inflation)
+method: mat

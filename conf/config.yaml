@@ -1,0 +1,26 @@
+# Main config of `o3dcage`. Every value is typed by o3dcage.config.Config.
+# Override anything on the command line: `o3dcage input=mesh.obj cage=obb seed=1`.
+defaults:
+  - base_config
+  - sampling: default
+  - medial: default
+  - skeleton: default
+  - joints: radius
+  - sections: default
+  - symmetry: auto
+  - cage: hull
+  - inflate: default
+  - verify: default
+  - output: default
+  - _self_
+
+seed: 0
+
+hydra:
+  run:
+    dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}
+  sweep:
+    dir: multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    subdir: ${hydra.job.num}
+  job:
+    chdir: false

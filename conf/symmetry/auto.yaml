@@ -1,0 +1,3 @@
+# Detect a global reflection plane and symmetrise the sections
+mode: auto
+tolerance: 0.02

@@ -1,0 +1,2 @@
+# No symmetrisation
+mode: "off"

@@ -1,0 +1,288 @@
+"""Structured configuration: one dataclass schema per stage, composed by Hydra.
+
+The YAML tree lives in ``conf/`` (installed as the package ``o3dcage.conf``);
+the schemas below type-check it.  The CLI and the Python API compose the very
+same config: the CLI through ``hydra.main``, the API through :func:`compose`.
+Nothing here starts Hydra at import time.
+"""
+from __future__ import annotations
+
+import enum
+import glob
+import os
+from dataclasses import dataclass, field
+from typing import Any, Optional, Sequence
+
+from .errors import ConfigError
+
+#: Hydra's name for our config package (``conf/`` in a checkout)
+CONFIG_MODULE = "o3dcage.conf"
+CONFIG_PATH = "pkg://o3dcage.conf"
+
+
+class ComponentsPolicy(str, enum.Enum):
+    union = "union"
+    largest = "largest"
+    error = "error"
+
+
+class CageMethod(str, enum.Enum):
+    hull = "hull"
+    obb = "obb"
+    mat = "mat"
+
+
+class JointsMethod(str, enum.Enum):
+    pointnet2 = "pointnet2"
+    radius = "radius"
+    manual = "manual"
+    none = "none"
+
+
+class SymmetryMode(str, enum.Enum):
+    auto = "auto"
+    off = "off"
+    plane = "plane"
+
+
+class MeshFormat(str, enum.Enum):
+    obj = "obj"
+    ply = "ply"
+    off = "off"
+    stl = "stl"
+    glb = "glb"
+    gltf = "gltf"
+
+
+@dataclass
+class InputConfig:
+    """``input.path`` (the CLI also takes ``input=PATH``) and the repair policy."""
+
+    path: Optional[str] = None
+    #: apply the safe repairs: weld duplicates, drop degenerate/duplicate faces, orient
+    repair: bool = True
+    components: ComponentsPolicy = ComponentsPolicy.union
+    #: vertices closer than this fraction of the bbox diagonal are welded
+    weld_tolerance: float = 1e-7
+    #: a face with area below this fraction of diagonal**2 is degenerate
+    degenerate_area: float = 1e-14
+    #: |volume| below this fraction of the bounding-box volume is "near zero"
+    min_volume_fraction: float = 1e-6
+
+
+@dataclass
+class SamplingConfig:
+    #: number of surface samples in the dense cloud
+    points: int = 50000
+    #: oversampling factor before Poisson-disk thinning
+    oversample: int = 4
+
+
+@dataclass
+class MedialConfig:
+    #: maximum shrinking iterations per ball
+    max_iterations: int = 30
+    #: denoise: minimum separation angle (degrees) between the two contact normals
+    min_separation_deg: float = 25.0
+    #: drop balls smaller than this (unit space)
+    min_radius: float = 1e-4
+    #: initial radius when a ray misses (unit space)
+    fallback_radius: float = 2.0
+
+
+@dataclass
+class SkeletonConfig:
+    #: target number of clusters (skeleton nodes before pruning)
+    nodes: int = 400
+    #: prune a leaf branch shorter than this multiple of its attachment radius
+    prune_ratio: float = 1.5
+
+
+@dataclass
+class JointsConfig:
+    method: JointsMethod = JointsMethod.radius
+    #: manual joints, input coordinates: [[x, y, z], ...]
+    points: list[Any] = field(default_factory=list)
+    #: manual joints added to the predicted ones
+    extra: list[Any] = field(default_factory=list)
+    #: path of PointNet++ weights; null = the shipped ones
+    weights: Optional[str] = None
+    #: existence score threshold for predicted joints
+    threshold: float = 0.5
+    #: joints closer than this (unit space) merge
+    merge_distance: float = 0.03
+    #: radius heuristic: relative radius change that marks a joint
+    radius_change: float = 0.25
+
+
+@dataclass
+class SectionsConfig:
+    #: sections closer than this multiple of the node radius along a branch merge
+    min_spacing: float = 1.0
+
+
+@dataclass
+class SymmetryConfig:
+    mode: SymmetryMode = SymmetryMode.auto
+    #: explicit plane [nx, ny, nz, d] (unit space, n.x = d) when mode=plane
+    plane: Optional[list[float]] = None
+    #: accept a plane when the mean reflection error is below this (unit space)
+    tolerance: float = 0.02
+
+
+@dataclass
+class CageConfig:
+    method: CageMethod = CageMethod.hull
+    #: outward offset of baseline cages, fraction of the bbox diagonal
+    offset: float = 0.005
+
+
+@dataclass
+class InflateConfig:
+    #: anchor offset Δd, fraction of the bbox diagonal
+    delta: float = 0.01
+    lambda_normal: float = 0.1
+    iterations: int = 5
+    #: local repair rounds after the iterations
+    repair_budget: int = 20
+
+
+@dataclass
+class VerifyConfig:
+    #: the cage encloses when outside volume <= this fraction of the mesh volume
+    volume_tolerance: float = 1e-6
+    #: ... and no mesh vertex lies farther outside than this fraction of the diagonal
+    distance_tolerance: float = 1e-5
+    #: run the self-intersection check (costly for dense cages)
+    self_intersection: bool = True
+
+
+@dataclass
+class OutputConfig:
+    #: directory for outputs; null = Hydra's run directory (CLI) / nothing written (API)
+    dir: Optional[str] = None
+    format: MeshFormat = MeshFormat.obj
+    #: also write medial/skeleton/sections/joints debug files
+    debug: bool = False
+    #: write report.html / report.md with renders
+    html: bool = True
+
+
+@dataclass
+class Config:
+    seed: int = 0
+    input: InputConfig = field(default_factory=InputConfig)
+    sampling: SamplingConfig = field(default_factory=SamplingConfig)
+    medial: MedialConfig = field(default_factory=MedialConfig)
+    skeleton: SkeletonConfig = field(default_factory=SkeletonConfig)
+    joints: JointsConfig = field(default_factory=JointsConfig)
+    sections: SectionsConfig = field(default_factory=SectionsConfig)
+    symmetry: SymmetryConfig = field(default_factory=SymmetryConfig)
+    cage: CageConfig = field(default_factory=CageConfig)
+    inflate: InflateConfig = field(default_factory=InflateConfig)
+    verify: VerifyConfig = field(default_factory=VerifyConfig)
+    output: OutputConfig = field(default_factory=OutputConfig)
+
+
+@dataclass
+class VerifyAppConfig:
+    """Config of ``o3dcage-verify mesh=PATH cage=PATH``."""
+
+    mesh: Optional[str] = None
+    cage: Optional[str] = None
+    input: InputConfig = field(default_factory=InputConfig)
+    verify: VerifyConfig = field(default_factory=VerifyConfig)
+    output: OutputConfig = field(default_factory=OutputConfig)
+
+
+def register_configs() -> None:
+    """Store the schemas in Hydra's ConfigStore (idempotent; call before composing)."""
+    from hydra.core.config_store import ConfigStore
+
+    cs = ConfigStore.instance()
+    cs.store(name="base_config", node=Config)
+    cs.store(name="base_verify_app", node=VerifyAppConfig)
+
+
+def _expand_glob(value: str) -> str:
+    """``a.obj,b.obj`` stays; a value with ``*``/``?``/``[`` becomes the sorted matches."""
+    parts = []
+    for part in value.split(","):
+        if any(ch in part for ch in "*?[") and not part.startswith("glob("):
+            matches = sorted(glob.glob(os.path.expanduser(part)))
+            if not matches:
+                raise ConfigError(f"input pattern {part!r} matches no file")
+            parts.extend(matches)
+        else:
+            parts.append(part)
+    return ",".join(parts)
+
+
+def rewrite_overrides(overrides: Sequence[str]) -> list[str]:
+    """Accept ``input=PATH`` (and ``input=a,b`` / ``input='dir/*.obj'``) as ``input.path=...``.
+
+    Everything else passes through unchanged.
+    """
+    out = []
+    for item in overrides:
+        if item.startswith("input=") or item.startswith("+input="):
+            value = item.split("=", 1)[1]
+            out.append("input.path=" + _expand_glob(value))
+        else:
+            out.append(item)
+    return out
+
+
+def compose(overrides: Sequence[str] = (), config_name: str = "config") -> Any:
+    """Compose the config the CLI would use, as an OmegaConf DictConfig.
+
+    ``overrides`` are Hydra override strings, e.g. ``["cage=obb", "seed=3"]``.
+    Safe to call repeatedly and from inside a running Hydra app.
+    """
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_module
+    from hydra.core.global_hydra import GlobalHydra
+    from hydra.errors import HydraException
+    from omegaconf.errors import OmegaConfBaseException
+
+    register_configs()
+    overrides = rewrite_overrides(list(overrides))
+    try:
+        if GlobalHydra.instance().is_initialized():
+            return hydra_compose(config_name=config_name, overrides=overrides)
+        with initialize_config_module(config_module=CONFIG_MODULE, version_base=None):
+            return hydra_compose(config_name=config_name, overrides=overrides)
+    except (HydraException, OmegaConfBaseException) as exc:
+        raise ConfigError(f"bad configuration: {' '.join(str(exc).split())}") from exc
+
+
+def to_object(cfg: Any) -> Any:
+    """DictConfig -> the typed dataclass tree (``Config`` or ``VerifyAppConfig``)."""
+    from omegaconf import OmegaConf
+
+    if isinstance(cfg, (Config, VerifyAppConfig)):
+        return cfg
+    obj = OmegaConf.to_object(cfg)
+    validate(obj)
+    return obj
+
+
+def validate(cfg: Any) -> None:
+    """Range checks that the type system cannot express; raises ConfigError."""
+    checks: list[tuple[bool, str]] = []
+    if isinstance(cfg, Config):
+        checks += [
+            (cfg.sampling.points >= 1000, f"sampling.points must be >= 1000, got {cfg.sampling.points}"),
+            (cfg.cage.offset >= 0, f"cage.offset must be >= 0, got {cfg.cage.offset}"),
+            (cfg.inflate.delta >= 0, f"inflate.delta must be >= 0, got {cfg.inflate.delta}"),
+            (cfg.inflate.iterations >= 1, f"inflate.iterations must be >= 1, got {cfg.inflate.iterations}"),
+            (cfg.skeleton.nodes >= 8, f"skeleton.nodes must be >= 8, got {cfg.skeleton.nodes}"),
+        ]
+    inp = cfg.input
+    checks += [
+        (inp.weld_tolerance >= 0, f"input.weld_tolerance must be >= 0, got {inp.weld_tolerance}"),
+        (cfg.verify.volume_tolerance >= 0, "verify.volume_tolerance must be >= 0"),
+    ]
+    for ok, message in checks:
+        if not ok:
+            raise ConfigError(message)

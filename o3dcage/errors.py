@@ -1,0 +1,57 @@
+"""Exception hierarchy of o3dcage.
+
+Every error carries the measured facts that made it fail, both in its message
+(one line, suitable for the CLI) and as a ``facts`` dict (for ``report.json``).
+"""
+from __future__ import annotations
+
+from typing import Any
+
+
+class O3dcageError(Exception):
+    """Base class of every error o3dcage raises on purpose.
+
+    Parameters
+    ----------
+    message:
+        One line naming what was measured, e.g.
+        ``"mesh has 12 boundary edges: not closed"``.
+    **facts:
+        Measured values behind the message (JSON-serialisable).
+    """
+
+    #: value of ``report.json`` ``status`` for this error
+    status = "failed"
+
+    def __init__(self, message: str, **facts: Any) -> None:
+        super().__init__(message)
+        self.message = " ".join(str(message).split())
+        self.facts: dict[str, Any] = dict(facts)
+
+    def __str__(self) -> str:
+        return self.message
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"type": type(self).__name__, "message": self.message, "facts": self.facts}
+
+
+class InvalidMeshError(O3dcageError):
+    """The input mesh cannot be used (unreadable, open, non-manifold, ...)."""
+
+    status = "invalid_input"
+
+
+class ConfigError(O3dcageError):
+    """A configuration value is out of range or inconsistent."""
+
+    status = "invalid_input"
+
+
+class StageError(O3dcageError):
+    """A pipeline stage could not produce its output for a valid input."""
+
+    status = "failed"
+
+    def __init__(self, stage: str, message: str, **facts: Any) -> None:
+        super().__init__(f"{stage}: {message}", stage=stage, **facts)
+        self.stage = stage

@@ -1,0 +1,212 @@
+"""Reading and writing meshes and point clouds; every write is atomic.
+
+Open3D does the format work. It returns an empty mesh instead of raising when
+it cannot read a file, so every read checks what came back and names the
+problem in an :class:`~o3dcage.errors.InvalidMeshError`.
+"""
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import tempfile
+from pathlib import Path
+from typing import Any, Callable, Iterator
+
+import numpy as np
+
+from .errors import ConfigError, InvalidMeshError
+
+MESH_SUFFIXES = (".obj", ".ply", ".off", ".stl", ".glb", ".gltf")
+
+
+@contextlib.contextmanager
+def _quiet_open3d() -> Iterator[Any]:
+    """Silence Open3D's own warnings for the duration (scoped, not global)."""
+    import open3d as o3d
+
+    with o3d.utility.VerbosityContextManager(o3d.utility.VerbosityLevel.Error):
+        yield o3d
+
+
+def read_mesh(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray]:
+    """Read a triangle mesh file.
+
+    Returns ``(vertices (n, 3) float64, faces (m, 3) int64)`` exactly as stored
+    (polygons triangulated by the loader; no welding, no validation).
+    Raises InvalidMeshError for a missing, empty or unreadable file and for a
+    file with vertices but no faces.
+    """
+    p = Path(path)
+    if not p.exists():
+        raise InvalidMeshError(f"{p}: file not found", path=str(p))
+    if p.is_dir():
+        raise InvalidMeshError(f"{p}: is a directory, not a mesh file", path=str(p))
+    suffix = p.suffix.lower()
+    if suffix not in MESH_SUFFIXES:
+        raise InvalidMeshError(
+            f"{p}: unsupported format {suffix or '(none)'}; use one of {', '.join(MESH_SUFFIXES)}",
+            path=str(p),
+        )
+    size = p.stat().st_size
+    if size == 0:
+        raise InvalidMeshError(f"{p}: file is empty (0 bytes)", path=str(p), size_bytes=0)
+    with _quiet_open3d() as o3d:
+        mesh = o3d.io.read_triangle_mesh(str(p), enable_post_processing=False, print_progress=False)
+    vertices = np.asarray(mesh.vertices, dtype=np.float64)
+    faces = np.asarray(mesh.triangles, dtype=np.int64)
+    if len(vertices) == 0:
+        raise InvalidMeshError(
+            f"{p}: unreadable as {suffix[1:].upper()} ({size} bytes, 0 vertices parsed)",
+            path=str(p),
+            size_bytes=size,
+        )
+    if len(faces) == 0:
+        raise InvalidMeshError(
+            f"{p}: {len(vertices)} vertices but 0 faces: a point cloud or a truncated file, not a surface",
+            path=str(p),
+            vertices=len(vertices),
+        )
+    return vertices, faces
+
+
+def _atomic_write(path: Path, writer: Callable[[Path], None]) -> Path:
+    """Write through ``writer(tmp_path)`` to a temp file beside ``path``, then rename."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
+    os.close(fd)
+    tmp = Path(tmp_name)
+    try:
+        writer(tmp)
+        if not tmp.exists() or tmp.stat().st_size == 0:
+            raise OSError(f"writing {path} produced no data")
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    return path
+
+
+def _check_not_input(path: Path, protected: tuple[Path, ...]) -> None:
+    for other in protected:
+        if other is not None and Path(other).exists() and path.exists() and os.path.samefile(path, other):
+            raise ConfigError(f"refusing to overwrite the input file {other}")
+
+
+def write_mesh(
+    path: str | os.PathLike[str],
+    vertices: np.ndarray,
+    faces: np.ndarray,
+    protect: tuple[Path, ...] = (),
+) -> Path:
+    """Write a triangle mesh atomically; the format follows the suffix.
+
+    vertices: (n, 3) float64; faces: (m, 3) int. ``protect`` lists paths (the
+    input) that must never be overwritten.
+    """
+    p = Path(path)
+    if p.suffix.lower() not in MESH_SUFFIXES:
+        raise ConfigError(f"cannot write {p}: unsupported format {p.suffix or '(none)'}")
+    _check_not_input(p, protect)
+    import open3d as o3d
+
+    mesh = o3d.geometry.TriangleMesh(
+        o3d.utility.Vector3dVector(np.ascontiguousarray(vertices, dtype=np.float64)),
+        o3d.utility.Vector3iVector(np.ascontiguousarray(faces, dtype=np.int32)),
+    )
+    if p.suffix.lower() in (".stl", ".glb", ".gltf"):
+        mesh.compute_triangle_normals()
+        mesh.compute_vertex_normals()
+
+    def writer(tmp: Path) -> None:
+        with _quiet_open3d() as o3dq:
+            ok = o3dq.io.write_triangle_mesh(str(tmp), mesh, write_ascii=tmp.suffix.lower() != ".glb")
+        if not ok:
+            raise OSError(f"Open3D could not write {p}")
+
+    return _atomic_write(p, writer)
+
+
+def write_points(
+    path: str | os.PathLike[str],
+    points: np.ndarray,
+    colors: np.ndarray | None = None,
+    edges: np.ndarray | None = None,
+) -> Path:
+    """Write points (k, 3) — optionally colours (k, 3) in [0, 1] and edges (e, 2) —
+    as an ASCII PLY (vertices + edge elements), atomically."""
+    pts = np.asarray(points, dtype=np.float64)
+    e = np.zeros((0, 2), dtype=np.int64) if edges is None else np.asarray(edges, dtype=np.int64)
+
+    def writer(tmp: Path) -> None:
+        with open(tmp, "w", encoding="ascii") as fh:
+            fh.write("ply\nformat ascii 1.0\n")
+            fh.write(f"element vertex {len(pts)}\nproperty double x\nproperty double y\nproperty double z\n")
+            if colors is not None:
+                fh.write("property uchar red\nproperty uchar green\nproperty uchar blue\n")
+            if len(e):
+                fh.write(f"element edge {len(e)}\nproperty int vertex1\nproperty int vertex2\n")
+            fh.write("end_header\n")
+            if colors is not None:
+                c = np.clip(np.asarray(colors) * 255.0, 0, 255).astype(np.int64)
+                rows = np.hstack([pts, c])
+                np.savetxt(fh, rows, fmt=["%.9g"] * 3 + ["%d"] * 3)
+            else:
+                np.savetxt(fh, pts, fmt="%.9g")
+            if len(e):
+                np.savetxt(fh, e, fmt="%d")
+
+    return _atomic_write(Path(path), writer)
+
+
+def write_npz(path: str | os.PathLike[str], **arrays: np.ndarray) -> Path:
+    """Write a compressed ``.npz`` atomically."""
+
+    def writer(tmp: Path) -> None:
+        with open(tmp, "wb") as fh:
+            np.savez_compressed(fh, **arrays)
+
+    return _atomic_write(Path(path), writer)
+
+
+def write_text(path: str | os.PathLike[str], text: str) -> Path:
+    """Write a UTF-8 text file atomically."""
+
+    def writer(tmp: Path) -> None:
+        tmp.write_text(text, encoding="utf-8")
+
+    return _atomic_write(Path(path), writer)
+
+
+def write_json(path: str | os.PathLike[str], data: Any) -> Path:
+    """Write JSON (indented, NaN-free: non-finite floats become null) atomically."""
+    return write_text(path, json.dumps(_json_safe(data), indent=2, sort_keys=False) + "\n")
+
+
+def write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
+    """Write a binary file atomically."""
+
+    def writer(tmp: Path) -> None:
+        tmp.write_bytes(data)
+
+    return _atomic_write(Path(path), writer)
+
+
+def _json_safe(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {str(k): _json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_safe(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _json_safe(value.tolist())
+    if isinstance(value, (np.bool_,)):
+        return bool(value)
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        f = float(value)
+        return f if np.isfinite(f) else None
+    if hasattr(value, "value") and hasattr(value, "name") and not isinstance(value, (str, int)):
+        return value.value  # Enum
+    return value
