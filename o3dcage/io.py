@@ -22,11 +22,69 @@ MESH_SUFFIXES = (".obj", ".ply", ".off", ".stl", ".glb", ".gltf")
 
 @contextlib.contextmanager
 def _quiet_open3d() -> Iterator[Any]:
-    """Silence Open3D's own warnings for the duration (scoped, not global)."""
+    """Silence Open3D's warnings (and its C readers' stderr) for the duration."""
     import open3d as o3d
 
     with o3d.utility.VerbosityContextManager(o3d.utility.VerbosityLevel.Error):
-        yield o3d
+        try:
+            saved = os.dup(2)
+        except OSError:  # no usable stderr descriptor
+            yield o3d
+            return
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        try:
+            os.dup2(devnull, 2)
+            yield o3d
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            os.close(devnull)
+
+
+def read_obj(path: Path) -> tuple[np.ndarray, np.ndarray]:
+    """Parse the geometry of a Wavefront OBJ: ``v`` records and ``f`` polygons.
+
+    Texture/normal indices are ignored, negative (relative) indices resolved,
+    polygons fan-triangulated. Returns ``(vertices (n, 3) float64, faces (m, 3)
+    int64)``; raises InvalidMeshError on malformed records.
+    """
+    vertices: list[list[float]] = []
+    faces: list[tuple[int, int, int]] = []
+    with open(path, "rb") as fh:
+        for number, raw in enumerate(fh, start=1):
+            line = raw.split(b"#", 1)[0].strip()
+            if line.startswith(b"v ") or line.startswith(b"v\t"):
+                parts = line.split()[1:4]
+                try:
+                    xyz = [float(x) for x in parts]
+                except ValueError:
+                    raise InvalidMeshError(
+                        f"{path}: line {number}: malformed vertex record", path=str(path), line=number
+                    ) from None
+                if len(xyz) != 3:
+                    raise InvalidMeshError(
+                        f"{path}: line {number}: vertex record has {len(xyz)} coordinates, expected 3",
+                        path=str(path),
+                        line=number,
+                    )
+                vertices.append(xyz)
+            elif line.startswith(b"f ") or line.startswith(b"f\t"):
+                try:
+                    idx = [int(tok.split(b"/", 1)[0]) for tok in line.split()[1:]]
+                except ValueError:
+                    raise InvalidMeshError(
+                        f"{path}: line {number}: malformed face record", path=str(path), line=number
+                    ) from None
+                if len(idx) < 3:
+                    raise InvalidMeshError(
+                        f"{path}: line {number}: face has {len(idx)} vertices", path=str(path), line=number
+                    )
+                count = len(vertices)
+                idx = [i - 1 if i > 0 else count + i for i in idx]
+                faces.extend((idx[0], idx[k], idx[k + 1]) for k in range(1, len(idx) - 1))
+    v = np.asarray(vertices, dtype=np.float64).reshape(-1, 3)
+    f = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
+    return v, f
 
 
 def read_mesh(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray]:
@@ -51,10 +109,14 @@ def read_mesh(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray]:
     size = p.stat().st_size
     if size == 0:
         raise InvalidMeshError(f"{p}: file is empty (0 bytes)", path=str(p), size_bytes=0)
-    with _quiet_open3d() as o3d:
-        mesh = o3d.io.read_triangle_mesh(str(p), enable_post_processing=False, print_progress=False)
-    vertices = np.asarray(mesh.vertices, dtype=np.float64)
-    faces = np.asarray(mesh.triangles, dtype=np.int64)
+    if suffix == ".obj":
+        # Open3D's OBJ reader rejects some valid files (e.g. pure quad meshes): parse it ourselves
+        vertices, faces = read_obj(p)
+    else:
+        with _quiet_open3d() as o3d:
+            mesh = o3d.io.read_triangle_mesh(str(p), enable_post_processing=False, print_progress=False)
+        vertices = np.asarray(mesh.vertices, dtype=np.float64)
+        faces = np.asarray(mesh.triangles, dtype=np.int64)
     if len(vertices) == 0:
         raise InvalidMeshError(
             f"{p}: unreadable as {suffix[1:].upper()} ({size} bytes, 0 vertices parsed)",

@@ -12,8 +12,8 @@ def to_manifold(vertices: np.ndarray, faces: np.ndarray) -> m3d.Manifold:
     not an oriented closed 2-manifold; callers check ``status()``.
     """
     mesh = m3d.Mesh64(
-        vert_properties=np.ascontiguousarray(vertices, dtype=np.float64),
-        tri_verts=np.ascontiguousarray(faces, dtype=np.uint64),
+        vert_properties=np.array(vertices, dtype=np.float64, order="C", copy=True),
+        tri_verts=np.array(faces, dtype=np.uint64, order="C", copy=True),
     )
     return m3d.Manifold(mesh)
 

@@ -1,0 +1,76 @@
+"""Baseline cages: offset convex hull and oriented bounding box.
+
+Both strictly enclose the shape: every face plane lies at least
+``offset`` (unit-sphere space) outside the shape's vertices.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import StageError
+from .manifold_ops import from_manifold
+from .records import Cage, Shape
+
+
+def hull_cage(shape: Shape, offset: float) -> Cage:
+    """Convex hull of the shape, scaled about an interior point so every face
+    plane moves outward by at least ``offset``.
+
+    For a convex polytope with interior point c, scaling by s about c moves the
+    plane at distance h from c to distance s·h; with s = 1 + offset / h_min every
+    plane moves out by ≥ offset, and the hull keeps its face count.
+    """
+    import manifold3d as m3d
+
+    hull = m3d.Manifold.hull_points(np.array(shape.vertices, dtype=np.float64, copy=True))
+    v, f = from_manifold(hull)
+    if len(f) < 4:
+        raise StageError("cage", f"convex hull is degenerate ({len(f)} faces)")
+    center = v.mean(axis=0)
+    tri = v[f]
+    normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    normal /= np.linalg.norm(normal, axis=1, keepdims=True)
+    heights = np.einsum("ij,ij->i", tri[:, 0] - center, normal)
+    h_min = float(heights.min())
+    if h_min <= 0:
+        raise StageError("cage", f"hull centroid is not interior (min plane height {h_min:.3g})")
+    s = 1.0 + offset / h_min
+    return Cage.unlabelled(center + s * (v - center), f)
+
+
+def obb_cage(shape: Shape, offset: float) -> Cage:
+    """Minimal-volume oriented bounding box of the convex hull (Open3D), grown
+    by ``offset`` on every side: 8 vertices, 12 triangles."""
+    import manifold3d as m3d
+    import open3d as o3d
+
+    hull = m3d.Manifold.hull_points(np.array(shape.vertices, dtype=np.float64, copy=True))
+    hull_vertices, _ = from_manifold(hull)
+    pts = o3d.utility.Vector3dVector(hull_vertices)
+    box = o3d.geometry.OrientedBoundingBox.create_from_points_minimal(pts)
+    R = np.asarray(box.R, dtype=np.float64)
+    center = np.asarray(box.center, dtype=np.float64)
+    # exact extent of the points in the box frame (guards against loose fits)
+    local = (shape.vertices - center) @ R
+    lo, hi = local.min(axis=0) - offset, local.max(axis=0) + offset
+    corners = np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)], dtype=np.float64)
+    local_corners = lo + corners * (hi - lo)
+    vertices = local_corners @ R.T + center
+    faces = np.array(
+        [
+            [0, 1, 3], [0, 3, 2],  # x = lo
+            [4, 6, 7], [4, 7, 5],  # x = hi
+            [0, 4, 5], [0, 5, 1],  # y = lo
+            [2, 3, 7], [2, 7, 6],  # y = hi
+            [0, 2, 6], [0, 6, 4],  # z = lo
+            [1, 5, 7], [1, 7, 3],  # z = hi
+        ],
+        dtype=np.int32,
+    )
+    if np.linalg.det(R) < 0:
+        faces = faces[:, ::-1]
+    from .records import mesh_volume
+
+    if mesh_volume(vertices, faces) < 0:
+        faces = faces[:, ::-1]
+    return Cage.unlabelled(vertices, faces)

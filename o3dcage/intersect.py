@@ -1,0 +1,110 @@
+"""Robust triangle–triangle intersection, vectorised over pairs.
+
+Used to confirm or refute self-intersections of cages. Open3D's
+``is_self_intersecting`` is a fast broad test but flags triangles that only
+touch (slivers, shared vertices); here a pair counts as intersecting only when
+it overlaps by more than ``eps`` along every separating-axis candidate — so
+touching is not crossing — and coplanar overlapping pairs are tested in their
+plane.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+
+def _unit(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    valid = n[..., 0] > 1e-12
+    return np.where(n > 1e-12, v / np.maximum(n, 1e-300), 0.0), valid
+
+
+def _overlap(a: np.ndarray, b: np.ndarray, axes: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    """Overlap of the projections of triangles a, b (k, 3, 3) on axes (k, x, 3).
+
+    Returns (k, x) overlap lengths; +inf on invalid (zero) axes.
+    """
+    pa = np.einsum("kvd,kxd->kxv", a, axes)
+    pb = np.einsum("kvd,kxd->kxv", b, axes)
+    ov = np.minimum(pa.max(-1), pb.max(-1)) - np.maximum(pa.min(-1), pb.min(-1))
+    return np.where(valid, ov, np.inf)
+
+
+def triangle_pairs_intersect(a: np.ndarray, b: np.ndarray, eps: float) -> np.ndarray:
+    """Which triangle pairs cross each other by more than ``eps``.
+
+    a, b: (k, 3, 3) float64 triangle vertices. Returns (k,) bool.
+    """
+    a = np.asarray(a, dtype=np.float64)
+    b = np.asarray(b, dtype=np.float64)
+    if len(a) == 0:
+        return np.zeros(0, dtype=bool)
+    ea = np.roll(a, -1, axis=1) - a  # (k, 3, 3) edges
+    eb = np.roll(b, -1, axis=1) - b
+    na, va = _unit(np.cross(ea[:, 0], ea[:, 1]))
+    nb, vb = _unit(np.cross(eb[:, 0], eb[:, 1]))
+    cross = np.cross(ea[:, :, None, :], eb[:, None, :, :]).reshape(len(a), 9, 3)
+    cu, cv = _unit(cross)
+    axes = np.concatenate([na[:, None], nb[:, None], cu], axis=1)
+    valid = np.concatenate([va[:, None], vb[:, None], cv], axis=1)
+    min_overlap = _overlap(a, b, axes, valid).min(axis=1)
+    crossing = min_overlap > eps
+
+    # coplanar pairs: 3-D overlap is zero-thickness; test in the common plane
+    parallel = np.abs(np.einsum("kd,kd->k", na, nb)) > 1.0 - 1e-9
+    gap = np.abs(np.einsum("kd,kd->k", b[:, 0] - a[:, 0], na))
+    coplanar = parallel & (gap <= eps) & va & vb
+    if np.any(coplanar):
+        ac, bc, nc = a[coplanar], b[coplanar], na[coplanar]
+        eac = np.roll(ac, -1, axis=1) - ac
+        ebc = np.roll(bc, -1, axis=1) - bc
+        in_plane = np.concatenate(
+            [np.cross(nc[:, None, :], eac), np.cross(nc[:, None, :], ebc)], axis=1
+        )
+        ipu, ipv = _unit(in_plane)
+        crossing[coplanar] = _overlap(ac, bc, ipu, ipv).min(axis=1) > eps
+    return crossing
+
+
+def self_intersecting_pairs(
+    vertices: np.ndarray, faces: np.ndarray, eps: float, candidates: np.ndarray | None = None
+) -> np.ndarray:
+    """Pairs of faces of one mesh that cross each other.
+
+    vertices: (n, 3) float64; faces: (m, 3) int. ``candidates`` (c, 2) limits the
+    test to those pairs; by default every pair whose bounding boxes overlap.
+    Returns (p, 2) int64 face index pairs (i < j).
+    """
+    v = np.asarray(vertices, dtype=np.float64)
+    f = np.asarray(faces, dtype=np.int64)
+    tri = v[f]
+    if candidates is None:
+        candidates = _aabb_pairs(tri, eps)
+    candidates = np.asarray(candidates, dtype=np.int64).reshape(-1, 2)
+    if len(candidates) == 0:
+        return candidates
+    hits = []
+    for start in range(0, len(candidates), 200_000):
+        chunk = candidates[start : start + 200_000]
+        mask = triangle_pairs_intersect(tri[chunk[:, 0]], tri[chunk[:, 1]], eps)
+        hits.append(chunk[mask])
+    out = np.concatenate(hits)
+    return np.sort(out, axis=1)
+
+
+def _aabb_pairs(tri: np.ndarray, eps: float) -> np.ndarray:
+    """(c, 2) face pairs i < j whose axis-aligned boxes overlap (sweep on x)."""
+    lo = tri.min(axis=1) - eps
+    hi = tri.max(axis=1) + eps
+    m = len(tri)
+    order = np.argsort(lo[:, 0], kind="stable")
+    lo, hi = lo[order], hi[order]
+    # for each box, the range of later boxes whose x-start is before its x-end
+    ends = np.searchsorted(lo[:, 0], hi[:, 0], side="right")
+    counts = ends - np.arange(m) - 1
+    counts = np.maximum(counts, 0)
+    i = np.repeat(np.arange(m), counts)
+    offsets = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
+    j = i + 1 + offsets
+    keep = np.all((lo[i] <= hi[j]) & (lo[j] <= hi[i]), axis=1)
+    pairs = np.stack([order[i[keep]], order[j[keep]]], axis=1)
+    return np.sort(pairs, axis=1)

@@ -1,0 +1,149 @@
+"""Verification of a cage against the mesh it should enclose.
+
+Facts measured (see :class:`~o3dcage.records.Verification`):
+
+- ``watertight``: the cage converts to a manifold3d Manifold with status
+  ``NoError`` (closed, oriented 2-manifold) and has positive volume;
+- ``enclosing``: the boolean ``mesh - cage`` has (almost) no volume
+  (``outside_volume`` ≤ ``volume_tolerance`` × mesh volume) and no mesh vertex
+  lies outside the cage by more than ``distance_tolerance`` × diagonal;
+- ``max_outside_distance``: largest distance of a mesh vertex outside the cage
+  (Open3D RaycastingScene distance; inside/outside by a majority of 5 rays, since
+  a single ray's parity can flip);
+- ``min_gap``: smallest vertex-to-surface distance between the two surfaces
+  (mesh vertices to cage, cage vertices to mesh; edge–edge pairs not counted),
+  0 when the cage does not enclose;
+- ``self_intersecting``: two non-adjacent cage triangles cross by more than a
+  tiny tolerance (:mod:`o3dcage.intersect`: touching is not crossing);
+- ``volume_ratio`` c/v and ``faces`` f.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .config import VerifyConfig
+from .intersect import self_intersecting_pairs
+from .manifold_ops import status_name, to_manifold
+from .records import Verification, mesh_volume
+from .topology import undirected_edges
+
+
+def verify_arrays(
+    mesh_vertices: np.ndarray,
+    mesh_faces: np.ndarray,
+    cage_vertices: np.ndarray,
+    cage_faces: np.ndarray,
+    cfg: VerifyConfig | None = None,
+) -> Verification:
+    """Verify a cage against a mesh, both as arrays in the same coordinates.
+
+    mesh_vertices: (n, 3) float64; mesh_faces: (m, 3) int; cage_vertices:
+    (c, 3) float64; cage_faces: (f, 3) int.  The mesh must be closed and
+    outward oriented (a validated Shape is).
+    """
+    cfg = cfg or VerifyConfig()
+    mv = np.asarray(mesh_vertices, dtype=np.float64)
+    mf = np.asarray(mesh_faces, dtype=np.int64)
+    cv = np.asarray(cage_vertices, dtype=np.float64)
+    cf = np.asarray(cage_faces, dtype=np.int64)
+    diagonal = float(np.linalg.norm(mv.max(axis=0) - mv.min(axis=0)))
+    details: dict[str, object] = {}
+
+    mesh_vol = mesh_volume(mv, mf)
+    cage_vol = mesh_volume(cv, cf) if len(cf) else 0.0
+    faces = int(len(cf))
+
+    edges, counts, _ = undirected_edges(cf) if len(cf) else (np.zeros((0, 2)), np.zeros(0), None)
+    details["boundary_edges"] = int(np.count_nonzero(counts == 1))
+    details["nonmanifold_edges"] = int(np.count_nonzero(counts > 2))
+    cage_m = to_manifold(cv, cf) if len(cf) else None
+    status = status_name(cage_m) if cage_m is not None else "Empty"
+    details["manifold_status"] = status
+    watertight = bool(
+        cage_m is not None and status == "NoError" and not cage_m.is_empty() and cage_m.volume() > 0
+    )
+
+    mesh_m = to_manifold(mv, mf)
+    if status_name(mesh_m) != "NoError":
+        raise ValueError(f"the mesh is not a closed 2-manifold ({status_name(mesh_m)})")
+
+    outside_distance, mesh_to_cage = _outside_distance(mv, cv, cf)
+    if watertight:
+        outside_volume = float((mesh_m - cage_m).volume())
+        gap = min(mesh_to_cage, _min_distance(cv, mv, mf))
+    else:
+        outside_volume = float("nan")
+        gap = 0.0
+    enclosing = bool(
+        watertight
+        and outside_volume <= cfg.volume_tolerance * abs(mesh_vol)
+        and outside_distance <= cfg.distance_tolerance * diagonal
+    )
+    if not enclosing:
+        gap = 0.0
+
+    self_intersecting = False
+    if cfg.self_intersection and len(cf):
+        pairs = _nonadjacent_crossings(cv, cf)
+        details["self_intersecting_pairs"] = int(len(pairs))
+        self_intersecting = bool(len(pairs) > 0)
+
+    ratio = cage_vol / mesh_vol if mesh_vol > 0 else float("inf")
+    return Verification(
+        watertight=watertight,
+        enclosing=enclosing,
+        self_intersecting=self_intersecting,
+        cage_volume=float(cage_vol),
+        mesh_volume=float(mesh_vol),
+        volume_ratio=float(ratio),
+        faces=faces,
+        outside_volume=outside_volume,
+        max_outside_distance=float(outside_distance),
+        min_gap=gap,
+        vertices=int(len(cv)),
+        details=details,
+    )
+
+
+def _scene(vertices: np.ndarray, faces: np.ndarray):  # -> o3d.t.geometry.RaycastingScene
+    import open3d as o3d
+
+    scene = o3d.t.geometry.RaycastingScene()
+    scene.add_triangles(
+        o3d.core.Tensor(np.array(vertices, dtype=np.float32, copy=True)),
+        o3d.core.Tensor(np.array(faces, dtype=np.uint32, copy=True)),
+    )
+    return scene
+
+
+def _outside_distance(
+    points: np.ndarray, cage_vertices: np.ndarray, cage_faces: np.ndarray
+) -> tuple[float, float]:
+    """(largest distance of ``points`` (n, 3) outside the closed cage or 0,
+    smallest distance of any point to the cage surface)."""
+    if len(cage_faces) == 0:
+        return float("inf"), 0.0
+    import open3d as o3d
+
+    scene = _scene(cage_vertices, cage_faces)
+    query = o3d.core.Tensor(np.array(points, dtype=np.float32, copy=True))
+    distance = scene.compute_distance(query).numpy().astype(np.float64)
+    inside = scene.compute_occupancy(query, nsamples=5).numpy() > 0.5
+    outside = ~inside
+    worst = float(distance[outside].max()) if np.any(outside) else 0.0
+    return worst, float(distance.min())
+
+
+def _min_distance(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray) -> float:
+    """Smallest distance of ``points`` (n, 3) to the triangle surface (vertices, faces)."""
+    import open3d as o3d
+
+    scene = _scene(vertices, faces)
+    query = o3d.core.Tensor(np.array(points, dtype=np.float32, copy=True))
+    return float(scene.compute_distance(query).numpy().min())
+
+
+def _nonadjacent_crossings(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """(p, 2) pairs of cage faces that cross (touching and shared edges excluded)."""
+    scale = float(np.linalg.norm(vertices.max(axis=0) - vertices.min(axis=0)))
+    return self_intersecting_pairs(vertices, faces, eps=1e-9 * max(scale, 1e-12))
