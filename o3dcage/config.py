@@ -66,7 +66,7 @@ class InputConfig:
     weld_tolerance: float = 1e-7
     #: a face with area below this fraction of diagonal**2 is degenerate
     degenerate_area: float = 1e-14
-    #: |volume| below this fraction of the bounding-box volume is "near zero"
+    #: |volume| below this fraction of the bbox diagonal cubed is "near zero"
     min_volume_fraction: float = 1e-6
 
 
@@ -80,14 +80,24 @@ class SamplingConfig:
 
 @dataclass
 class MedialConfig:
-    #: maximum shrinking iterations per ball
+    #: maximum shrinking iterations per ball (unconverged balls are dropped)
     max_iterations: int = 30
-    #: denoise: minimum separation angle (degrees) between the two contact normals
+    #: relative emptiness tolerance: a ball is empty when no sample is closer than r (1 - tolerance)
+    tolerance: float = 0.01
+    #: denoise: minimum separation angle (degrees) at the centre between the two contacts
     min_separation_deg: float = 25.0
-    #: drop balls smaller than this (unit space)
+    #: denoise: drop balls smaller than this (unit space)
     min_radius: float = 1e-4
-    #: initial radius when a ray misses (unit space)
-    fallback_radius: float = 2.0
+    #: denoise: drop balls smaller than this multiple of the mean sample spacing
+    min_radius_spacing: float = 0.5
+    #: rays start this far inside the surface along the inward normal (unit space)
+    ray_offset: float = 1e-6
+    #: group certification: centre cell size as a fraction of tolerance * radius
+    group_cell: float = 0.25
+    #: group certification: minimum number of near-coincident balls forming a group
+    group_min: int = 4
+    #: kd-tree query threads (scipy ``workers``; -1 = all cores)
+    workers: int = 1
 
 
 @dataclass
@@ -189,7 +199,8 @@ class VerifyAppConfig:
     """Config of ``o3dcage-verify mesh=PATH cage=PATH``."""
 
     mesh: Optional[str] = None
-    cage: Optional[str] = None
+    #: the CLI accepts ``cage=PATH`` for this
+    cage_path: Optional[str] = None
     input: InputConfig = field(default_factory=InputConfig)
     verify: VerifyConfig = field(default_factory=VerifyConfig)
     output: OutputConfig = field(default_factory=OutputConfig)

@@ -3,7 +3,7 @@
 Used to confirm or refute self-intersections of cages. Open3D's
 ``is_self_intersecting`` is a fast broad test but flags triangles that only
 touch (slivers, shared vertices); here a pair counts as intersecting only when
-it overlaps by more than ``eps`` along every separating-axis candidate — so
+it penetrates by more than ``eps`` along every separating-axis candidate — so
 touching is not crossing — and coplanar overlapping pairs are tested in their
 plane.
 """
@@ -19,13 +19,17 @@ def _unit(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _overlap(a: np.ndarray, b: np.ndarray, axes: np.ndarray, valid: np.ndarray) -> np.ndarray:
-    """Overlap of the projections of triangles a, b (k, 3, 3) on axes (k, x, 3).
+    """Penetration of triangles a, b (k, 3, 3) along axes (k, x, 3).
 
-    Returns (k, x) overlap lengths; +inf on invalid (zero) axes.
+    The distance either triangle must move along the axis to separate:
+    ``min(maxA - minB, maxB - minA)`` — negative when the projections are apart,
+    0 when they touch, positive when they overlap (even for a flat triangle
+    projected on its own normal, whose interval is a point). Returns (k, x);
+    +inf on invalid (zero) axes.
     """
     pa = np.einsum("kvd,kxd->kxv", a, axes)
     pb = np.einsum("kvd,kxd->kxv", b, axes)
-    ov = np.minimum(pa.max(-1), pb.max(-1)) - np.maximum(pa.min(-1), pb.min(-1))
+    ov = np.minimum(pa.max(-1) - pb.min(-1), pb.max(-1) - pa.min(-1))
     return np.where(valid, ov, np.inf)
 
 

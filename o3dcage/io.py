@@ -171,23 +171,85 @@ def write_mesh(
     if p.suffix.lower() not in MESH_SUFFIXES:
         raise ConfigError(f"cannot write {p}: unsupported format {p.suffix or '(none)'}")
     _check_not_input(p, protect)
+    v = np.asarray(vertices, dtype=np.float64)
+    f = np.asarray(faces, dtype=np.int64)
+    suffix = p.suffix.lower()
+    if suffix in (".obj", ".off"):
+        # text formats written here with full double precision (round trip exact)
+
+        def writer(tmp: Path) -> None:
+            with open(tmp, "w", encoding="ascii") as fh:
+                if suffix == ".off":
+                    fh.write(f"OFF\n{len(v)} {len(f)} 0\n")
+                    np.savetxt(fh, v, fmt="%.17g")
+                    np.savetxt(fh, np.hstack([np.full((len(f), 1), 3), f]), fmt="%d")
+                else:
+                    fh.write("# o3dcage\n")
+                    np.savetxt(fh, v, fmt="v %.17g %.17g %.17g")
+                    np.savetxt(fh, f + 1, fmt="f %d %d %d")
+
+        return _atomic_write(p, writer)
+
+    if suffix == ".glb":
+        return write_bytes(p, glb_bytes(v, f))
+
     import open3d as o3d
 
     mesh = o3d.geometry.TriangleMesh(
-        o3d.utility.Vector3dVector(np.ascontiguousarray(vertices, dtype=np.float64)),
-        o3d.utility.Vector3iVector(np.ascontiguousarray(faces, dtype=np.int32)),
+        o3d.utility.Vector3dVector(np.array(v, dtype=np.float64, order="C", copy=True)),
+        o3d.utility.Vector3iVector(np.array(f, dtype=np.int32, order="C", copy=True)),
     )
-    if p.suffix.lower() in (".stl", ".glb", ".gltf"):
+    if suffix in (".stl", ".glb", ".gltf"):
         mesh.compute_triangle_normals()
         mesh.compute_vertex_normals()
 
     def writer(tmp: Path) -> None:
         with _quiet_open3d() as o3dq:
-            ok = o3dq.io.write_triangle_mesh(str(tmp), mesh, write_ascii=tmp.suffix.lower() != ".glb")
+            ok = o3dq.io.write_triangle_mesh(str(tmp), mesh, write_ascii=False)
         if not ok:
             raise OSError(f"Open3D could not write {p}")
 
     return _atomic_write(p, writer)
+
+
+def glb_bytes(vertices: np.ndarray, faces: np.ndarray) -> bytes:
+    """A binary glTF 2.0 file with one triangle mesh (float32 positions, uint32 indices).
+
+    Written here because Open3D 0.20 writes GLB files that its own reader rejects.
+    """
+    import struct
+
+    pos = np.ascontiguousarray(vertices, dtype="<f4")
+    idx = np.ascontiguousarray(faces, dtype="<u4")
+    pos_bytes, idx_bytes = pos.tobytes(), idx.tobytes()
+    pad = (-len(pos_bytes)) % 4
+    binary = pos_bytes + b"\0" * pad + idx_bytes
+    binary += b"\0" * ((-len(binary)) % 4)
+    doc = {
+        "asset": {"version": "2.0", "generator": "o3dcage"},
+        "scene": 0,
+        "scenes": [{"nodes": [0]}],
+        "nodes": [{"mesh": 0}],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "indices": 1, "mode": 4}]}],
+        "buffers": [{"byteLength": len(binary)}],
+        "bufferViews": [
+            {"buffer": 0, "byteOffset": 0, "byteLength": len(pos_bytes), "target": 34962},
+            {"buffer": 0, "byteOffset": len(pos_bytes) + pad, "byteLength": len(idx_bytes), "target": 34963},
+        ],
+        "accessors": [
+            {"bufferView": 0, "componentType": 5126, "count": len(pos), "type": "VEC3",
+             "min": pos.min(axis=0).tolist(), "max": pos.max(axis=0).tolist()},
+            {"bufferView": 1, "componentType": 5125, "count": int(idx.size), "type": "SCALAR"},
+        ],
+    }
+    text = json.dumps(doc, separators=(",", ":")).encode("utf-8")
+    text += b" " * ((-len(text)) % 4)
+    total = 12 + 8 + len(text) + 8 + len(binary)
+    return (
+        struct.pack("<4sII", b"glTF", 2, total)
+        + struct.pack("<I4s", len(text), b"JSON") + text
+        + struct.pack("<I4s", len(binary), b"BIN\0") + binary
+    )
 
 
 def write_points(

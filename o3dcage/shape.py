@@ -95,13 +95,13 @@ def make_shape(
         v, f = v[used_after], remap[f]
 
     volume = mesh_volume(v, f)
-    extent = v.max(axis=0) - v.min(axis=0)
-    box_volume = float(np.prod(np.maximum(extent, 1e-300)))
-    if abs(volume) <= cfg.min_volume_fraction * box_volume:
+    cube = float(np.linalg.norm(v.max(axis=0) - v.min(axis=0))) ** 3
+    if abs(volume) <= cfg.min_volume_fraction * cube:
         raise InvalidMeshError(
-            f"mesh volume {volume:.3g} is {abs(volume) / box_volume:.2g} of its bounding box: near zero (flat)",
+            f"mesh volume {volume:.3g} is {abs(volume) / cube:.2g} of its bounding-box diagonal cubed: "
+            "near zero (flat)",
             volume=volume,
-            bbox_volume=box_volume,
+            diagonal_cubed=cube,
         )
 
     center = 0.5 * (v.max(axis=0) + v.min(axis=0))
@@ -193,7 +193,9 @@ def _drop_duplicate_faces(f: np.ndarray, repair: bool, repairs: list[str]) -> np
         repairs.append(f"dropped {fins // 2} back-to-back face pairs (zero-volume fins)")
         f = f[~back_to_back]
     if len(f) == 0:
-        raise InvalidMeshError("mesh has only back-to-back faces: it encloses no volume", faces=0)
+        raise InvalidMeshError(
+            f"all {fins} faces are back-to-back pairs: the mesh encloses no volume", back_to_back_pairs=fins // 2
+        )
     return f
 
 

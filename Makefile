@@ -1,0 +1,34 @@
+# o3dcage: `make demo` and `make test` work on a fresh machine (they set up .venv first).
+SHELL := /bin/bash
+PYTHON ?= python3
+VENV ?= .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.o3dcage-installed
+DEMO_DIR ?= demo_output
+BENCH_DIR ?= bench_output
+
+.PHONY: demo test bench setup clean
+
+setup: $(STAMP)
+
+$(STAMP): pyproject.toml
+	@bash scripts/ensure_system_deps.sh
+	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	@# exactly this spelling: it takes the CPU build on disk instead of a multi-GB CUDA build
+	$(PY) -m pip install --quiet torch==2.13.0
+	$(PY) -m pip install --quiet -e ".[dev]"
+	@touch $(STAMP)
+
+demo: $(STAMP)
+	$(VENV)/bin/o3dcage output.dir=$(DEMO_DIR)
+	@echo "cage and report written to $(DEMO_DIR)/"
+
+test: $(STAMP)
+	$(PY) -m pytest -q
+
+bench: $(STAMP)
+	$(VENV)/bin/o3dcage-bench out=$(BENCH_DIR)
+
+clean:
+	rm -rf $(VENV) $(DEMO_DIR) $(BENCH_DIR) build dist *.egg-info

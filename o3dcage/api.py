@@ -1,0 +1,92 @@
+"""The public Python API (re-exported by ``o3dcage``)."""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+
+from .config import InputConfig, VerifyConfig, compose, to_object
+from .errors import ConfigError, InvalidMeshError
+from .io import read_mesh
+from .pipeline import generate_cage
+from .records import Cage, Shape, Verification
+from .report import build_report, config_dict
+from .shape import load_shape, make_shape
+from .verify import verify_arrays
+
+__all__ = ["generate_cage", "load_mesh", "verify_cage", "verification_report"]
+
+
+def load_mesh(
+    source: str | os.PathLike[str] | tuple, cfg: InputConfig | None = None, overrides: Sequence[str] = ()
+) -> Shape:
+    """Read (or take arrays), validate, repair and normalise a mesh -> Shape.
+
+    ``overrides`` are Hydra overrides such as ``["input.components=largest"]``.
+    """
+    if cfg is None:
+        cfg = to_object(compose(overrides)).input
+    if isinstance(source, tuple):
+        return make_shape(np.asarray(source[0]), np.asarray(source[1]), cfg, name="arrays")
+    return load_shape(Path(source), cfg)
+
+
+def _cage_arrays(cage: Any) -> tuple[np.ndarray, np.ndarray]:
+    if isinstance(cage, Cage):
+        return np.asarray(cage.vertices), np.asarray(cage.faces)
+    if isinstance(cage, tuple) and len(cage) == 2:
+        return np.asarray(cage[0], dtype=np.float64), np.asarray(cage[1], dtype=np.int64)
+    if isinstance(cage, (str, os.PathLike)):
+        v, f = read_mesh(cage)
+        if not np.all(np.isfinite(v)):
+            raise InvalidMeshError(f"{cage}: cage has non-finite coordinates")
+        return v, f
+    raise ConfigError(f"cannot read a cage from a {type(cage).__name__}")
+
+
+def verify_cage(
+    mesh: Shape | str | os.PathLike[str] | tuple,
+    cage: Cage | str | os.PathLike[str] | tuple,
+    verify_cfg: VerifyConfig | None = None,
+    overrides: Sequence[str] = (),
+) -> Verification:
+    """Verify any cage against any closed mesh, in the mesh's own coordinates.
+
+    The mesh is validated (and safely repaired) like an input; the cage is
+    taken as it is (welding would hide defects). Returns the Verification.
+    """
+    if verify_cfg is None:
+        verify_cfg = to_object(compose(overrides)).verify
+    shape = mesh if isinstance(mesh, Shape) else load_mesh(mesh)
+    cv, cf = _cage_arrays(cage)
+    return verify_arrays(shape.input_vertices(), shape.faces, cv, cf, verify_cfg)
+
+
+def verification_report(
+    shape: Shape, mesh_path: Any, cage_path: Any, verification: Verification, cfg: Any
+) -> dict[str, Any]:
+    """report.json content of ``o3dcage-verify``."""
+    scale = shape.normalization.scale
+    report = build_report(cfg=None, input_path=str(mesh_path))
+    report["status"] = "ok" if verification.ok else "failed"
+    report["input"].update(
+        {
+            "name": shape.name,
+            "vertices": int(len(shape.vertices)),
+            "faces": int(len(shape.faces)),
+            "volume": float(shape.volume * scale**3),
+            "bbox_diagonal": float(shape.bbox_diagonal * scale),
+            "repairs": list(shape.repairs),
+        }
+    )
+    report["cage"] = {"path": str(cage_path), "vertices": verification.vertices, "faces": verification.faces,
+                      "method": "external"}
+    report["verification"] = verification.to_dict()
+    if not verification.ok:
+        from .report import verification_failure
+
+        report["error"] = {"type": "VerificationFailed", "message": verification_failure(verification), "facts": {}}
+    report["config"] = config_dict(cfg)
+    return report

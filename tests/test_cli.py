@@ -1,0 +1,89 @@
+"""End-to-end CLI runs: exit codes, outputs, one-line errors, no partial files."""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from conftest import box_arrays, sphere_arrays
+
+from o3dcage.io import write_mesh
+
+
+def run(*args: str, cwd: Path) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "o3dcage.cli", *args], cwd=cwd, capture_output=True, text=True, timeout=300
+    )
+
+
+def run_verify(*args: str, cwd: Path) -> subprocess.CompletedProcess:
+    code = "import sys; from o3dcage.cli import verify_main; sys.argv[0] = 'o3dcage-verify'; verify_main()"
+    return subprocess.run([sys.executable, "-c", code, *args], cwd=cwd, capture_output=True, text=True, timeout=300)
+
+
+def test_cli_writes_verified_cage_and_report(tmp_path):
+    v, f = sphere_arrays(1.0, 32)
+    mesh = write_mesh(tmp_path / "ball.obj", v, f)
+    out = tmp_path / "out"
+    r = run(f"input={mesh}", "cage=obb", f"output.dir={out}", "output.format=ply", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    report = json.loads((out / "report.json").read_text())
+    assert report["status"] == "ok" and report["error"] is None
+    assert report["cage"]["method"] == "obb" and report["cage"]["faces"] == 12
+    ver = report["verification"]
+    assert ver["watertight"] and ver["enclosing"] and not ver["self_intersecting"]
+    assert ver["volume_ratio"] > 1.0
+    assert report["input"]["vertices"] == len(v)
+    assert set(report["timings"]) >= {"load", "cage", "verify", "total"}
+    assert (out / "cage.ply").exists() and (out / "report.md").exists()
+    assert report["config"]["cage"]["method"] == "obb"
+
+
+def test_cli_bad_input_one_line_exit_2_no_cage(tmp_path):
+    v, f = box_arrays()
+    mesh = write_mesh(tmp_path / "open.obj", v, f[2:])
+    out = tmp_path / "out"
+    r = run(f"input={mesh}", f"output.dir={out}", cwd=tmp_path)
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "boundary edges" in lines[0] and "Traceback" not in r.stderr
+    report = json.loads((out / "report.json").read_text())
+    assert report["status"] == "invalid_input" and report["error"]["facts"]["boundary_edges"] == 4
+    assert sorted(p.name for p in out.iterdir()) == ["report.json", "report.md"]
+
+
+def test_cli_missing_file_and_bad_config(tmp_path):
+    r = run("input=/definitely/not/here.obj", f"output.dir={tmp_path / 'o'}", cwd=tmp_path)
+    assert r.returncode == 2 and "file not found" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    r = run("input=" + str(tmp_path / "*.nomatch"), cwd=tmp_path)
+    assert r.returncode == 2 and "matches no file" in r.stderr
+
+
+def test_cli_default_runs_on_builtin_character(tmp_path):
+    pytest.importorskip("data_synth.character")
+    out = tmp_path / "demo"
+    r = run("cage=hull", f"output.dir={out}", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    report = json.loads((out / "report.json").read_text())
+    assert report["status"] == "ok" and report["input"]["path"] is None
+    assert report["input"]["name"].startswith("tpose")
+
+
+def test_verify_cli_exit_codes(tmp_path):
+    mv, mf = sphere_arrays(1.0, 32)
+    mesh = write_mesh(tmp_path / "ball.off", mv, mf)
+    big = write_mesh(tmp_path / "big.obj", *box_arrays((2.5, 2.5, 2.5)))
+    small = write_mesh(tmp_path / "small.obj", *box_arrays((1.5, 1.5, 1.5)))
+    r = run_verify(f"mesh={mesh}", f"cage={big}", f"output.dir={tmp_path / 'v1'}", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    rep = json.loads((tmp_path / "v1" / "report.json").read_text())
+    assert rep["status"] == "ok" and rep["verification"]["enclosing"]
+    r = run_verify(f"mesh={mesh}", f"cage={small}", f"output.dir={tmp_path / 'v2'}", cwd=tmp_path)
+    assert r.returncode == 1
+    rep = json.loads((tmp_path / "v2" / "report.json").read_text())
+    assert rep["status"] == "failed" and not rep["verification"]["enclosing"]
+    assert rep["verification"]["outside_volume"] > 0
+    r = run_verify(f"mesh={tmp_path / 'nope.obj'}", f"cage={big}", f"output.dir={tmp_path / 'v3'}", cwd=tmp_path)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1

@@ -1,0 +1,67 @@
+"""Verification on known enclosing / non-enclosing / self-intersecting pairs."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import box_arrays, sphere_arrays
+
+from o3dcage.intersect import self_intersecting_pairs, triangle_pairs_intersect
+from o3dcage.verify import verify_arrays
+
+
+def test_enclosing_box_around_sphere():
+    mv, mf = sphere_arrays(1.0)
+    cv, cf = box_arrays((2.2, 2.2, 2.2))
+    r = verify_arrays(mv, mf, cv, cf)
+    assert r.ok and r.watertight and r.enclosing and not r.self_intersecting
+    assert r.outside_volume == pytest.approx(0.0, abs=1e-12)
+    assert r.max_outside_distance == 0.0
+    assert r.min_gap == pytest.approx(0.1, abs=2e-3)
+    assert r.volume_ratio == pytest.approx(2.2**3 / r.mesh_volume)
+    assert r.faces == 12
+
+
+def test_non_enclosing_box_reports_outside_part():
+    mv, mf = sphere_arrays(1.0)
+    cv, cf = box_arrays((2.2, 2.2, 1.6))  # the sphere's poles stick out by 0.2
+    r = verify_arrays(mv, mf, cv, cf)
+    assert r.watertight and not r.enclosing and not r.ok
+    assert r.max_outside_distance == pytest.approx(0.2, abs=1e-2)
+    # two spherical caps of height 0.2: 2 * pi h^2 (3 - h) / 3
+    cap = 2 * np.pi * 0.2**2 * (3 * 1.0 - 0.2) / 3
+    assert r.outside_volume == pytest.approx(cap, rel=0.05)
+
+
+def test_open_cage_is_not_watertight():
+    mv, mf = sphere_arrays(1.0)
+    cv, cf = box_arrays((3, 3, 3))
+    r = verify_arrays(mv, mf, cv, cf[1:])
+    assert not r.watertight and not r.ok and r.details["boundary_edges"] == 3
+
+
+def test_self_intersecting_cage_is_caught():
+    mv, mf = sphere_arrays(0.2)
+    a_v, a_f = box_arrays((1, 1, 1))
+    b_v, b_f = box_arrays((1, 1, 1))
+    # two overlapping boxes concatenated: closed and oriented per shell, but crossing
+    cv = np.vstack([a_v, b_v + [0.5, 0.3, 0.2]])
+    cf = np.vstack([a_f, b_f + len(a_v)])
+    r = verify_arrays(mv, mf, cv, cf)
+    assert r.self_intersecting and not r.ok
+
+
+def test_touching_is_not_crossing():
+    tri_a = np.array([[[0, 0, 0], [1, 0, 0], [0, 1, 0]]], dtype=float)
+    touching = np.array([[[1, 0, 0], [2, 0, 0], [1, 0, 1]]], dtype=float)  # shares one vertex
+    crossing = np.array([[[0.2, 0.2, -1], [0.3, 0.2, 1], [0.2, 0.3, 1]]], dtype=float)
+    coplanar_overlap = np.array([[[0.1, 0.1, 0], [1, 0.1, 0], [0.1, 1, 0]]], dtype=float)
+    coplanar_apart = np.array([[[2, 2, 0], [3, 2, 0], [2, 3, 0]]], dtype=float)
+    got = triangle_pairs_intersect(
+        np.repeat(tri_a, 4, axis=0), np.concatenate([touching, crossing, coplanar_overlap, coplanar_apart]), 1e-9
+    )
+    assert got.tolist() == [False, True, True, False]
+
+
+def test_closed_convex_mesh_has_no_self_intersection():
+    v, f = sphere_arrays(1.0, 32)
+    assert len(self_intersecting_pairs(v, f, 1e-9)) == 0
