@@ -151,4 +151,4 @@ def tpose_character(seed: int = 0, segments: int = 32) -> SynthShape:
     """
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0x7105E]))
     rig = humanoid_rig(HumanoidParams.sample(rng), 0.0)
-    return rig.build(f"tpose_{seed:06d}", "humanoid", seed, segments=segments, spacing=0.05)
+    return rig.build(f"tpose_{seed:06d}", "humanoid", seed, segments=segments, spacing=0.012 * rig.bone_length())

@@ -101,23 +101,18 @@ def winding_numbers(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray,
     p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     out = np.empty(len(p), dtype=np.float64)
     tri = v[f]  # (m, 3, 3)
+    dot = lambda x, y: np.einsum("...i,...i->...", x, y)  # noqa: E731
     for s in range(0, len(p), chunk):
         d = tri[None, :, :, :] - p[s : s + chunk, None, None, :]  # (c, m, 3, 3)
         a, b, c = d[..., 0, :], d[..., 1, :], d[..., 2, :]
-        la, lb, lc = (np.linalg.norm(x, axis=-1) for x in (a, b, c))
-        det = np.einsum("...i,...i->...", a, np.cross(b, c))
-        den = (
-            la * lb * lc
-            + np.einsum("...i,...i->...", a, b) * lc
-            + np.einsum("...i,...i->...", b, c) * la
-            + np.einsum("...i,...i->...", c, a) * lb
-        )
+        la, lb, lc = np.sqrt(dot(a, a)), np.sqrt(dot(b, b)), np.sqrt(dot(c, c))
+        det = dot(a, np.cross(b, c))
+        den = la * lb * lc + dot(a, b) * lc + dot(b, c) * la + dot(c, a) * lb
         out[s : s + chunk] = np.arctan2(det, den).sum(axis=1) / (2.0 * np.pi)
     return out
 
 
-def surface_distance(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """(k,) float64 unsigned distance from each point to the triangle mesh (Open3D)."""
+def _scene(vertices: np.ndarray, faces: np.ndarray):  # -> o3d.t.geometry.RaycastingScene
     import open3d as o3d
 
     scene = o3d.t.geometry.RaycastingScene()
@@ -125,23 +120,47 @@ def surface_distance(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray
         o3d.core.Tensor(np.ascontiguousarray(vertices, dtype=np.float32)),
         o3d.core.Tensor(np.ascontiguousarray(faces, dtype=np.uint32)),
     )
-    q = o3d.core.Tensor(np.ascontiguousarray(points, dtype=np.float32).reshape(-1, 3))
-    return scene.compute_distance(q).numpy().astype(np.float64)
+    return scene
 
 
-def check_shape(shape: SynthShape) -> dict[str, Any]:
+def _query(points: np.ndarray):
+    import open3d as o3d
+
+    return o3d.core.Tensor(np.ascontiguousarray(points, dtype=np.float32).reshape(-1, 3))
+
+
+def surface_distance(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """(k,) float64 unsigned distance from each point to the triangle mesh (Open3D, float32)."""
+    return _scene(vertices, faces).compute_distance(_query(points)).numpy().astype(np.float64)
+
+
+def occupancy(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray, rays: int = 5) -> np.ndarray:
+    """(k,) float64 fraction of ``rays`` random-direction parity tests saying "inside" (Open3D).
+
+    A fast screen for many points; use :func:`winding_numbers` where it must be exact.
+    """
+    scene = _scene(vertices, faces)
+    return scene.compute_occupancy(_query(points), nsamples=int(rays)).numpy().astype(np.float64)
+
+
+def check_shape(shape: SynthShape, exact_nodes: bool = False) -> dict[str, Any]:
     """Measured facts about a synthetic shape (no verdict; see :func:`is_valid`).
 
     status (manifold3d), components, genus, volume, winding number at every
-    joint and skeleton node (min), and the joints' clearance: distance to the
-    surface divided by the labelled radius (min).
+    joint (min), the same for the skeleton nodes (winding numbers when
+    ``exact_nodes``, else the faster 5-ray occupancy vote), and the joints'
+    clearance: distance to the surface divided by the labelled radius (min).
     """
     man = to_manifold(shape.vertices, shape.faces)
     status = status_name(man)
     comps = len(man.decompose()) if status == "NoError" else 0
     w_j = winding_numbers(shape.vertices, shape.faces, shape.joints) if len(shape.joints) else np.ones(0)
-    w_n = winding_numbers(shape.vertices, shape.faces, shape.skeleton_nodes)
-    dist = surface_distance(shape.vertices, shape.faces, shape.joints) if len(shape.joints) else np.ones(0)
+    scene = _scene(shape.vertices, shape.faces)
+    if exact_nodes:
+        w_n = winding_numbers(shape.vertices, shape.faces, shape.skeleton_nodes)
+    else:
+        w_n = scene.compute_occupancy(_query(shape.skeleton_nodes), nsamples=5).numpy().astype(np.float64)
+    dist = scene.compute_distance(_query(shape.joints)).numpy().astype(np.float64) if len(shape.joints) else np.ones(0)
     ratio = dist / np.maximum(shape.joint_radii, 1e-12)
     return {
         "status": status,

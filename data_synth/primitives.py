@@ -136,27 +136,55 @@ def primitive_manifold(prim: Primitive, segments: int, sphere: np.ndarray | None
     return solid.as_original()
 
 
-def union_with_parts(
-    prims: Sequence[Primitive], segments: int
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, m3d.Manifold]:
-    """Union of primitives.
+def build_solids(prims: Sequence[Primitive], segments: int) -> list[m3d.Manifold]:
+    """One closed manifold per primitive, each with its own original id."""
+    sphere = unit_sphere_points(segments)
+    return [primitive_manifold(p, segments, sphere) for p in prims]
+
+
+def close_pairs(
+    solids: Sequence[m3d.Manifold], pairs: Sequence[tuple[int, int]], margin: float
+) -> list[tuple[int, int, float]]:
+    """The pairs of solids closer than ``margin`` (overlapping ones included).
+
+    Returns ``(i, j, gap)`` per offending pair; bounding boxes prefilter.
+    """
+    boxes = np.array([s.bounding_box() for s in solids], dtype=np.float64).reshape(-1, 6)
+    out = []
+    for i, j in pairs:
+        lo = np.maximum(boxes[i, :3], boxes[j, :3])
+        hi = np.minimum(boxes[i, 3:], boxes[j, 3:])
+        if np.any(lo - hi > margin):
+            continue
+        gap = float(solids[i].min_gap(solids[j], margin))
+        if gap < margin:
+            out.append((int(i), int(j), gap))
+    return out
+
+
+def union_solids(solids: Sequence[m3d.Manifold]) -> tuple[np.ndarray, np.ndarray, np.ndarray, m3d.Manifold]:
+    """Union of solids from :func:`build_solids`.
 
     Returns ``(vertices (n, 3) float64, faces (m, 3) int32 outward,
-    face_part (m,) int32 index into ``prims``, manifold)``.
+    face_part (m,) int32 index into ``solids`` (-1 if unknown), manifold)``.
     """
-    sphere = unit_sphere_points(segments)
-    solids = [primitive_manifold(p, segments, sphere) for p in prims]
     ids = np.array([s.original_id() for s in solids], dtype=np.int64)
-    merged = m3d.Manifold.batch_boolean(solids, m3d.OpType.Add)
+    merged = m3d.Manifold.batch_boolean(list(solids), m3d.OpType.Add)
     mesh = merged.to_mesh64()
     vertices = np.asarray(mesh.vert_properties, dtype=np.float64)[:, :3].copy()
-    faces = np.asarray(mesh.tri_verts, dtype=np.int64).astype(np.int32)
+    faces = np.asarray(mesh.tri_verts, dtype=np.int64).astype(np.int32).reshape(-1, 3)
     run_ids = np.asarray(mesh.run_original_id, dtype=np.int64)
     run_start = np.asarray(mesh.run_index, dtype=np.int64) // 3
     lookup = {int(i): k for k, i in enumerate(ids)}
     run_part = np.array([lookup.get(int(i), -1) for i in run_ids], dtype=np.int32)
-    counts = np.diff(run_start)
-    face_part = np.repeat(run_part, counts).astype(np.int32)
+    face_part = np.repeat(run_part, np.diff(run_start)).astype(np.int32)
     if len(face_part) != len(faces):
         raise RuntimeError(f"manifold3d run info covers {len(face_part)} of {len(faces)} triangles")
     return vertices, faces, face_part, merged
+
+
+def union_with_parts(
+    prims: Sequence[Primitive], segments: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, m3d.Manifold]:
+    """Union of primitives; see :func:`union_solids` for the result."""
+    return union_solids(build_solids(prims, segments))

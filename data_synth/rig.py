@@ -12,8 +12,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from o3dcage.manifold_ops import status_name
+
 from .labels import SynthShape
-from .primitives import Capsule, Primitive, union_with_parts
+from .primitives import Capsule, Primitive, build_solids, close_pairs, union_solids
+
+
+class PoseError(ValueError):
+    """A posed rig whose parts collide or whose union is not one genus-0 solid."""
 
 
 def rotation_about(axis: np.ndarray, angle: float) -> np.ndarray:
@@ -108,6 +114,9 @@ class Rig:
     def pos(self, i: int) -> np.ndarray:
         return self._pos[i].copy()
 
+    def name(self, i: int) -> str:
+        return self._names[i]
+
     def index(self, name: str) -> int:
         return self._names.index(name)
 
@@ -199,10 +208,65 @@ class Rig:
             edges.append((prev, j))
         return np.array(nodes), np.array(radii), np.array(edges, dtype=np.int32).reshape(-1, 2)
 
-    def build(self, name: str, family: str, seed: int, segments: int = 24, spacing: float = 0.0) -> SynthShape:
-        """Union the parts into one mesh and attach the labels."""
+    def part_anchors(self) -> list[set[int]]:
+        """Nodes each part hangs on: a limb its two nodes, a solid its owner and the owner's parent."""
+        out: list[set[int]] = []
+        for kind, k in self._parts:
+            if kind == "limb":
+                out.append({self._limbs[k].i, self._limbs[k].j})
+            else:
+                o = self._solids[k].owner
+                out.append({o} | ({self._parent[o]} if self._parent[o] >= 0 else set()))
+        return out
+
+    def non_adjacent_pairs(self) -> list[tuple[int, int]]:
+        """Part pairs that must stay apart: no shared node and no parent-child node pair."""
+        anchors = self.part_anchors()
+        near = [a | {self._parent[n] for n in a if self._parent[n] >= 0} for a in anchors]
+        pairs = []
+        for i in range(len(anchors)):
+            for j in range(i + 1, len(anchors)):
+                if not (anchors[i] & near[j] or anchors[j] & near[i]):
+                    pairs.append((i, j))
+        return pairs
+
+    def bone_length(self) -> float:
+        """Sum of the tree's edge lengths (invariant under bends and rotations)."""
+        return float(sum(np.linalg.norm(self._pos[j] - self._pos[i]) for j, i in enumerate(self._parent) if i >= 0))
+
+    def extent(self) -> float:
+        """Diagonal of the bounding box of the nodes."""
+        p = np.array(self._pos)
+        return float(np.linalg.norm(p.max(axis=0) - p.min(axis=0)))
+
+    def build(
+        self,
+        name: str,
+        family: str,
+        seed: int,
+        segments: int = 32,
+        spacing: float = 0.0,
+        margin: float | None = None,
+    ) -> SynthShape:
+        """Union the parts into one mesh and attach the labels.
+
+        ``margin`` (absolute; default 0.005 x the node extent): parts that are not
+        neighbours in the rig must stay at least this far apart, else PoseError.
+        PoseError also when the union is not one closed genus-0 surface.
+        """
         named = self.primitives()
-        vertices, faces, face_part, _ = union_with_parts([p for _, p in named], segments)
+        solids = build_solids([p for _, p in named], segments)
+        gap = 0.005 * self.extent() if margin is None else float(margin)
+        hits = close_pairs(solids, self.non_adjacent_pairs(), gap)
+        if hits:
+            i, j, g = hits[0]
+            raise PoseError(f"{name}: parts {named[i][0]} and {named[j][0]} are {g:.4g} apart (< {gap:.4g})")
+        vertices, faces, face_part, merged = union_solids(solids)
+        status = status_name(merged)
+        comps = len(merged.decompose()) if status == "NoError" else 0
+        genus = merged.genus() if status == "NoError" else None
+        if status != "NoError" or comps != 1 or genus != 0:
+            raise PoseError(f"{name}: union has status {status}, {comps} components, genus {genus}")
         nodes, radii, edges = self.skeleton(spacing)
         return SynthShape(
             name=name,

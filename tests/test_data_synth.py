@@ -64,3 +64,102 @@ def test_outward_orientation_and_records_readonly() -> None:
     assert abs(far[0]) < 1e-9
     with pytest.raises(ValueError):
         s.vertices[0, 0] = 1.0
+
+
+# --------------------------------------------------------------------------- families
+from data_synth.families import FAMILIES, make_shape  # noqa: E402
+from data_synth.rig import PoseError, Rig  # noqa: E402
+
+EXPECTED_TYPES = {
+    "humanoid": {"neck", "shoulder", "elbow", "wrist", "hip", "knee", "ankle"},
+    "hand": {"wrist", "knuckle"},
+    "quadruped": {"neck", "shoulder", "hip", "knee", "ankle", "hock", "tail_root", "tail"},
+    "octopus": {"arm_root", "arm_bend"},
+    "chair": {"leg_seat", "back_seat"},
+    "table": {"leg_seat"},
+    "airplane": {"wing_root", "fin_root"},
+}
+
+
+def _assert_valid_labelled(s) -> None:
+    man = to_manifold(s.vertices, s.faces)
+    assert status_name(man) == "NoError"
+    assert len(man.decompose()) == 1 and man.genus() == 0 and man.volume() > 0
+    assert np.all(winding_numbers(s.vertices, s.faces, s.joints) > 0.99)
+    assert np.all(winding_numbers(s.vertices, s.faces, s.skeleton_nodes) > 0.5)
+    assert np.all(s.joint_radii > 0)
+    # skeleton: a tree over all nodes, joints are nodes at the labelled positions
+    q = len(s.skeleton_nodes)
+    assert len(s.skeleton_edges) == q - 1
+    assert np.all(np.bincount(s.skeleton_edges.ravel(), minlength=q) > 0)
+    np.testing.assert_allclose(s.skeleton_nodes[s.joint_nodes], s.joints)
+    counts = np.bincount(s.face_part, minlength=len(s.part_names))
+    assert s.face_part.min() >= 0 and np.all(counts > 0)
+
+
+@pytest.mark.parametrize("family", FAMILIES)
+def test_family_valid_and_labelled(family: str) -> None:
+    for seed in (0, 1):
+        s = make_shape(family, seed)
+        _assert_valid_labelled(s)
+        assert s.family == family and s.seed == seed
+        assert set(s.joint_types) <= EXPECTED_TYPES[family]
+        assert len(s.joints) >= 4
+        assert 2000 <= len(s.faces) <= 20000
+
+
+@pytest.mark.parametrize("family", FAMILIES)
+def test_family_deterministic_and_varied(family: str) -> None:
+    a, b, c = make_shape(family, 3), make_shape(family, 3), make_shape(family, 4)
+    assert _digest(a) == _digest(b)
+    assert _digest(a) != _digest(c)
+
+
+def test_rotation_and_pose_change_geometry_not_topology() -> None:
+    rest = make_shape("humanoid", 2, rotate=False, pose=0.0)
+    posed = make_shape("humanoid", 2, rotate=False, pose=1.0)
+    turned = make_shape("humanoid", 2, rotate=True, pose=1.0)
+    for s in (rest, posed, turned):
+        _assert_valid_labelled(s)
+    # the same bones keep their lengths under bends and rotation
+    def bone_lengths(s):
+        e = s.skeleton_edges
+        return np.linalg.norm(s.skeleton_nodes[e[:, 0]] - s.skeleton_nodes[e[:, 1]], axis=1)
+
+    np.testing.assert_allclose(bone_lengths(rest), bone_lengths(posed), rtol=1e-9, atol=1e-12)
+    assert np.abs(rest.joints - posed.joints).max() > 0.05
+    # rest humanoid: the elbows lie on the straight shoulder-wrist line
+    idx = {n: k for k, n in enumerate(rest.joint_names)}
+    sh, el, wr = (rest.joints[idx[f"left_{n}"]] for n in ("shoulder", "elbow", "wrist"))
+    assert np.linalg.norm(np.cross(el - sh, wr - sh)) < 1e-9
+
+
+def test_unknown_family_raises() -> None:
+    with pytest.raises(ValueError, match="unknown family"):
+        make_shape("dragon", 0)
+
+
+def test_colliding_parts_raise_pose_error() -> None:
+    from data_synth.primitives import rounded_box
+
+    rig = Rig()
+    root = rig.node("root", [0.0, 0.0, 0.0], None, 0.1)
+    rig.solid("body", rounded_box([0, 0, 0], [0.2, 0.2, 0.2], 0.05), root)
+    a = rig.node("a", [0.15, 0.0, 0.0], root, 0.05)
+    a2 = rig.node("a2", [0.6, 0.0, 0.0], a, 0.05)
+    b = rig.node("b", [-0.15, 0.0, 0.0], root, 0.05)
+    b2 = rig.node("b2", [-0.6, 0.0, 0.0], b, 0.05)
+    rig.limb("arm_a", a, a2)
+    rig.limb("arm_b", b, b2)
+    s = rig.build("ok", "test", 0)
+    _assert_valid_labelled_no_joints(s)
+    # fold arm a back over the body onto arm b: a handle -> PoseError
+    rig.bend(a, [0.0, 0.0, 1.0], np.pi * 0.98)
+    with pytest.raises(PoseError):
+        rig.build("bad", "test", 0)
+
+
+def _assert_valid_labelled_no_joints(s) -> None:
+    man = to_manifold(s.vertices, s.faces)
+    assert status_name(man) == "NoError" and man.genus() == 0 and len(man.decompose()) == 1
+    assert len(s.joints) == 0 and len(s.skeleton_edges) == len(s.skeleton_nodes) - 1
