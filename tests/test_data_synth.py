@@ -163,3 +163,113 @@ def _assert_valid_labelled_no_joints(s) -> None:
     man = to_manifold(s.vertices, s.faces)
     assert status_name(man) == "NoError" and man.genus() == 0 and len(man.decompose()) == 1
     assert len(s.joints) == 0 and len(s.skeleton_edges) == len(s.skeleton_nodes) - 1
+
+
+# --------------------------------------------------------------------------- dataset + CLI
+import json  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+from data_synth.config import SynthConfig, rewrite_overrides  # noqa: E402
+from data_synth.dataset import shape_plan, write_dataset  # noqa: E402
+from o3dcage.io import read_mesh  # noqa: E402
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _medial_available() -> bool:
+    try:
+        import o3dcage.medial  # noqa: F401
+        import o3dcage.sampling  # noqa: F401
+    except ImportError:
+        return False
+    return hasattr(o3dcage.medial, "compute_medial_axis") and hasattr(o3dcage.sampling, "sample_surface")
+
+
+def _check_dataset(out: Path, n: int) -> dict:
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["count"] == n == len(manifest["shapes"])
+    for entry in manifest["shapes"]:
+        v, f = read_mesh(out / entry["mesh"])
+        man = to_manifold(v, f)
+        assert status_name(man) == "NoError", entry["name"]
+        assert len(man.decompose()) == 1 and man.genus() == 0 and man.volume() > 0
+        lab = np.load(out / entry["labels_npz"])
+        assert len(lab["face_part"]) == len(f)
+        assert np.all(winding_numbers(v, f, lab["joints"]) > 0.99), entry["name"]
+        # unit coordinates = the normalisation applied to input coordinates
+        center, scale = lab["norm_center"], float(lab["norm_scale"])
+        np.testing.assert_allclose(lab["joints_unit"], (lab["joints"] - center) / scale, atol=1e-12)
+        np.testing.assert_allclose(lab["joint_radii_unit"], lab["joint_radii"] / scale, atol=1e-12)
+        assert np.linalg.norm((v - center) / scale, axis=1).max() == pytest.approx(1.0, abs=1e-6)
+        doc = json.loads((out / entry["labels_json"]).read_text())
+        assert doc["family"] == entry["family"] and len(doc["joints"]) == len(lab["joints"])
+        np.testing.assert_allclose([j["center_unit"] for j in doc["joints"]], lab["joints_unit"], atol=1e-12)
+        assert doc["checks"]["genus"] == 0
+    return manifest
+
+
+def test_shape_plan_round_robin() -> None:
+    plan = shape_plan(5, ["hand", "chair"], 10)
+    assert plan == [("hand", 10), ("chair", 11), ("hand", 12), ("chair", 13), ("hand", 14)]
+
+
+def test_rewrite_medial_flag() -> None:
+    assert rewrite_overrides(["medial=false", "n=3", "medial.keep=5"]) == ["medial.enabled=false", "n=3", "medial.keep=5"]
+    assert rewrite_overrides(["medial=default"]) == ["medial=default"]
+
+
+def test_write_dataset_valid_and_deterministic(tmp_path: Path) -> None:
+    cfg = SynthConfig(n=len(FAMILIES), out=str(tmp_path / "a"), progress=False)
+    cfg.medial.enabled = False
+    manifest = write_dataset(cfg)
+    _check_dataset(tmp_path / "a", len(FAMILIES))
+    assert set(manifest["families"]) == set(FAMILIES)
+    cfg2 = SynthConfig(n=3, out=str(tmp_path / "b"), progress=False)
+    cfg2.medial.enabled = False
+    write_dataset(cfg2)
+    for entry in manifest["shapes"][:3]:
+        for key in ("mesh", "labels_json", "labels_npz"):
+            assert (tmp_path / "a" / entry[key]).read_bytes() == (tmp_path / "b" / entry[key]).read_bytes()
+
+
+def test_cli_writes_valid_dataset(tmp_path: Path) -> None:
+    out = tmp_path / "synth"
+    n = 2 * len(FAMILIES)
+    proc = subprocess.run(
+        [sys.executable, "-m", "data_synth.cli", f"n={n}", f"out={out}", "medial=false", "progress=false", "seed=100"],
+        cwd=REPO, capture_output=True, text=True, timeout=300,
+    )
+    assert proc.returncode == 0, proc.stderr
+    manifest = _check_dataset(out, n)
+    assert [e["seed"] for e in manifest["shapes"]] == list(range(100, 100 + n))
+    # nothing but the dataset in the output directory
+    assert sorted(p.name for p in out.iterdir()) == ["labels", "manifest.json", "meshes"]
+
+
+def test_cli_bad_family_exits_2(tmp_path: Path) -> None:
+    proc = subprocess.run(
+        [sys.executable, "-m", "data_synth.cli", "n=2", f"out={tmp_path / 'x'}", "families=[dragon]", "medial=false"],
+        cwd=REPO, capture_output=True, text=True, timeout=120,
+    )
+    assert proc.returncode == 2
+    assert "unknown families" in proc.stderr and "Traceback" not in proc.stderr
+
+
+@pytest.mark.skipif(not _medial_available(), reason="o3dcage.medial / o3dcage.sampling not available")
+def test_dataset_medial_balls_inside(tmp_path: Path) -> None:
+    cfg = SynthConfig(n=1, families=["humanoid"], out=str(tmp_path), progress=False)
+    cfg.sampling.points = 4000
+    cfg.medial.keep = 500
+    manifest = write_dataset(cfg)
+    entry = manifest["shapes"][0]
+    lab = np.load(tmp_path / entry["labels_npz"])
+    c, r = lab["medial_centers"].astype(np.float64), lab["medial_radii"].astype(np.float64)
+    assert len(r) == 500 and entry["medial_balls"] == 500 and np.all(r > 0)
+    v, f = read_mesh(tmp_path / entry["mesh"])
+    vu = (v - lab["norm_center"]) / float(lab["norm_scale"])
+    assert np.all(winding_numbers(vu, f, c) > 0.5)
+    # balls are (nearly) empty: no vertex deeper inside a ball than 5% of its radius
+    d = np.linalg.norm(vu[None, :, :] - c[:, None, :], axis=2).min(axis=1)
+    assert np.all(d > 0.95 * r - 1e-3)
