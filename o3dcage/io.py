@@ -51,40 +51,58 @@ def read_obj(path: Path) -> tuple[np.ndarray, np.ndarray]:
     vertices: list[list[float]] = []
     faces: list[tuple[int, int, int]] = []
     with open(path, "rb") as fh:
-        for number, raw in enumerate(fh, start=1):
-            line = raw.split(b"#", 1)[0].strip()
-            if line.startswith(b"v ") or line.startswith(b"v\t"):
-                parts = line.split()[1:4]
-                try:
-                    xyz = [float(x) for x in parts]
-                except ValueError:
-                    raise InvalidMeshError(
-                        f"{path}: line {number}: malformed vertex record", path=str(path), line=number
-                    ) from None
-                if len(xyz) != 3:
-                    raise InvalidMeshError(
-                        f"{path}: line {number}: vertex record has {len(xyz)} coordinates, expected 3",
-                        path=str(path),
-                        line=number,
-                    )
-                vertices.append(xyz)
-            elif line.startswith(b"f ") or line.startswith(b"f\t"):
-                try:
-                    idx = [int(tok.split(b"/", 1)[0]) for tok in line.split()[1:]]
-                except ValueError:
-                    raise InvalidMeshError(
-                        f"{path}: line {number}: malformed face record", path=str(path), line=number
-                    ) from None
-                if len(idx) < 3:
-                    raise InvalidMeshError(
-                        f"{path}: line {number}: face has {len(idx)} vertices", path=str(path), line=number
-                    )
-                count = len(vertices)
-                idx = [i - 1 if i > 0 else count + i for i in idx]
-                faces.extend((idx[0], idx[k], idx[k + 1]) for k in range(1, len(idx) - 1))
+        lines = fh.readlines()
+    truncated = bool(lines) and not lines[-1].endswith(b"\n")
+    for number, raw in enumerate(lines, start=1):
+        try:
+            _parse_obj_line(raw, number, path, vertices, faces)
+        except InvalidMeshError:
+            if truncated and number == len(lines):
+                raise InvalidMeshError(
+                    f"{path}: file ends inside a record at line {number}: truncated "
+                    f"({len(vertices)} vertices, {len(faces)} triangles read before it)",
+                    path=str(path), line=number, vertices=len(vertices), faces=len(faces),
+                ) from None
+            raise
     v = np.asarray(vertices, dtype=np.float64).reshape(-1, 3)
     f = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
     return v, f
+
+
+def _parse_obj_line(
+    raw: bytes, number: int, path: Path, vertices: list[list[float]], faces: list[tuple[int, int, int]]
+) -> None:
+    """Append the geometry of one OBJ line to ``vertices`` / ``faces``."""
+    line = raw.split(b"#", 1)[0].strip()
+    if line.startswith(b"v ") or line.startswith(b"v\t"):
+        parts = line.split()[1:4]
+        try:
+            xyz = [float(x) for x in parts]
+        except ValueError:
+            raise InvalidMeshError(
+                f"{path}: line {number}: malformed vertex record", path=str(path), line=number
+            ) from None
+        if len(xyz) != 3:
+            raise InvalidMeshError(
+                f"{path}: line {number}: vertex record has {len(xyz)} coordinates, expected 3",
+                path=str(path),
+                line=number,
+            )
+        vertices.append(xyz)
+    elif line.startswith(b"f ") or line.startswith(b"f\t"):
+        try:
+            idx = [int(tok.split(b"/", 1)[0]) for tok in line.split()[1:]]
+        except ValueError:
+            raise InvalidMeshError(
+                f"{path}: line {number}: malformed face record", path=str(path), line=number
+            ) from None
+        if len(idx) < 3:
+            raise InvalidMeshError(
+                f"{path}: line {number}: face has {len(idx)} vertices", path=str(path), line=number
+            )
+        count = len(vertices)
+        idx = [i - 1 if i > 0 else count + i for i in idx]
+        faces.extend((idx[0], idx[k], idx[k + 1]) for k in range(1, len(idx) - 1))
 
 
 def read_mesh(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray]:
