@@ -113,16 +113,22 @@ class JointsConfig:
     method: JointsMethod = JointsMethod.radius
     #: manual joints, input coordinates: [[x, y, z], ...]
     points: list[Any] = field(default_factory=list)
-    #: manual joints added to the predicted ones
+    #: manual joints added to the predicted ones (input coordinates)
     extra: list[Any] = field(default_factory=list)
-    #: path of PointNet++ weights; null = the shipped ones
+    #: path of PointNet++ weights; null = the shipped ones (o3dcage/joints/weights/)
     weights: Optional[str] = None
-    #: existence score threshold for predicted joints
+    #: pointnet2: existence score threshold for predicted joints
     threshold: float = 0.5
-    #: joints closer than this (unit space) merge
+    #: pointnet2: candidates closer than this (unit space) to a stronger one are suppressed
+    nms_distance: float = 0.06
+    #: joints closer than this (unit space) merge; a joint this close to a skeleton node takes the node
     merge_distance: float = 0.03
     #: radius heuristic: relative radius change that marks a joint
     radius_change: float = 0.25
+    #: radius heuristic: window half-width, multiple of the branch's median radius
+    radius_window: float = 2.0
+    #: radius heuristic: no joint closer (arc length) than this multiple of the node radius to a branch end
+    radius_end_margin: float = 1.0
 
 
 @dataclass

@@ -1,0 +1,175 @@
+"""Tests of the joints stage: snapping, radius rule, manual joints, dispatch, PointNet++ parts."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from o3dcage.config import JointsConfig, JointsMethod
+from o3dcage.errors import ConfigError
+from o3dcage.joints import predict_joints
+from o3dcage.joints.manual import manual_joints
+from o3dcage.joints.radius import radius_change_profile, radius_joint_nodes
+from o3dcage.joints.snap import merge_close, snap_to_skeleton
+from o3dcage.records import MedialAxis, Normalization, Shape, Skeleton
+
+
+def polyline_skeleton(points: np.ndarray, radii: np.ndarray) -> Skeleton:
+    n = len(points)
+    edges = np.column_stack([np.arange(n - 1), np.arange(1, n)])
+    return Skeleton(nodes=points, radii=radii, edges=edges)
+
+
+def straight(n: int = 41, length: float = 1.6) -> np.ndarray:
+    x = np.linspace(-length / 2, length / 2, n)
+    return np.column_stack([x, np.zeros(n), np.zeros(n)])
+
+
+def tiny_shape(normalization: Normalization | None = None) -> Shape:
+    v = np.array([[0, 0, 0], [0.5, 0, 0], [0, 0.5, 0], [0, 0, 0.5]], dtype=float)
+    f = np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]])
+    return Shape(vertices=v, faces=f, normalization=normalization or Normalization.identity())
+
+
+NO_MEDIAL = MedialAxis(centers=np.zeros((0, 3)), radii=np.zeros(0), contacts=np.zeros((0, 2), dtype=np.int32))
+
+
+# ----------------------------------------------------------------------------- snapping
+def test_merge_close_links_chains_and_keeps_far_points():
+    c = np.array([[0, 0, 0], [0.02, 0, 0], [0.04, 0, 0], [1, 0, 0]], dtype=float)
+    r = np.array([1.0, np.nan, 3.0, 5.0])
+    m, mr = merge_close(c, r, 0.025)
+    assert m.shape == (2, 3)
+    np.testing.assert_allclose(m[0], [0.02, 0, 0])
+    np.testing.assert_allclose(mr, [2.0, 5.0])
+
+
+def test_snap_splits_edge_at_projection():
+    sk = polyline_skeleton(np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0]], float), np.array([0.1, 0.3, 0.1]))
+    out = snap_to_skeleton(sk, np.array([[0.5, 0.2, 0.0]]), None, 0.03)
+    new = out.skeleton
+    assert len(new.nodes) == 4 and len(new.edges) == 3
+    np.testing.assert_allclose(out.centers[0], [0.5, 0, 0])
+    np.testing.assert_allclose(out.radii[0], 0.2)  # interpolated skeleton radius
+    np.testing.assert_allclose(new.nodes[out.nodes[0]], out.centers[0])
+    # still one path; the new node has degree 2 and lies between nodes 0 and 1
+    assert sorted(new.degree.tolist()) == [1, 1, 2, 2]
+    assert len(new.branches()) == 1
+    np.testing.assert_allclose(out.distance, [0.2])
+
+
+def test_snap_takes_nearby_node_and_dedupes():
+    sk = polyline_skeleton(straight(5, 1.0), np.full(5, 0.1))
+    # both are within merge distance of node 2 (x = 0) but not of each other's merge radius
+    pts = np.array([[0.02, 0.01, 0.0], [-0.025, 0.0, 0.0]])
+    out = snap_to_skeleton(sk, pts, np.array([0.2, 0.4]), 0.03)
+    assert len(out.skeleton.nodes) == 5  # no split
+    assert out.nodes.tolist() == [2]
+    np.testing.assert_allclose(out.radii, [0.3])
+
+
+def test_snap_several_joints_on_one_edge_in_order():
+    sk = polyline_skeleton(np.array([[0, 0, 0], [1, 0, 0]], float), np.array([0.1, 0.1]))
+    pts = np.array([[0.7, 0, 0], [0.3, 0.05, 0], [0.5, -0.05, 0]])
+    out = snap_to_skeleton(sk, pts, None, 0.03)
+    new = out.skeleton
+    assert len(new.nodes) == 5 and len(new.edges) == 4
+    paths = new.branches()
+    assert len(paths) == 1
+    xs = new.nodes[paths[0], 0]
+    assert np.all(np.diff(xs) > 0) or np.all(np.diff(xs) < 0)
+    np.testing.assert_allclose(np.sort(out.centers[:, 0]), [0.3, 0.5, 0.7])
+
+
+def test_snap_empty_inputs():
+    sk = polyline_skeleton(straight(3), np.full(3, 0.1))
+    out = snap_to_skeleton(sk, np.zeros((0, 3)), None, 0.03)
+    assert out.skeleton is sk and len(out.centers) == 0
+
+
+# ----------------------------------------------------------------------------- radius rule
+def test_radius_profile_step():
+    arc = np.linspace(0, 1, 21)
+    r = np.where(arc < 0.5, 0.1, 0.05)
+    change = radius_change_profile(arc, r, 0.1)
+    assert np.isnan(change[0]) and np.isnan(change[-1])
+    assert np.nanargmax(change) in (9, 10)  # the step lies between nodes 9 and 10
+    assert np.nanmax(change) == pytest.approx(0.5, abs=0.2)
+    assert np.nanmin(change) < 1e-12
+
+
+def test_radius_rule_finds_the_step_only():
+    pts = straight(81, 1.6)
+    x = pts[:, 0]
+    r = np.where(x < 0.2, 0.06, 0.03)  # one sharp change at x = 0.2
+    sk = polyline_skeleton(pts, r)
+    nodes = radius_joint_nodes(sk, threshold=0.25)
+    assert len(nodes) == 1
+    assert abs(x[nodes[0]] - 0.2) < 0.05
+    # a constant-radius branch has no joint
+    assert len(radius_joint_nodes(polyline_skeleton(pts, np.full(81, 0.05)), 0.25)) == 0
+
+
+def test_radius_rule_ignores_branch_ends():
+    pts = straight(81, 1.6)
+    r = np.full(81, 0.05)
+    r[:3] = 0.02  # a tapering tip right at the leaf
+    sk = polyline_skeleton(pts, r)
+    assert len(radius_joint_nodes(sk, 0.25, end_margin=3.0)) == 0
+
+
+# ----------------------------------------------------------------------------- manual joints
+def test_manual_joints_use_input_coordinates():
+    norm = Normalization(center=np.array([10.0, 0.0, 0.0]), scale=4.0)
+    centers, radii = manual_joints([[12.0, 0.0, 0.0], [10, 4, 0]], norm)
+    np.testing.assert_allclose(centers, [[0.5, 0, 0], [0, 1, 0]])
+    assert np.all(np.isnan(radii))
+
+
+@pytest.mark.parametrize("bad", [[[1, 2]], [["a", 0, 0]], [[0, 0, float("nan")]], [1, 2, 3]])
+def test_manual_joints_reject_malformed(bad):
+    with pytest.raises(ConfigError, match="joints.points"):
+        manual_joints(bad, Normalization.identity())
+
+
+# ----------------------------------------------------------------------------- dispatch
+def test_predict_joints_manual_snaps_in_unit_space():
+    norm = Normalization(center=np.array([0.0, 0.0, 5.0]), scale=2.0)
+    shape = tiny_shape(norm)
+    sk = polyline_skeleton(straight(9, 1.6), np.full(9, 0.1))
+    # input point (0.25, 0.1, 5) -> unit (0.125, 0.05, 0): projects onto x = 0.125 (between nodes 0.0 and 0.2)
+    cfg = JointsConfig(method=JointsMethod.manual, points=[[0.25, 0.1, 5.0]])
+    joints, new_sk = predict_joints(shape, sk, NO_MEDIAL, cfg)
+    assert joints.source == "manual"
+    np.testing.assert_allclose(joints.centers, [[0.125, 0, 0]], atol=1e-12)
+    assert len(new_sk.nodes) == 10
+    np.testing.assert_allclose(joints.radii, [0.1])
+
+
+def test_predict_joints_radius_plus_extra():
+    pts = straight(81, 1.6)
+    sk = polyline_skeleton(pts, np.where(pts[:, 0] < 0.2, 0.06, 0.03))
+    cfg = JointsConfig(method=JointsMethod.radius, extra=[[-0.5, 0.0, 0.0]])
+    joints, _ = predict_joints(tiny_shape(), sk, NO_MEDIAL, cfg)
+    assert joints.source == "radius+manual"
+    assert len(joints.centers) == 2
+    assert np.min(np.abs(joints.centers[:, 0] + 0.5)) < 1e-9
+
+
+def test_predict_joints_none_and_errors():
+    sk = polyline_skeleton(straight(5), np.full(5, 0.1))
+    joints, same = predict_joints(tiny_shape(), sk, NO_MEDIAL, JointsConfig(method=JointsMethod.none))
+    assert len(joints.centers) == 0 and same is sk
+    with pytest.raises(ConfigError, match="joints.points"):
+        predict_joints(tiny_shape(), sk, NO_MEDIAL, JointsConfig(method=JointsMethod.manual))
+    with pytest.raises(ConfigError, match="joints.method"):
+        predict_joints(tiny_shape(), sk, NO_MEDIAL, JointsConfig(method="bogus"))  # type: ignore[arg-type]
+
+
+def test_joints_config_composes_from_yaml():
+    from o3dcage.config import compose, to_object
+
+    cfg = to_object(compose(["joints=manual", "joints.points=[[1,2,3]]"]))
+    assert cfg.joints.method is JointsMethod.manual
+    assert cfg.joints.points == [[1, 2, 3]]
+    cfg = to_object(compose(["joints=radius"]))
+    assert cfg.joints.method is JointsMethod.radius
