@@ -45,6 +45,17 @@ class SymmetryMode(str, enum.Enum):
     plane = "plane"
 
 
+class SupportMode(str, enum.Enum):
+    """Which mesh vertices bound a cage face in Eq. 3 (inflate.support)."""
+
+    #: the paper: every vertex of the face's part M'
+    part = "part"
+    #: the vertices whose nearest coarse-cage feature is (on) the face
+    nearest = "nearest"
+    #: as ``nearest``, among the faces of the vertex's own part
+    nearest_part = "nearest_part"
+
+
 class MeshFormat(str, enum.Enum):
     obj = "obj"
     ply = "ply"
@@ -133,8 +144,29 @@ class JointsConfig:
 
 @dataclass
 class SectionsConfig:
-    #: sections closer than this multiple of the node radius along a branch merge
+    """Cutting planes at joint, leaf and branch nodes (:mod:`o3dcage.sections`).
+
+    Lengths are multiples of the local skeleton radius unless stated.
+    """
+
+    #: sections closer than this multiple of the local radius along a branch merge
     min_spacing: float = 1.0
+    #: a junction's arm sections sit this multiple of the branch node's radius
+    #: along each incident branch (just outside the junction ball)
+    junction_scale: float = 1.0
+    #: a branch between two junctions carries a tube only when the free length
+    #: between their arm sections is at least this multiple of the larger
+    #: junction radius; shorter ones are absorbed and the junctions merge
+    min_tube_length: float = 2.0
+    #: add a section where a branch leaves the straight tube between its
+    #: neighbouring sections by more than this multiple of the radius (0 = never)
+    bend_deviation: float = 1.0
+    #: the skeleton direction at a section is averaged over +- this multiple of the radius
+    tangent_window: float = 1.0
+    #: when no contour loop surrounds the node, accept the nearest one within this multiple of the radius
+    max_loop_distance: float = 2.0
+    #: smallest quad half-size (unit space); thinner quads are widened
+    min_quad_half: float = 0.002
 
 
 @dataclass
@@ -144,6 +176,13 @@ class SymmetryConfig:
     plane: Optional[list[float]] = None
     #: accept a plane when the mean reflection error is below this (unit space)
     tolerance: float = 0.02
+    #: surface samples used to detect and score the plane
+    samples: int = 4000
+    #: refinement iterations per candidate plane (reflect, closest points, refit)
+    iterations: int = 12
+    #: Type II: two sections pair when the mirror of one lies within this
+    #: multiple of its quad's half-diagonal from the other
+    pair_distance: float = 1.0
 
 
 @dataclass
@@ -155,12 +194,20 @@ class CageConfig:
 
 @dataclass
 class InflateConfig:
-    #: anchor offset Δd, fraction of the bbox diagonal
+    #: anchor offset Δd, fraction of the bbox diagonal (0 = tight wrapping)
     delta: float = 0.01
+    #: λ of Eq. 5: weight of the face-normal term against the proximity term
     lambda_normal: float = 0.1
+    #: Eq. 3-5 passes
     iterations: int = 5
     #: local repair rounds after the iterations
     repair_budget: int = 20
+    #: weight of the (soft) plane rows against the proximity rows in the least squares
+    plane_weight: float = 100.0
+    #: let faces that start outside their part move in to it (the paper keeps them)
+    inward: bool = False
+    #: which mesh vertices bound a face in Eq. 3 (see SupportMode)
+    support: SupportMode = SupportMode.nearest_part
 
 
 @dataclass
@@ -187,6 +234,8 @@ class OutputConfig:
 @dataclass
 class Config:
     seed: int = 0
+    #: measure CD-Con / HD-Con of the skeleton (cage=mat) for report.json
+    skeleton_metrics: bool = True
     input: InputConfig = field(default_factory=InputConfig)
     sampling: SamplingConfig = field(default_factory=SamplingConfig)
     medial: MedialConfig = field(default_factory=MedialConfig)

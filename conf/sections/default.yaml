@@ -1,2 +1,9 @@
-# Cross-sections at joint, branch and leaf nodes (sections.py)
+# Cross-sections at joint, leaf and branch nodes (o3dcage/sections.py).
+# Lengths are multiples of the local skeleton radius unless stated.
 min_spacing: 1.0
+junction_scale: 1.0
+min_tube_length: 2.0
+bend_deviation: 1.0
+tangent_window: 1.0
+max_loop_distance: 2.0
+min_quad_half: 0.002

@@ -1,0 +1,151 @@
+"""Test/benchmark inputs for the sections, symmetry and coarse stages.
+
+Ground-truth skeletons of data_synth shapes (node radii = distance to the
+surface) and small manifold3d shapes with hand-built skeletons, all in unit
+space.  Used by tests/test_sections.py, test_symmetry.py, test_coarse.py and
+scripts/bench_coarse.py.
+"""
+from __future__ import annotations
+
+import manifold3d as m3d
+import numpy as np
+
+from o3dcage.manifold_ops import from_manifold
+from o3dcage.records import Joints, Normalization, Shape, Skeleton
+
+
+def surface_distance(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """(k,) distance of points (k, 3) to the mesh (Open3D)."""
+    import open3d as o3d
+
+    scene = o3d.t.geometry.RaycastingScene()
+    scene.add_triangles(
+        o3d.core.Tensor(np.ascontiguousarray(vertices, dtype=np.float32)),
+        o3d.core.Tensor(np.ascontiguousarray(faces, dtype=np.uint32)),
+    )
+    q = o3d.core.Tensor(np.ascontiguousarray(points, dtype=np.float32).reshape(-1, 3))
+    return scene.compute_distance(q).numpy().astype(np.float64)
+
+
+def from_synth(synth) -> tuple[Shape, Skeleton, Joints]:
+    """(Shape, Skeleton, Joints) of a data_synth SynthShape, in unit space."""
+    norm = synth.normalization()
+    v = norm.to_unit(synth.vertices)
+    shape = Shape(vertices=v, faces=synth.faces, normalization=norm, name=synth.name)
+    nodes = norm.to_unit(synth.skeleton_nodes)
+    radii = surface_distance(v, synth.faces, nodes)
+    skeleton = Skeleton(nodes=nodes, radii=radii, edges=synth.skeleton_edges)
+    jc = norm.to_unit(synth.joints)
+    joints = Joints(centers=jc, radii=surface_distance(v, synth.faces, jc), source="manual")
+    return shape, skeleton, joints
+
+
+def manifold_shape(manifold: m3d.Manifold, name: str = "shape") -> tuple[Shape, Normalization]:
+    """Shape of a manifold3d solid, normalised to the unit sphere like shape.make_shape."""
+    lo, hi = manifold.bounding_box()[:3], manifold.bounding_box()[3:]
+    size = float(np.linalg.norm(np.subtract(hi, lo)))
+    v, f = from_manifold(manifold.refine_to_length(0.03 * size))
+    center = 0.5 * (v.max(axis=0) + v.min(axis=0))
+    scale = float(np.linalg.norm(v - center, axis=1).max())
+    norm = Normalization(center=center, scale=scale)
+    return Shape(vertices=norm.to_unit(v), faces=f, normalization=norm, name=name), norm
+
+
+def capsule_solid(a, b, r: float, segments: int = 24) -> m3d.Manifold:
+    """Capsule from a to b (3,) with radius r: hull of two spheres."""
+    s = m3d.Manifold.sphere(r, segments)
+    return m3d.Manifold.batch_hull([s.translate(tuple(map(float, a))), s.translate(tuple(map(float, b)))])
+
+
+def _skeleton(shape: Shape, norm: Normalization, nodes: np.ndarray, edges, subdivide: int = 4) -> Skeleton:
+    """Skeleton from nodes (input units) and edges, each edge split into ``subdivide`` pieces."""
+    nodes = [np.asarray(p, dtype=np.float64) for p in norm.to_unit(np.asarray(nodes, dtype=np.float64))]
+    out_edges = []
+    for a, b in edges:
+        prev = a
+        for k in range(1, subdivide):
+            nodes.append(nodes[a] + (nodes[b] - nodes[a]) * k / subdivide)
+            out_edges.append((prev, len(nodes) - 1))
+            prev = len(nodes) - 1
+        out_edges.append((prev, b))
+    pts = np.array(nodes)
+    radii = surface_distance(shape.vertices, shape.faces, pts)
+    return Skeleton(nodes=pts, radii=radii, edges=np.array(out_edges, dtype=np.int32))
+
+
+def capsule_case(length: float = 1.6, radius: float = 0.25) -> tuple[Shape, Skeleton, Joints]:
+    """A straight capsule along x with a two-leaf skeleton and one joint in the middle."""
+    h = 0.5 * length
+    shape, norm = manifold_shape(capsule_solid((-h, 0, 0), (h, 0, 0), radius), "capsule")
+    skel = _skeleton(shape, norm, [(-h, 0, 0), (h, 0, 0)], [(0, 1)], subdivide=8)
+    joints = Joints(centers=norm.to_unit(np.array([[0.0, 0, 0]])), radii=np.array([radius / norm.scale]), source="manual")
+    return shape, skel, joints
+
+
+def star_case(arms: int = 3, length: float = 1.0, radius: float = 0.15) -> tuple[Shape, Skeleton, Joints]:
+    """``arms`` capsules radiating in the xy-plane from a ball at the origin; one joint per arm."""
+    ang = 2 * np.pi * np.arange(arms) / arms + 0.1
+    tips = np.stack([np.cos(ang), np.sin(ang), np.zeros(arms)], axis=1) * length
+    parts = [m3d.Manifold.sphere(1.6 * radius, 32)] + [capsule_solid((0, 0, 0), t, radius) for t in tips]
+    shape, norm = manifold_shape(m3d.Manifold.batch_boolean(parts, m3d.OpType.Add), f"star{arms}")
+    nodes = np.concatenate([[[0.0, 0, 0]], tips])
+    skel = _skeleton(shape, norm, nodes, [(0, i + 1) for i in range(arms)], subdivide=8)
+    jc = norm.to_unit(0.6 * tips)
+    return shape, skel, Joints(centers=jc, radii=np.full(arms, radius / norm.scale), source="manual")
+
+
+def l_case(radius: float = 0.2) -> tuple[Shape, Skeleton, Joints]:
+    """An L: two capsules meeting at a right angle; the corner is a joint."""
+    a, c, b = (0.0, 1.0, 0.0), (0.0, 0.0, 0.0), (1.0, 0.0, 0.0)
+    solid = m3d.Manifold.batch_boolean([capsule_solid(a, c, radius), capsule_solid(c, b, radius)], m3d.OpType.Add)
+    shape, norm = manifold_shape(solid, "L")
+    skel = _skeleton(shape, norm, [a, c, b], [(0, 1), (1, 2)], subdivide=6)
+    jc = norm.to_unit(np.array([c]))
+    return shape, skel, Joints(centers=jc, radii=np.array([radius / norm.scale]), source="manual")
+
+
+def torus_case(major: float = 1.0, minor: float = 0.25) -> tuple[Shape, Skeleton, Joints]:
+    """A torus in the xy-plane with a 16-node cycle skeleton and no joints."""
+    circle = m3d.CrossSection.circle(minor, 24).translate((major, 0.0))
+    solid = m3d.Manifold.revolve(circle, 48).rotate((0.0, 0.0, 0.0))
+    shape, norm = manifold_shape(solid, "torus")
+    ang = 2 * np.pi * np.arange(16) / 16
+    # revolve spins about z: the ring lies in the xy-plane
+    nodes = np.stack([major * np.cos(ang), major * np.sin(ang), np.zeros(16)], axis=1)
+    edges = [(i, (i + 1) % 16) for i in range(16)]
+    skel = _skeleton(shape, norm, nodes, edges, subdivide=1)
+    return shape, skel, Joints.empty("manual")
+
+
+def mirror_exact(shape: Shape) -> Shape:
+    """A copy of ``shape`` made exactly mirror-symmetric about x = 0, vertex for vertex.
+
+    The half x >= 0 is kept (manifold3d trim), its cap on x = 0 dropped, the
+    seam snapped to x = 0, and the half is glued to its mirror image along the
+    seam: coordinates and triangulation are mirrored exactly.
+    """
+    from o3dcage.manifold_ops import status_name, to_manifold
+
+    m = to_manifold(shape.vertices, shape.faces)
+    half = m.trim_by_plane((1.0, 0.0, 0.0), 0.0)
+    v, f = from_manifold(half)
+    on_plane = np.abs(v[:, 0]) < 1e-9
+    f = f[~np.all(on_plane[f], axis=1)]
+    used = np.unique(f)
+    remap = np.full(len(v), -1, dtype=np.int64)
+    remap[used] = np.arange(len(used))
+    v, f, on_plane = v[used].copy(), remap[f], on_plane[used]
+    v[on_plane, 0] = 0.0
+    n = len(v)
+    mirror_index = np.where(on_plane, np.arange(n), n + np.arange(n))
+    mv = v * np.array([-1.0, 1.0, 1.0])
+    vertices = np.concatenate([v, mv])
+    faces = np.concatenate([f, mirror_index[f][:, ::-1]])
+    used = np.unique(faces)
+    remap = np.full(len(vertices), -1, dtype=np.int64)
+    remap[used] = np.arange(len(used))
+    vertices, faces = vertices[used], remap[faces]
+    status = status_name(to_manifold(vertices, faces))
+    if status != "NoError":
+        raise ValueError(f"mirrored shape is not manifold: {status}")
+    return Shape(vertices=vertices, faces=faces, normalization=shape.normalization, name=shape.name + "_sym")
