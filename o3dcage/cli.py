@@ -9,6 +9,7 @@ written with the error).
 from __future__ import annotations
 
 import sys
+import time
 import traceback
 from pathlib import Path
 from typing import Any, Callable
@@ -104,6 +105,25 @@ def _html_renderer(out_dir: Path, report: dict[str, Any], result: Any) -> Callab
     return lambda: write_report_html(out_dir / "report.html", report, result)
 
 
+def _verify_html_renderer(
+    out_dir: Path, report: dict[str, Any], shape: Any, cage_path: str, verification: Any
+) -> Callable[[], Any] | None:
+    """report.html of ``o3dcage-verify``: the external cage rendered over the mesh."""
+    try:
+        from .report_html import verification_result, write_report_html
+    except ImportError:
+        return None
+
+    def render() -> Any:
+        from .io import read_mesh
+
+        cage_vertices, cage_faces = read_mesh(cage_path)
+        result = verification_result(shape, cage_vertices, cage_faces, verification, report.get("timings"))
+        return write_report_html(out_dir / "report.html", report, result)
+
+    return render
+
+
 def _write_debug(out_dir: Path, result: Any, config: Any) -> None:
     if not config.output.debug:
         return
@@ -134,8 +154,11 @@ def run_verify(cfg: Any) -> int:
         out_dir = _output_dir(config.output.dir)
         if not mesh_path or not cage_path:
             raise ConfigError("o3dcage-verify needs mesh=PATH and cage=PATH")
+        start = time.perf_counter()
         shape = api.load_mesh(mesh_path, cfg=config.input)
+        loaded = time.perf_counter()
         verification = api.verify_cage(shape, cage_path, verify_cfg=config.verify)
+        timings = {"load": loaded - start, "verify": time.perf_counter() - loaded, "total": time.perf_counter() - start}
     except O3dcageError as error:
         report = build_report(error=error, cfg=cfg, input_path=mesh_path)
         report["cage"] = {"path": cage_path}
@@ -143,7 +166,9 @@ def run_verify(cfg: Any) -> int:
         _error_line("o3dcage-verify", error)
         return EXIT_INVALID
     report = api.verification_report(shape, mesh_path, cage_path, verification, config)
-    write_outputs(out_dir, report, html=config.output.html, render=None)
+    report["timings"] = timings
+    write_outputs(out_dir, report, html=config.output.html,
+                  render=_verify_html_renderer(out_dir, report, shape, cage_path, verification))
     v = verification
     print(
         f"o3dcage-verify: {'ok' if v.ok else 'failed'}: watertight={v.watertight} enclosing={v.enclosing} "
