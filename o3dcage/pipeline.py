@@ -8,6 +8,7 @@ from __future__ import annotations
 import os
 import time
 from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterator, Sequence, Union
 
@@ -15,7 +16,7 @@ import numpy as np
 
 from .config import CageMethod, Config, compose, to_object
 from .errors import ConfigError, StageError
-from .records import Cage, CageResult, Shape
+from .records import CageResult, Cage, CoarseCage, Joints, MedialAxis, Normalization, Section, Shape, Skeleton
 from .shape import load_shape, make_shape
 from .verify import verify_arrays
 
@@ -80,9 +81,7 @@ def generate_cage(source: Source = None, cfg: Any = None, overrides: Sequence[st
         shape = load_source(source, config)
 
     method = CageMethod(config.cage.method)
-    stats: dict[str, Any] = {}
-    skeleton = joints = None
-    sections: tuple = ()
+    mat: MatOutputs | None = None
     if method == CageMethod.hull:
         from .baselines import hull_cage
 
@@ -94,41 +93,79 @@ def generate_cage(source: Source = None, cfg: Any = None, overrides: Sequence[st
         with timer.stage("cage"):
             unit_cage = obb_cage(shape, config.cage.offset * shape.bbox_diagonal)
     else:
-        unit_cage, skeleton, joints, sections, stats = _mat_cage(shape, config, timer)
+        mat = _mat_cage(shape, config, timer)
+        unit_cage = mat.cage
 
-    cage = unit_cage.transformed(shape.normalization)
+    norm = shape.normalization
+    cage = unit_cage.transformed(norm)
     with timer.stage("verify"):
         verification = verify_arrays(
             shape.input_vertices(), shape.faces, cage.vertices, cage.faces, config.verify
         )
     timer.timings["total"] = time.perf_counter() - total_start
+    if mat is None:
+        return CageResult(
+            cage=cage, verification=verification, shape=shape, method=method.value, timings=dict(timer.timings)
+        )
     return CageResult(
         cage=cage,
         verification=verification,
         shape=shape,
         method=method.value,
-        skeleton=_skeleton_to_input(skeleton, shape),
-        joints=joints,
-        sections=sections,
+        skeleton=skeleton_to_input(mat.skeleton, norm),
+        joints=Joints(
+            centers=norm.from_unit(mat.joints.centers), radii=mat.joints.radii * norm.scale, source=mat.joints.source
+        ),
+        sections=tuple(section_to_input(sec, norm) for sec in mat.sections),
         timings=dict(timer.timings),
-        stats=stats,
+        stats=mat.stats,
+        medial=MedialAxis(
+            centers=norm.from_unit(mat.medial.centers), radii=mat.medial.radii * norm.scale,
+            contacts=mat.medial.contacts,
+        ),
+        coarse_cage=mat.coarse.cage.transformed(norm),
+        symmetry_plane=None if mat.plane is None else plane_to_input(mat.plane, norm),
     )
 
 
-def _skeleton_to_input(skeleton: Any, shape: Shape) -> Any:
-    if skeleton is None:
-        return None
-    from .records import Skeleton
+def skeleton_to_input(skeleton: Skeleton, norm: Normalization) -> Skeleton:
+    """A unit-space skeleton in the input's coordinates."""
+    return Skeleton(nodes=norm.from_unit(skeleton.nodes), radii=skeleton.radii * norm.scale, edges=skeleton.edges)
 
-    return Skeleton(
-        nodes=shape.normalization.from_unit(skeleton.nodes),
-        radii=skeleton.radii * shape.normalization.scale,
-        edges=skeleton.edges,
+
+def section_to_input(section: Section, norm: Normalization) -> Section:
+    """A unit-space section in the input's coordinates (normals keep their direction)."""
+    return Section(
+        node=section.node,
+        kind=section.kind,
+        origin=norm.from_unit(section.origin),
+        normal=section.normal,
+        quad=norm.from_unit(section.quad),
     )
 
 
-def _mat_cage(shape: Shape, config: Config, timer: StageTimer) -> tuple[Cage, Any, Any, tuple, dict]:
-    """The medial-axis pipeline: stages 2-7. Raises StageError while a stage is missing."""
+def plane_to_input(plane: np.ndarray, norm: Normalization) -> np.ndarray:
+    """(4,) plane [n, d] (n.x = d) in unit space -> the same plane in input coordinates."""
+    n, d = np.asarray(plane[:3], dtype=np.float64), float(plane[3])
+    return np.concatenate([n, [d * norm.scale + float(n @ norm.center)]])
+
+
+@dataclass(frozen=True)
+class MatOutputs:
+    """Unit-space products of the medial-axis pipeline."""
+
+    cage: Cage
+    medial: MedialAxis
+    skeleton: Skeleton
+    joints: Joints
+    sections: tuple[Section, ...]
+    coarse: CoarseCage
+    plane: np.ndarray | None
+    stats: dict[str, Any]
+
+
+def _mat_cage(shape: Shape, config: Config, timer: StageTimer) -> MatOutputs:
+    """The medial-axis pipeline, stages 2-7, in unit space."""
     import importlib.util
 
     needed = ("sampling", "medial", "skeleton", "joints", "sections", "symmetry", "coarse", "inflate")
@@ -139,4 +176,53 @@ def _mat_cage(shape: Shape, config: Config, timer: StageTimer) -> tuple[Cage, An
             f"cage=mat is not available in this build (stages missing: {', '.join(missing)}); "
             "use cage=hull or cage=obb",
         )
-    raise StageError("cage", "cage=mat is not wired into the pipeline yet; use cage=hull or cage=obb")
+    from .coarse import build_coarse_cage
+    from .inflate import inflate_cage
+    from .joints import predict_joints
+    from .medial import compute_medial_axis
+    from .sampling import sample_surface
+    from .sections import cut_sections
+    from .skeleton import build_skeleton
+    from .symmetry import detect_plane, symmetrize
+
+    seed = config.seed
+    with timer.stage("sampling"):
+        samples = sample_surface(shape, config.sampling, seed)
+    with timer.stage("medial"):
+        medial = compute_medial_axis(shape, samples, config.medial)
+    with timer.stage("skeleton"):
+        skeleton = build_skeleton(medial, shape, config.skeleton, seed)
+    with timer.stage("joints"):
+        joints, skeleton = predict_joints(shape, skeleton, medial, config.joints, seed)
+    with timer.stage("sections"):
+        sections = cut_sections(shape, skeleton, joints, config.sections)
+    with timer.stage("symmetry"):
+        plane = detect_plane(shape, config.symmetry, seed)
+        if plane is not None:
+            sections = symmetrize(sections, plane)
+    with timer.stage("coarse"):
+        coarse = build_coarse_cage(shape, skeleton, sections)
+    with timer.stage("inflate"):
+        inflation = inflate_cage(shape, coarse, config.inflate, config.verify)
+    stats: dict[str, Any] = {
+        "sections": {
+            "count": len(sections),
+            "symmetry_plane": None if plane is None else plane_to_input(plane, shape.normalization).tolist(),
+        },
+        "coarse_cage": {"faces": int(len(coarse.cage.faces)), "vertices": int(len(coarse.cage.vertices))},
+        "inflation": {
+            "iterations": int(inflation.iterations),
+            "repair_rounds": int(inflation.repair_rounds),
+            **{k: v for k, v in inflation.stats.items() if isinstance(v, (int, float, str, bool))},
+        },
+        "medial": {"samples": int(len(samples.points)), "balls": int(len(medial.centers))},
+    }
+    if config.skeleton_metrics:
+        from .skeleton_metrics import skeleton_quality
+
+        with timer.stage("skeleton_metrics"):
+            stats["skeleton"] = skeleton_quality(shape, skeleton, seed=seed)
+    return MatOutputs(
+        cage=inflation.cage, medial=medial, skeleton=skeleton, joints=joints, sections=tuple(sections),
+        coarse=coarse, plane=plane, stats=stats,
+    )

@@ -378,6 +378,9 @@ class CageResult:
 
     ``shape`` is the validated input (its vertices in unit space, with the
     normalisation to map back); ``method`` is the cage method that ran;
+    ``medial``, ``skeleton``, ``joints``, ``sections`` and ``coarse_cage``
+    (cage=mat only) are in input coordinates too; ``symmetry_plane`` is
+    (4,) [n, d] with n.x = d in input coordinates, or None;
     ``stats`` holds stage facts for the report (skeleton metrics, counts, ...).
     """
 
@@ -390,6 +393,9 @@ class CageResult:
     sections: tuple[Section, ...] = ()
     timings: dict[str, float] = field(default_factory=dict)
     stats: dict[str, Any] = field(default_factory=dict)
+    medial: MedialAxis | None = None
+    coarse_cage: Cage | None = None
+    symmetry_plane: np.ndarray | None = None
 
 
 def mesh_volume(vertices: np.ndarray, faces: np.ndarray) -> float:
