@@ -112,7 +112,8 @@ class DepthMap:
         shape = np.maximum(np.ceil((xy.max(axis=0) - lo) / cell).astype(int) + 2, 1)
         grid = np.full(tuple(shape), -np.inf)
         a, b, c = xy[faces[:, 0]], xy[faces[:, 1]], xy[faces[:, 2]]
-        area_cells = 0.5 * np.abs(np.cross(b - a, c - a)) / cell**2
+        ab, ac = b - a, c - a
+        area_cells = 0.5 * np.abs(ab[:, 0] * ac[:, 1] - ab[:, 1] * ac[:, 0]) / cell**2
         per_face = np.clip(np.ceil(area_cells * 1.5).astype(np.int64), 1, 400)
         face_of = np.repeat(np.arange(len(faces)), per_face)
         rng = np.random.default_rng(0)
