@@ -18,24 +18,35 @@ def hull_cage(shape: Shape, offset: float) -> Cage:
 
     For a convex polytope with interior point c, scaling by s about c moves the
     plane at distance h from c to distance s·h; with s = 1 + offset / h_min every
-    plane moves out by ≥ offset, and the hull keeps its face count.
+    plane moves out by ≥ offset, and the hull keeps its face count. The facet
+    planes come from qhull (scipy), whose equations are exact outward planes
+    even for sliver triangles, where a normal recomputed from the triangle's
+    edges can tilt.
     """
-    import manifold3d as m3d
+    from scipy.spatial import ConvexHull, QhullError
 
-    hull = m3d.Manifold.hull_points(np.array(shape.vertices, dtype=np.float64, copy=True))
-    v, f = from_manifold(hull)
-    if len(f) < 4:
-        raise StageError("cage", f"convex hull is degenerate ({len(f)} faces)")
-    center = v.mean(axis=0)
+    try:
+        hull = ConvexHull(np.asarray(shape.vertices, dtype=np.float64))
+    except QhullError as exc:
+        raise StageError("cage", f"convex hull failed: {' '.join(str(exc).split())[:200]}") from exc
+    used = np.unique(hull.simplices)
+    remap = np.full(len(shape.vertices), -1, dtype=np.int64)
+    remap[used] = np.arange(len(used))
+    v = np.asarray(shape.vertices, dtype=np.float64)[used]
+    f = remap[hull.simplices]
+    normal, plane_offset = hull.equations[:, :3], hull.equations[:, 3]
+    # orient every triangle along its facet's outward normal
     tri = v[f]
-    normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    normal /= np.linalg.norm(normal, axis=1, keepdims=True)
-    heights = np.einsum("ij,ij->i", tri[:, 0] - center, normal)
+    cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    flip = np.einsum("ij,ij->i", cross, normal) < 0
+    f[flip] = f[flip][:, ::-1]
+    center = v.mean(axis=0)
+    heights = -(normal @ center + plane_offset)
     h_min = float(heights.min())
     if h_min <= 0:
         raise StageError("cage", f"hull centroid is not interior (min plane height {h_min:.3g})")
     s = 1.0 + offset / h_min
-    return Cage.unlabelled(center + s * (v - center), f)
+    return Cage.unlabelled(center + s * (v - center), f.astype(np.int32))
 
 
 def obb_cage(shape: Shape, offset: float) -> Cage:
