@@ -24,3 +24,7 @@ hydra:
     subdir: ${hydra.job.num}
   job:
     chdir: false
+  callbacks:
+    # after `o3dcage -m ...`: sweep_summary.json/.md (+ pareto.png) in the sweep dir
+    sweep_summary:
+      _target_: o3dcage.sweep.SweepSummary

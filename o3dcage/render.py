@@ -440,6 +440,18 @@ def render_scatter(
             texts = np.asarray(list(labels[name]), dtype=object)[ok]
             for xi, yi, text in zip(x, y, texts):
                 ax.annotate(str(text), (xi, yi), fontsize=6, xytext=(3, 3), textcoords="offset points")
+    every_x = np.concatenate([np.asarray(xs, dtype=np.float64) for xs, _ in groups.values()] or [np.ones(1)])
+    every_y = np.concatenate([np.asarray(ys, dtype=np.float64) for _, ys in groups.values()] or [np.ones(1)])
+    from matplotlib.ticker import FuncFormatter
+
+    plain = FuncFormatter(lambda value, _: f"{value:g}")
+    minor = FuncFormatter(lambda value, _: f"{value:g}" if f"{value:.1e}"[0] in "25" else "")
+    for values, axis, set_scale in ((every_x, ax.xaxis, ax.set_xscale), (every_y, ax.yaxis, ax.set_yscale)):
+        positive = values[np.isfinite(values) & (values > 0)]
+        if len(positive) == len(values[np.isfinite(values)]) and len(positive) and positive.max() > 20 * positive.min():
+            set_scale("log")  # spans more than a decade and a bit: log axis, plain numbers
+            axis.set_major_formatter(plain)
+            axis.set_minor_formatter(minor)
     ax.set_xlabel(xlabel, fontsize=9)
     ax.set_ylabel(ylabel, fontsize=9)
     if title:

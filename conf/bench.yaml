@@ -1,0 +1,29 @@
+# Config of `o3dcage-bench` (typed by o3dcage.bench.BenchConfig).
+#   o3dcage-bench                         # ../shared/meshes when present, else a synthetic set
+#   o3dcage-bench meshes=DIR out=DIR limit=5 methods=[default,obb]
+#   o3dcage-bench 'overrides=[verify.self_intersection=false]'
+defaults:
+  - base_bench
+  - _self_
+
+# folder of meshes (top-level files); null = ../shared/meshes beside the checkout, else synthetic
+meshes: null
+out: bench_output
+# `default` = the cage method conf/config.yaml selects; duplicates run once
+methods: [default, hull, obb]
+# extra o3dcage overrides for every run
+overrides: []
+limit: null
+thumbnails: true
+progress: true
+synthetic:
+  families: [humanoid, hand, quadruped, octopus, chair, table, airplane]
+  seeds: 1
+  character: true
+
+hydra:
+  run:
+    dir: ${out}
+  output_subdir: .hydra
+  job:
+    chdir: false
