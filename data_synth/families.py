@@ -16,7 +16,7 @@ import numpy as np
 
 from .character import HumanoidParams, humanoid_rig, pose_humanoid
 from .labels import SynthShape
-from .primitives import capsule, ellipsoid, rounded_box
+from .primitives import ellipsoid, rounded_box, sphere_hull
 from .rig import PoseError, Rig, perpendicular, random_rotation, rotation_about
 
 Generator = Callable[[np.random.Generator, float], Rig]
@@ -239,17 +239,21 @@ def chair(rng: np.random.Generator, pose: float) -> Rig:
     h = 0.45 * _u(rng, 0.8, 1.2)
     seat = rig.node("seat", [0.0, h, 0.0], None, t)
     rig.solid("seat", rounded_box([0.0, h, 0.0], [w, t, d], 0.6 * t), seat)
-    r_leg = min(0.018 * _u(rng, 0.8, 1.4), 0.85 * t)
+    r_leg = min(0.018 * _u(rng, 0.8, 1.4), 0.6 * t)
     inset = r_leg + 0.01
-    _legs(rig, rng, seat, w - inset, d - inset, h - t, h - t - r_leg, r_leg,
+    # leg tops a little inside the seat: a ball centred on a face plane makes booleans degenerate
+    _legs(rig, rng, seat, w - inset, d - inset, h - 0.7 * t, h - 0.7 * t - r_leg, r_leg,
           _u(rng, 0.0, 0.05), bool(rng.uniform() < 0.5))
     bt = 0.8 * t * _u(rng, 0.8, 1.2)
     bh = 0.42 * _u(rng, 0.7, 1.3)
     bw = w * _u(rng, 0.75, 1.0)
-    back_low = rig.node("back_seat", [0.0, h + 0.5 * t, -d + bt], seat, bt)
-    back_top = rig.node("back_top", [0.0, h + bh, -d + bt], back_low, bt)
-    c = 0.5 * (rig.pos(back_low) + rig.pos(back_top))
-    rig.solid("back", rounded_box(c, [bw, 0.5 * bh + 0.5 * t, bt], 0.8 * bt), back_top)
+    # the panel stands a little in front of the seat's rear face (no coplanar faces) and its
+    # lower face is inside the seat, above the leg tops
+    bz = -d + 1.2 * bt
+    back_low = rig.node("back_seat", [0.0, h + 0.5 * t, bz], seat, bt)
+    back_top = rig.node("back_top", [0.0, h + bh - 0.25 * t, bz], back_low, bt)
+    c = np.array([0.0, h + 0.25 * t + 0.5 * bh, bz])
+    rig.solid("back", rounded_box(c, [bw, 0.5 * bh, bt], 0.8 * bt), back_top)
     rig.joint("back_seat", "back_seat", back_low)
     rig.bend(back_low, [1.0, 0.0, 0.0], -np.deg2rad(_u(rng, 0.0, 20.0)) * max(pose, 0.0))
     return rig
@@ -270,11 +274,11 @@ def table(rng: np.random.Generator, pose: float) -> Rig:
     if rng.uniform() < 0.7:
         r_leg = min(0.022 * _u(rng, 0.8, 1.5), 0.9 * t)
         inset = r_leg + 0.03 * _u(rng, 0.3, 1.5)
-        _legs(rig, rng, top, w - inset, d - inset, h - t, h - t - r_leg, r_leg,
+        _legs(rig, rng, top, w - inset, d - inset, h - 0.6 * t, h - 0.6 * t - r_leg, r_leg,
               _u(rng, 0.0, 0.04), bool(rng.uniform() < 0.5))
     else:
         rc = 0.045 * _u(rng, 0.7, 1.3)
-        col_top = rig.node("column_top", [0.0, h - t, 0.0], top, rc)
+        col_top = rig.node("column_top", [0.0, h - 0.6 * t, 0.0], top, rc)
         base_y = 0.06 * _u(rng, 0.7, 1.3)
         col_low = rig.node("column_base", [0.0, base_y, 0.0], col_top, rc)
         rig.limb("column", col_top, col_low)
@@ -293,9 +297,11 @@ def table(rng: np.random.Generator, pose: float) -> Rig:
 
 # --------------------------------------------------------------------------- airplane
 def airplane(rng: np.random.Generator, pose: float) -> Rig:
-    """Fuselage (capsule + nose cone), two swept wings, tailplanes and a fin.
+    """Fuselage (rounded cones), two tapered swept wings, two tailplanes and a fin.
 
-    z forward, y up.  Joints: ``wing_root`` for wings and tailplanes, ``fin_root``.
+    z forward, y up.  Each lifting surface is the hull of four balls (a rounded,
+    tapered, swept slab) whose root chord stays parallel to the fuselage.
+    Joints: ``wing_root`` for wings and tailplanes, ``fin_root`` for the fin.
     """
     rig = Rig()
     L = 1.0 * _u(rng, 0.8, 1.2)
@@ -307,46 +313,46 @@ def airplane(rng: np.random.Generator, pose: float) -> Rig:
     rig.limb("fuselage_front", mid, nose, rf, 0.45 * rf)
     span = 0.55 * _u(rng, 0.7, 1.3)
     chord = 0.16 * _u(rng, 0.7, 1.3)
+    taper = _u(rng, 0.35, 1.0)
     wt = min(0.012 * _u(rng, 0.8, 1.4), 0.25 * rf)
     wz = _u(rng, -0.05, 0.12) * L
     wy = _u(rng, -0.5, 0.5) * rf
     sweep = _u(rng, 0.0, 35.0)
     dihedral = _u(rng, -5.0, 10.0)
+    fwd = np.array([0.0, 0.0, 1.0])
 
-    def surface(name: str, kind: str, root_pos: np.ndarray, direction: np.ndarray, length: float,
-                chord_: float, thick: float, up: np.ndarray, parent: int) -> tuple[int, int]:
+    def surface(name: str, kind: str, root_pos: np.ndarray, out: np.ndarray, up: np.ndarray, length: float,
+                chord_: float, taper_: float, sweep_deg: float, lift_deg: float, thick: float, parent: int) -> int:
+        out = out / np.linalg.norm(out)
+        tip_pos = root_pos + length * (out - np.tan(np.deg2rad(sweep_deg)) * fwd + np.tan(np.deg2rad(lift_deg)) * up)
         root = rig.node(f"{name}_root", root_pos, parent, thick)
-        tip = rig.node(f"{name}_tip", root_pos + direction * (length - 1.5 * thick), root, thick)
-        # box axes: span direction, thickness (up), chord (cross)
-        ax0 = direction / np.linalg.norm(direction)
-        ax1 = up - np.dot(up, ax0) * ax0
-        ax1 /= np.linalg.norm(ax1)
-        ax2 = np.cross(ax0, ax1)
-        rot = np.stack([ax0, ax1, ax2], axis=1)
-        # reach into the fuselage by 30% of the root's distance from its axis
-        inset = 0.3 * float(np.linalg.norm(root_pos[:2]))
-        c = root_pos + direction * (0.5 * length) - ax0 * (0.5 * inset)
-        rig.solid(name, rounded_box(c, [0.5 * (length + inset), thick, 0.5 * chord_], 0.9 * thick, rot), tip)
+        tip = rig.node(f"{name}_tip", tip_pos, root, 0.7 * thick)
+        inset = 0.3 * float(np.linalg.norm(root_pos[:2]))  # reach into the fuselage
+        hr = max(0.5 * chord_ - thick, 0.0)
+        ht = max(0.5 * chord_ * taper_ - 0.7 * thick, 0.0)
+        inner = root_pos - inset * out
+        centers = [inner + hr * fwd, inner - hr * fwd, tip_pos + ht * fwd, tip_pos - ht * fwd]
+        rig.solid(name, sphere_hull(centers, [thick, thick, 0.7 * thick, 0.7 * thick]), tip)
         rig.joint(f"{name}_root", kind, root, thick)
-        return root, tip
+        return root
 
+    up = np.array([0.0, 1.0, 0.0])
+    root_x = 0.9 * np.sqrt(rf**2 - wy**2)
     for side, sx in (("left", 1.0), ("right", -1.0)):
-        root_pos = np.array([sx * 0.9 * rf, wy, wz])
-        root, _ = surface(f"{side}_wing", "wing_root", root_pos, np.array([sx, 0.0, 0.0]), span, chord, wt,
-                          np.array([0.0, 1.0, 0.0]), mid)
-        rig.bend(root, [0.0, sx, 0.0], -np.deg2rad(sweep))
-        rig.bend(root, [0.0, 0.0, 1.0], sx * np.deg2rad(dihedral))
-        rig.bend(root, [1.0, 0.0, 0.0], _deg(rng, -4.0, 4.0, pose))
+        out = np.array([sx, 0.0, 0.0])
+        root = surface(f"{side}_wing", "wing_root", np.array([sx * root_x, wy, wz]), out, up, span, chord, taper,
+                       sweep, dihedral, wt, mid)
+        rig.bend(root, [0.0, 0.0, sx], _deg(rng, -6.0, 6.0, pose))
     tz = -L / 2 + 0.12 * L
     ts = span * _u(rng, 0.25, 0.4)
     tr = 0.55 * rf
+    tt = min(0.8 * wt, 0.2 * tr)
     for side, sx in (("left", 1.0), ("right", -1.0)):
-        root, _ = surface(f"{side}_tailplane", "wing_root", np.array([sx * 0.8 * tr, -0.3 * tr, tz]),
-                          np.array([sx, 0.0, 0.0]), ts, chord * 0.6, wt * 0.8, np.array([0.0, 1.0, 0.0]), tail)
-        rig.bend(root, [0.0, sx, 0.0], -np.deg2rad(sweep * 0.8))
-    root, _ = surface("fin", "fin_root", np.array([0.0, 0.8 * tr, tz]), np.array([0.0, 1.0, 0.0]),
-                      ts * _u(rng, 0.8, 1.2), chord * 0.7, wt * 0.8, np.array([1.0, 0.0, 0.0]), tail)
-    rig.bend(root, [1.0, 0.0, 0.0], -np.deg2rad(_u(rng, 10.0, 40.0)))
+        out = np.array([sx, 0.0, 0.0])
+        surface(f"{side}_tailplane", "wing_root", np.array([sx * 0.8 * tr, -0.35 * tr, tz]), out, up, ts,
+                chord * 0.6, taper, 0.8 * sweep, _u(rng, -3.0, 8.0), tt, tail)
+    surface("fin", "fin_root", np.array([0.0, 0.8 * tr, tz]), up, np.array([1.0, 0.0, 0.0]),
+            ts * _u(rng, 0.8, 1.2), chord * 0.7, taper, _u(rng, 10.0, 45.0), 0.0, tt, tail)
     return rig
 
 

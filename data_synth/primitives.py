@@ -79,7 +79,32 @@ class Ellipsoid:
         return Ellipsoid(self.center * factor, self.radii * factor, self.rotation)
 
 
-Primitive = Union[Capsule, RoundedBox, Ellipsoid]
+@dataclass(frozen=True, slots=True)
+class SphereHull:
+    """Convex hull of balls: ``centers`` (k, 3) float64 with ``radii`` (k,) float64.
+
+    Generalises the capsule (k = 2); four balls give a tapered, swept slab (a wing).
+    """
+
+    centers: np.ndarray
+    radii: np.ndarray
+
+    def transformed(self, rotation: np.ndarray, translation: np.ndarray) -> "SphereHull":
+        return SphereHull(self.centers @ rotation.T + translation, self.radii)
+
+    def scaled(self, factor: float) -> "SphereHull":
+        return SphereHull(self.centers * factor, self.radii * factor)
+
+
+Primitive = Union[Capsule, RoundedBox, Ellipsoid, SphereHull]
+
+
+def sphere_hull(centers: np.ndarray, radii: Sequence[float]) -> SphereHull:
+    c = np.asarray(centers, dtype=np.float64).reshape(-1, 3)
+    r = np.asarray(radii, dtype=np.float64).reshape(-1)
+    if len(c) != len(r) or np.any(r <= 0):
+        raise ValueError("sphere_hull: one positive radius per centre")
+    return SphereHull(c, r)
 
 
 def capsule(a: Sequence[float], b: Sequence[float], ra: float, rb: float | None = None) -> Capsule:
@@ -111,29 +136,71 @@ def unit_sphere_points(segments: int) -> np.ndarray:
     return np.asarray(mesh.vert_properties, dtype=np.float64)[:, :3].copy()
 
 
+def _turn(axis: tuple[float, float, float], angle: float) -> np.ndarray:
+    a = np.asarray(axis, dtype=np.float64)
+    a /= np.linalg.norm(a)
+    k = np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+    return np.eye(3) + np.sin(angle) * k + (1.0 - np.cos(angle)) * (k @ k)
+
+
+#: a fixed rotation in general position (no symmetry of the cube or of the ball rings)
+_GENERIC_TURN = _turn((0.3141, 0.5926, 0.7535), 0.4142)
+
+
+def _frame_to(z_axis: np.ndarray) -> np.ndarray:
+    """(3, 3) rotation whose third column is the unit vector ``z_axis``."""
+    z = z_axis / np.linalg.norm(z_axis)
+    helper = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    x = np.cross(helper, z)
+    x /= np.linalg.norm(x)
+    return np.stack([x, np.cross(z, x), z], axis=1)
+
+
+def _placed(solid: m3d.Manifold, rotation: np.ndarray, translation: np.ndarray) -> m3d.Manifold:
+    return solid.transform(np.hstack([rotation, np.asarray(translation, dtype=np.float64).reshape(3, 1)]))
+
+
 def primitive_manifold(prim: Primitive, segments: int, sphere: np.ndarray | None = None) -> m3d.Manifold:
     """Closed manifold of one primitive, tagged with a fresh original id.
 
+    Hulls are computed in the primitive's own axis-aligned frame and then
+    moved rigidly: hulling rotated copies of exactly coplanar point sets gives
+    sliver triangles on which manifold3d's booleans can fail.
     ``sphere`` is an optional cache of ``unit_sphere_points(segments)``.
     """
     pts = unit_sphere_points(segments) if sphere is None else sphere
     if isinstance(prim, Capsule):
-        cloud = np.vstack([pts * prim.ra + prim.a, pts * prim.rb + prim.b])
-        solid = m3d.Manifold.hull_points(cloud)
+        axis = prim.b - prim.a
+        length = float(np.linalg.norm(axis))
+        if length < 1e-12:
+            solid = m3d.Manifold.hull_points(pts * max(prim.ra, prim.rb))
+            solid = solid.translate(tuple(prim.a))
+        else:
+            cloud = np.vstack([pts * prim.ra, pts * prim.rb + [0.0, 0.0, length]])
+            solid = _placed(m3d.Manifold.hull_points(cloud), _frame_to(axis), prim.a)
     elif isinstance(prim, RoundedBox):
         inner = np.maximum(prim.half - prim.rounding, 0.0)
         corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=np.float64)
-        local = (corners * inner)[:, None, :] + pts[None, :, :] * prim.rounding
-        cloud = local.reshape(-1, 3) @ prim.rotation.T + prim.center
+        # corner balls sampled in a generic orientation: axis-aligned rings would put
+        # pairs of points exactly on a line along every edge (sliver triangles)
+        ball = pts @ _GENERIC_TURN.T
+        local = ((corners * inner)[:, None, :] + ball[None, :, :] * prim.rounding).reshape(-1, 3)
+        solid = _placed(m3d.Manifold.hull_points(local), prim.rotation, prim.center)
+    elif isinstance(prim, SphereHull):
+        cloud = (pts[None, :, :] * prim.radii[:, None, None] + prim.centers[:, None, :]).reshape(-1, 3)
         solid = m3d.Manifold.hull_points(cloud)
     elif isinstance(prim, Ellipsoid):
-        cloud = (pts * prim.radii) @ prim.rotation.T + prim.center
-        solid = m3d.Manifold.hull_points(cloud)
+        solid = _placed(m3d.Manifold.hull_points(pts * prim.radii), prim.rotation, prim.center)
     else:  # pragma: no cover - the Union above is closed
         raise TypeError(f"unknown primitive {type(prim).__name__}")
     if solid.is_empty():
         raise ValueError(f"degenerate primitive {prim!r}: its hull is empty")
-    return solid.as_original()
+    # A hull can hold near-degenerate triangles that manifold3d's boolean cleanup
+    # later pinches off as a sliver shell. Run that cleanup now (a union with the
+    # empty solid) and keep the main piece, so later unions start from clean input.
+    parts = (solid + m3d.Manifold()).decompose()
+    main = max(parts, key=lambda m: m.volume()) if len(parts) > 1 else solid
+    return main.as_original()
 
 
 def build_solids(prims: Sequence[Primitive], segments: int) -> list[m3d.Manifold]:
@@ -162,6 +229,21 @@ def close_pairs(
     return out
 
 
+def drop_debris(manifold: m3d.Manifold, fraction: float = 1e-6) -> m3d.Manifold:
+    """Remove numerical debris: extra components whose total volume is below
+    ``fraction`` of the largest one (slivers a boolean can leave where two
+    surfaces nearly touch). Anything larger is kept, so a real second
+    component still shows up as one."""
+    parts = manifold.decompose()
+    if len(parts) <= 1:
+        return manifold
+    vols = np.array([p.volume() for p in parts])
+    big = int(np.argmax(vols))
+    if vols.sum() - vols[big] < fraction * vols[big]:
+        return parts[big]
+    return manifold
+
+
 def union_solids(solids: Sequence[m3d.Manifold]) -> tuple[np.ndarray, np.ndarray, np.ndarray, m3d.Manifold]:
     """Union of solids from :func:`build_solids`.
 
@@ -169,7 +251,7 @@ def union_solids(solids: Sequence[m3d.Manifold]) -> tuple[np.ndarray, np.ndarray
     face_part (m,) int32 index into ``solids`` (-1 if unknown), manifold)``.
     """
     ids = np.array([s.original_id() for s in solids], dtype=np.int64)
-    merged = m3d.Manifold.batch_boolean(list(solids), m3d.OpType.Add)
+    merged = drop_debris(m3d.Manifold.batch_boolean(list(solids), m3d.OpType.Add))
     mesh = merged.to_mesh64()
     vertices = np.asarray(mesh.vert_properties, dtype=np.float64)[:, :3].copy()
     faces = np.asarray(mesh.tri_verts, dtype=np.int64).astype(np.int32).reshape(-1, 3)

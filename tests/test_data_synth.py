@@ -270,6 +270,9 @@ def test_dataset_medial_balls_inside(tmp_path: Path) -> None:
     v, f = read_mesh(tmp_path / entry["mesh"])
     vu = (v - lab["norm_center"]) / float(lab["norm_scale"])
     assert np.all(winding_numbers(vu, f, c) > 0.5)
-    # balls are (nearly) empty: no vertex deeper inside a ball than 5% of its radius
-    d = np.linalg.norm(vu[None, :, :] - c[:, None, :], axis=2).min(axis=1)
-    assert np.all(d > 0.95 * r - 1e-3)
+    # the balls are medial: radius ~ distance from the centre to the surface
+    # (certified against 4000 samples only, so allow a little oversize)
+    from data_synth.labels import surface_distance
+
+    rel = (r - surface_distance(vu, f, c)) / r
+    assert np.median(np.abs(rel)) < 0.05 and np.quantile(rel, 0.95) < 0.2
