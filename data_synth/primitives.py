@@ -147,15 +147,6 @@ def _turn(axis: tuple[float, float, float], angle: float) -> np.ndarray:
 _GENERIC_TURN = _turn((0.3141, 0.5926, 0.7535), 0.4142)
 
 
-def _frame_to(z_axis: np.ndarray) -> np.ndarray:
-    """(3, 3) rotation whose third column is the unit vector ``z_axis``."""
-    z = z_axis / np.linalg.norm(z_axis)
-    helper = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    x = np.cross(helper, z)
-    x /= np.linalg.norm(x)
-    return np.stack([x, np.cross(z, x), z], axis=1)
-
-
 def _placed(solid: m3d.Manifold, rotation: np.ndarray, translation: np.ndarray) -> m3d.Manifold:
     return solid.transform(np.hstack([rotation, np.asarray(translation, dtype=np.float64).reshape(3, 1)]))
 
@@ -163,21 +154,17 @@ def _placed(solid: m3d.Manifold, rotation: np.ndarray, translation: np.ndarray) 
 def primitive_manifold(prim: Primitive, segments: int, sphere: np.ndarray | None = None) -> m3d.Manifold:
     """Closed manifold of one primitive, tagged with a fresh original id.
 
-    Hulls are computed in the primitive's own axis-aligned frame and then
+    Boxes and ellipsoids are hulled in their own axis-aligned frame and then
     moved rigidly: hulling rotated copies of exactly coplanar point sets gives
     sliver triangles on which manifold3d's booleans can fail.
     ``sphere`` is an optional cache of ``unit_sphere_points(segments)``.
     """
     pts = unit_sphere_points(segments) if sphere is None else sphere
     if isinstance(prim, Capsule):
-        axis = prim.b - prim.a
-        length = float(np.linalg.norm(axis))
-        if length < 1e-12:
-            solid = m3d.Manifold.hull_points(pts * max(prim.ra, prim.rb))
-            solid = solid.translate(tuple(prim.a))
-        else:
-            cloud = np.vstack([pts * prim.ra, pts * prim.rb + [0.0, 0.0, length]])
-            solid = _placed(m3d.Manifold.hull_points(cloud), _frame_to(axis), prim.a)
+        # world frame on purpose: consecutive capsules of a chain then share the very
+        # same ball at their common joint, which the union merges without slivers
+        cloud = np.vstack([pts * prim.ra + prim.a, pts * prim.rb + prim.b])
+        solid = m3d.Manifold.hull_points(cloud)
     elif isinstance(prim, RoundedBox):
         inner = np.maximum(prim.half - prim.rounding, 0.0)
         corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=np.float64)
