@@ -16,6 +16,12 @@ overrides: []
 limit: null
 thumbnails: true
 progress: true
+# each (mesh, method) run in its own process: a crash or hang costs only that run
+isolate: true
+# seconds per run before it is stopped and recorded as Timeout; null = no limit
+timeout_s: 900.0
+# runs at once
+jobs: 1
 synthetic:
   families: [humanoid, hand, quadruped, octopus, chair, table, airplane]
   seeds: 1

@@ -70,8 +70,14 @@ class BenchConfig:
     overrides: list[str] = field(default_factory=list)
     #: only the first N meshes (sorted by name); null = all
     limit: Optional[int] = None
-    #: render a thumbnail per mesh into results.html
+    #: render a thumbnail per mesh and method into results.html
     thumbnails: bool = True
+    #: run each (mesh, method) in its own process, so a crash or a hang costs only that run
+    isolate: bool = True
+    #: seconds one (mesh, method) run may take before it is stopped and recorded (isolate=true); null = no limit
+    timeout_s: Optional[float] = 900.0
+    #: runs at once (isolate=true)
+    jobs: int = 1
     #: show a tqdm progress bar on stderr
     progress: bool = True
     synthetic: SyntheticSetConfig = field(default_factory=SyntheticSetConfig)
@@ -182,6 +188,96 @@ def run_one(path: Path, method: str, overrides: Sequence[str]) -> tuple[dict[str
     return row, result
 
 
+def run_with_thumbnail(path: Path, method: str, overrides: Sequence[str], thumbnail: bool
+                       ) -> tuple[dict[str, Any], bytes | None]:
+    """:func:`run_one` plus a PNG thumbnail of the mesh with its cage (None when the run failed)."""
+    row, result = run_one(path, method, overrides)
+    png = None
+    if thumbnail and result is not None:
+        from .render import render_thumbnail
+
+        try:
+            png = render_thumbnail(result.shape.input_vertices(), result.shape.faces, result.cage.vertices,
+                                   result.cage.faces)
+        except Exception as error:  # the row stands; the page says the thumbnail is missing
+            row["thumbnail_error"] = f"{type(error).__name__}: {error}"
+    return row, png
+
+
+def _child(conn: Any, path: Path, method: str, overrides: Sequence[str], thumbnail: bool) -> None:
+    """Worker process body: one run, its row and thumbnail sent back through ``conn``."""
+    try:
+        conn.send(run_with_thumbnail(path, method, overrides, thumbnail))
+    finally:
+        conn.close()
+
+
+def _lost_row(path: Path, method: str, kind: str, message: str, seconds: float) -> dict[str, Any]:
+    return {"mesh": path.stem, "path": str(path), "method": method, "status": "failed", "seconds": seconds,
+            "error": {"type": kind, "message": message, "facts": {}}}
+
+
+def run_isolated(tasks: Sequence[tuple[Path, str]], overrides: Sequence[str], thumbnail: bool, jobs: int,
+                 timeout_s: float | None, on_done: Any = None) -> list[tuple[dict[str, Any], bytes | None]]:
+    """Run every ``(path, method)`` in its own process, at most ``jobs`` at a time.
+
+    A run that exceeds ``timeout_s`` is killed and recorded as ``Timeout``; one whose
+    process dies (e.g. a native crash) as ``WorkerCrashed`` with its exit code.
+    Results come back in task order. ``on_done(row)`` is called as each run ends.
+    """
+    import multiprocessing as mp
+    from multiprocessing.connection import wait
+
+    ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
+    results: list[Any] = [None] * len(tasks)
+    queue = list(range(len(tasks)))[::-1]
+    active: dict[Any, tuple[int, Any, float]] = {}
+
+    def finish(index: int, value: tuple[dict[str, Any], bytes | None]) -> None:
+        results[index] = value
+        if on_done is not None:
+            on_done(value[0])
+
+    while queue or active:
+        while queue and len(active) < max(int(jobs), 1):
+            index = queue.pop()
+            path, method = tasks[index]
+            receiver, sender = ctx.Pipe(duplex=False)
+            process = ctx.Process(target=_child, args=(sender, path, method, list(overrides), thumbnail), daemon=True)
+            process.start()
+            sender.close()
+            active[receiver] = (index, process, time.monotonic())
+        now = time.monotonic()
+        wait_for = None
+        if timeout_s is not None:
+            wait_for = max(0.0, min(start + timeout_s - now for _, _, start in active.values()))
+        for receiver in wait(list(active), timeout=wait_for):
+            index, process, start = active.pop(receiver)
+            path, method = tasks[index]
+            try:
+                value = receiver.recv()
+            except EOFError:
+                process.join()
+                value = (_lost_row(path, method, "WorkerCrashed",
+                                   f"the worker process died (exit code {process.exitcode}) without a result",
+                                   time.monotonic() - start), None)
+            receiver.close()
+            process.join()
+            finish(index, value)
+        if timeout_s is not None:
+            now = time.monotonic()
+            for receiver, (index, process, start) in list(active.items()):
+                if now - start >= timeout_s:
+                    process.kill()
+                    process.join()
+                    receiver.close()
+                    del active[receiver]
+                    path, method = tasks[index]
+                    finish(index, (_lost_row(path, method, "Timeout", f"stopped after {timeout_s:g} s",
+                                             now - start), None))
+    return results
+
+
 # --------------------------------------------------------------------------- summary
 def summarize(rows: list[dict[str, Any]], methods: Sequence[str]) -> dict[str, Any]:
     """Per method: counts, means of c/v, f and total seconds, and c/v ratios to the baselines
@@ -280,27 +376,29 @@ def results_markdown(results: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def results_html(results: dict[str, Any], thumbnails: dict[str, bytes], scatter: bytes | None) -> str:
+def results_html(results: dict[str, Any], thumbnails: dict[tuple[str, str], bytes], scatter: bytes | None) -> str:
     """results.html: the table, a thumbnail per mesh and the c/v-vs-faces scatter (images embedded)."""
     from .report_html import img_tag
 
     methods = results["methods"]
     by = {(r["mesh"], r["method"]): r for r in results["rows"]}
-    head = "".join(f"<th>{html.escape(m)}<br>c/v · f · s</th>" for m in methods)
+    head = "".join(f"<th>{html.escape(m)}<br>c/v · f · total s</th>" for m in methods)
     body = []
     for mesh in results["mesh_names"]:
-        thumb = img_tag(thumbnails[mesh], f"{mesh} thumbnail") if mesh in thumbnails else ""
         cells = []
+        size = ""
         for m in methods:
             r = by.get((mesh, m), {})
+            thumb = img_tag(thumbnails[(mesh, m)], f"{mesh} {m} thumbnail") if (mesh, m) in thumbnails else ""
             if "cv" in r:
+                size = size or f"{r['mesh_vertices']} vertices, {r['mesh_faces']} faces"
                 cls = "ok" if r["status"] == "ok" else "bad"
-                cells.append(f'<td class="{cls}">{r["cv"]:.3f} · {r["f"]} · {r["timings"].get("total", 0):.2f}'
+                cells.append(f'<td class="{cls}">{thumb}{r["cv"]:.3f} · {r["f"]} · {r["timings"].get("total", 0):.2f}'
                              f'{"" if r["status"] == "ok" else "<br>" + html.escape(r["error"]["message"])}</td>')
             else:
                 message = (r.get("error") or {}).get("message", "not run")
                 cells.append(f'<td class="bad">{html.escape(r.get("status", "–"))}: {html.escape(message)}</td>')
-        body.append(f"<tr><td>{html.escape(mesh)}<br>{thumb}</td>{''.join(cells)}</tr>")
+        body.append(f"<tr><td><b>{html.escape(mesh)}</b><br>{size}</td>{''.join(cells)}</tr>")
     summary_rows = "".join(
         f"<tr><td>{html.escape(m)}</td><td>{s['ok']} / {s['runs']}</td><td>{_num(s['mean_cv'])}</td>"
         f"<td>{_num(s['mean_f'], 1)}</td><td>{_num(s['mean_total_s'], 3)}</td></tr>"
@@ -318,7 +416,7 @@ def results_html(results: dict[str, Any], thumbnails: dict[str, bytes], scatter:
         "<h2>Summary</h2><table><tr><th>method</th><th>ok / runs</th><th>mean c/v</th><th>mean f</th>"
         f"<th>mean total s</th></tr>{summary_rows}</table>",
         "<h2>c/v versus faces</h2>" + (img_tag(scatter, "c/v versus faces scatter plot") if scatter else ""),
-        f"<h2>Meshes</h2><table><tr><th>mesh (thumbnail: {html.escape(methods[0])} cage)</th>{head}</tr>",
+        f"<h2>Meshes</h2><table><tr><th>mesh</th>{head}</tr>",
         "\n".join(body),
         "</table></body></html>",
     ])
@@ -334,6 +432,8 @@ def run_bench(cfg: BenchConfig) -> dict[str, Any]:
 
     from . import render
 
+    if cfg.jobs < 1:
+        raise ConfigError(f"jobs must be >= 1, got {cfg.jobs}")
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
@@ -353,27 +453,40 @@ def run_bench(cfg: BenchConfig) -> dict[str, Any]:
     methods, default = resolve_methods(cfg.methods)
     overrides = list(cfg.overrides)
 
-    rows: list[dict[str, Any]] = []
-    thumbnails: dict[str, bytes] = {}
-    bar = tqdm(total=len(paths) * len(methods), desc="o3dcage-bench", unit="run", disable=not cfg.progress,
-               file=sys.stderr, dynamic_ncols=True)
+    tasks = [(path, method) for path in paths for method in methods]
+    bar = tqdm(total=len(tasks), desc="o3dcage-bench", unit="run", disable=not cfg.progress, file=sys.stderr,
+               dynamic_ncols=True)
+
+    def done(row: dict[str, Any]) -> None:
+        bar.set_postfix_str(f"{row['mesh']} {row['method']} {row['status']}")
+        bar.update(1)
+
     try:
-        for path in paths:
-            first = None
-            for method in methods:
-                bar.set_postfix_str(f"{path.name} {method}")
-                row, result = run_one(path, method, overrides)
-                rows.append(row)
-                if first is None and result is not None:
-                    first = result
-                bar.update(1)
-            if cfg.thumbnails and first is not None:
-                thumbnails[path.stem] = render.render_thumbnail(
-                    first.shape.input_vertices(), first.shape.faces, first.cage.vertices, first.cage.faces
-                )
-            del first
+        if cfg.isolate:
+            if cfg.timeout_s is not None and cfg.timeout_s <= 0:
+                raise ConfigError(f"timeout_s must be > 0 or null, got {cfg.timeout_s}")
+            # imported once here: forked workers inherit the modules instead of importing them per run
+            import open3d  # noqa: F401
+
+            import o3dcage.baselines  # noqa: F401
+            import o3dcage.pipeline  # noqa: F401
+            import o3dcage.verify  # noqa: F401
+
+            if cfg.thumbnails:
+                import matplotlib.backends.backend_agg  # noqa: F401
+                import matplotlib.collections  # noqa: F401
+                import matplotlib.figure  # noqa: F401
+
+            outcomes = run_isolated(tasks, overrides, cfg.thumbnails, cfg.jobs, cfg.timeout_s, on_done=done)
+        else:
+            outcomes = []
+            for path, method in tasks:
+                outcomes.append(run_with_thumbnail(path, method, overrides, cfg.thumbnails))
+                done(outcomes[-1][0])
     finally:
         bar.close()
+    rows = [row for row, _ in outcomes]
+    thumbnails = {(row["mesh"], row["method"]): png for row, png in outcomes if png is not None}
 
     results: dict[str, Any] = {
         "meshes": str(folder),

@@ -58,8 +58,10 @@ def test_bench_runs_every_method_and_records_the_broken_mesh(tmp_path, mesh_fold
                      r"self-intersecting \| status \|", md)
     assert "open / obb: invalid_input" in md
     page = (out / "results.html").read_text()
-    assert page.count('alt="ball thumbnail"') == 1 and page.count('alt="brick thumbnail"') == 1
-    assert 'alt="open thumbnail"' not in page and "boundary edges" in page
+    for method in methods:
+        assert page.count(f'alt="ball {method} thumbnail"') == 1 and page.count(f'alt="brick {method} thumbnail"') == 1
+        assert f'alt="open {method} thumbnail"' not in page
+    assert "boundary edges" in page
     assert 'alt="c/v versus faces scatter plot"' in page
 
 
@@ -107,3 +109,31 @@ def test_console_script_composes_bench_yaml(tmp_path, mesh_folder):
     bad = subprocess.run([sys.executable, "-c", code, f"meshes={tmp_path / 'none'}", f"out={out}"], cwd=tmp_path,
                          capture_output=True, text=True, timeout=300)
     assert bad.returncode == 2 and "does not exist" in bad.stderr
+
+
+def _misbehaving_run(path, method, overrides):
+    """Stands in for bench.run_one in forked workers: hangs on 'ball', crashes on 'brick'."""
+    import os
+    import time as _time
+
+    if path.stem == "ball":
+        _time.sleep(60)
+    if path.stem == "brick":
+        os._exit(7)
+    return {"mesh": path.stem, "path": str(path), "method": method, "status": "ok", "error": None}, None
+
+
+def test_isolated_runs_survive_hangs_and_crashes(tmp_path, mesh_folder, monkeypatch):
+    import multiprocessing as mp
+
+    if "fork" not in mp.get_all_start_methods():
+        pytest.skip("needs the fork start method to hand the stand-in run to the workers")
+    monkeypatch.setattr(bench, "run_one", _misbehaving_run)
+    tasks = [(mesh_folder / "ball.obj", "obb"), (mesh_folder / "brick.off", "obb"), (mesh_folder / "open.obj", "obb")]
+    done = []
+    outcomes = bench.run_isolated(tasks, [], thumbnail=False, jobs=2, timeout_s=3.0, on_done=done.append)
+    rows = [row for row, _ in outcomes]
+    assert [r["mesh"] for r in rows] == ["ball", "brick", "open"] and len(done) == 3
+    assert rows[0]["error"]["type"] == "Timeout" and rows[0]["seconds"] >= 3.0
+    assert rows[1]["error"]["type"] == "WorkerCrashed" and "exit code 7" in rows[1]["error"]["message"]
+    assert rows[2]["status"] == "ok"
