@@ -1,37 +1,55 @@
 """The coarse cage: tubes, junctions and caps welded into one closed mesh (paper Sec. 3.5).
 
-Parts, all convex hulls (manifold3d ``hull_points``):
+Parts (each a small closed triangle mesh whose border quads are faces):
 
-- **tube**: between two consecutive sections along a skeleton branch, the hull
-  of the two quads (8 points); a branch with ``k`` sections has ``k - 1``
-  tubes (``k`` on a closed cycle);
+- **tube**: between two consecutive sections along a skeleton branch.  The
+  paper takes the convex hull of the two quads; here the quads are *lofted*
+  (corners matched by the rotation with the smallest total distance, each side
+  quad split along its convex diagonal), which is the same solid whenever that
+  hull has both quads as faces, and otherwise (sharp bends, a quad crossing
+  its neighbour's plane) stays attached to both quads instead of bulging over
+  them.  A branch with ``k`` sections has ``k - 1`` tubes (``k`` on a cycle).
+  If a loft is invalid (twisted into itself) the convex hull is used.
 - **junction**: at a branch node — or a cluster of branch nodes joined by
-  branches too short to carry sections — the hull of the extremal quad of
-  every incident branch (the section nearest to the node);
-- **cap**: at a leaf, a pyramid on the extremal quad, its apex
-  ``cap_height ×`` the quad's smaller half-size beyond the quad's centre along
-  the outward branch direction.  The height depends on the quad alone (no
-  mesh query), so symmetric sections give symmetric caps; for a quad fitted
-  near a leaf node that lies about one radius inside the tip, the apex stays
-  inside the shape.  A section with no branch (isolated skeleton node) gets a
-  cap on each side.
+  branches too short to carry a tube — spanned by the extremal quad of every
+  incident branch.  The paper's convex hull of those quads often swallows
+  them (sibling quads side by side, like fingers on a palm, make one big hull
+  face), so the junction is built as a *star-shaped* polyhedron around the
+  junction node: the connectivity is the convex hull of the corner directions
+  seen from the node, the positions are the corners themselves.  Every quad is
+  then a face, and the surface follows the gaps between the branches.  Where
+  the node does not see every triangle from inside, the convex hull is used.
+- **cap**: at a leaf.  With ``cap_height = 0`` (default) the leaf quad itself
+  closes the last tube — a flat cap whose faces are that quad; the leaf quad
+  lies at the leaf node, about one radius inside the tip, so the cap is built
+  inside the shape and the inflation pushes it out.  With ``cap_height > 0`` a
+  pyramid whose apex is ``cap_height ×`` the quad's smaller half-size beyond
+  the quad centre (depends on the quad alone, so symmetric sections give
+  symmetric caps).  A section with no branch (isolated skeleton node), or a
+  junction reduced to one quad, is closed by pyramids.
 
-The hulls are united with manifold3d (``batch_boolean``), which yields one
-closed, oriented 2-manifold without self-intersection; ``as_original`` plus
-``simplify(merge_tolerance)`` then merges coplanar triangles and drops the
-slivers of the intersection curves.  Each final triangle takes the part whose
-hull boundary it lies on (the smallest maximal facet-plane distance of its
-centroid).
+Welding: two parts meeting at a quad that is a face of both are *glued*: the
+two quad faces are removed and the meshes joined along the quad's edges (its
+corners are bit-identical in both).  This is exact, adds no vertex, and avoids
+boolean unions of exactly touching faces, which are degenerate in floating
+point.  Every glued group is checked (manifold3d ``NoError``, positive volume,
+no crossing triangles); a group that fails is split — first its junctions off,
+then into single parts — and the pieces are united with manifold3d booleans.
+The result goes through ``as_original().simplify(merge_tolerance)`` (merges
+coplanar triangles, drops slivers) unless that creates crossings.  Should the
+union still not be a closed manifold free of crossing triangles, the whole
+cage is rebuilt from the paper's plain convex hulls (glued the same way).  Each final triangle takes the part
+whose surface it lies on (nearest part triangle; on a leaf quad the flat cap).
 
 Mesh parts (``vertex_part``): every section's contour loop (the one around
 its origin, as in :mod:`o3dcage.sections`) cuts the mesh edges it crosses;
 the connected pieces of the remaining surface are matched to the parts that
 border the same sections on the same sides.  Pieces that touch no cut, and
-parts that kept no cage face, fall back to the nearest part hull.
+parts that kept no cage face, fall back to the nearest part surface.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import manifold3d as m3d
 import numpy as np
@@ -45,17 +63,21 @@ from .records import Cage, CoarseCage, Section, Shape, Skeleton
 from .skelpath import branch_paths, locate, node_branch_index
 from .slicing import loop_around
 from .topology import undirected_edges
+from .tridist import point_triangle_distance
+
+Mesh = tuple[np.ndarray, np.ndarray]
 
 
 @dataclass(frozen=True, slots=True)
 class Part:
-    """One convex piece of the coarse cage.
+    """One piece of the coarse cage.
 
-    kind: ``tube`` | ``junction`` | ``cap``; points: (k, 3) float64 hull points;
-    borders: (section index, side) pairs — the part lies on side ``side``
-    (+1: (x - origin) . normal >= 0) of each of those sections;
-    branch: the skeleton branch of a tube (-1 otherwise); nodes: the skeleton
-    node(s) of a junction / cap.
+    kind: ``tube`` | ``junction`` | ``cap``; points: (k, 3) float64 the quad
+    corners (plus apexes) it is made of; borders: (section index, side) pairs —
+    the part lies on side ``side`` (+1: (x - origin) . normal >= 0) of each of
+    those sections; branch: the skeleton branch of a tube (-1 otherwise);
+    nodes: the skeleton node(s) of a junction / cap; center: (3,) the junction
+    node (cluster mean); flat: a flat cap (no solid of its own).
     """
 
     kind: str
@@ -63,8 +85,10 @@ class Part:
     borders: tuple[tuple[int, int], ...]
     branch: int = -1
     nodes: tuple[int, ...] = ()
-    #: a flat cap: no solid of its own, its faces are the leaf quad of the adjacent tube
+    center: np.ndarray | None = None
     flat: bool = False
+    #: a pyramid apex per side for caps / single-quad junctions: ((section, side), apex (3,))
+    apexes: tuple = field(default=())
 
 
 def build_coarse_cage(
@@ -88,32 +112,53 @@ def build_coarse_cage(
     parts = plan_parts(skeleton, sections, cap_height=cap_height)
     if not parts:
         raise StageError("coarse", f"the {len(sections)} sections form no tube, junction or cap", sections=len(sections))
-    hulls = [None if p.flat else _hull(p.points) for p in parts]
-    if all(h is None for h in hulls):
-        raise StageError("coarse", "every part hull is degenerate (flat)", parts=len(parts))
-    solids = _glued_solids(parts, hulls, sections)
-    union = m3d.Manifold.batch_boolean(solids, m3d.OpType.Add)
-    if status_name(union) != "NoError" or union.is_empty():
-        raise StageError("coarse", f"union of {len(solids)} part hulls failed ({status_name(union)})")
-    raw_v, raw_f = from_manifold(union)
-    vertices, faces = raw_v, raw_f
+    result = None
+    for convex in (False, True):  # lofts and star junctions first; all convex hulls as the fallback
+        meshes = [None if p.flat else _part_mesh(p, sections, convex=convex) for p in parts]
+        if all(m is None for m in meshes):
+            raise StageError("coarse", "every part is degenerate (flat)", parts=len(parts))
+        result = _assemble(parts, meshes, sections, merge_tolerance)
+        if result is not None:
+            break
+    if result is None:
+        raise StageError(
+            "coarse",
+            f"the union of {len(parts)} tubes, junctions and caps is not a closed manifold free of crossings",
+            parts=len(parts),
+        )
+    vertices, faces = result
+    surfaces = _part_surfaces(parts, meshes, sections)
+    flat = np.array([p.flat for p in parts])
+    face_part = _nearest_part(vertices[faces].mean(axis=1), surfaces, flat)
+    alive = set(np.unique(face_part).tolist())
+    vertex_part = _vertex_parts(shape, sections, parts, surfaces, alive)
+    cage = Cage(vertices=vertices, faces=faces, face_part=face_part.astype(np.int32))
+    return CoarseCage(cage=cage, vertex_part=vertex_part.astype(np.int32), part_kind=tuple(p.kind for p in parts))
+
+
+def _assemble(parts: list[Part], meshes: list[Mesh | None], sections: tuple[Section, ...], merge_tolerance: float):
+    """Weld, unite and merge the part meshes; None when the result is not valid."""
+    solids = _weld(parts, meshes, sections)
+    union = solids[0] if len(solids) == 1 else m3d.Manifold.batch_boolean(solids, m3d.OpType.Add)
+    if status_name(union) != "NoError" or union.is_empty() or union.volume() <= 0:
+        return None
+    vertices, faces = from_manifold(union)
     if merge_tolerance > 0:
         merged = union.as_original().simplify(merge_tolerance)
         mv, mf = from_manifold(merged)
         if (
             status_name(merged) == "NoError"
             and not merged.is_empty()
-            and len(mf) <= len(raw_f)
+            and len(mf) <= len(faces)
             and len(self_intersecting_pairs(mv, mf, eps=1e-9)) == 0
         ):
-            vertices, faces = mv, mf
-    planes = [_quad_planes(sections[p.borders[0][0]]) if p.flat else _facet_planes(h) for p, h in zip(parts, hulls)]
-    tri = vertices[faces]
-    flat = np.array([p.flat for p in parts], dtype=np.float64)
-    face_part = _nearest_part(tri.mean(axis=1), planes, flat)
-    vertex_part = _vertex_parts(shape, sections, parts, planes, set(np.unique(face_part).tolist()))
-    cage = Cage(vertices=vertices, faces=faces, face_part=face_part.astype(np.int32))
-    return CoarseCage(cage=cage, vertex_part=vertex_part.astype(np.int32), part_kind=tuple(p.kind for p in parts))
+            return mv, mf
+    if len(self_intersecting_pairs(vertices, faces, eps=1e-9)):
+        return None
+    return vertices, faces
+
+
+# --------------------------------------------------------------------------- planning
 
 
 def plan_parts(skeleton: Skeleton, sections: tuple[Section, ...], *, cap_height: float = 0.0) -> list[Part]:
@@ -133,20 +178,7 @@ def plan_parts(skeleton: Skeleton, sections: tuple[Section, ...], *, cap_height:
             isolated.append(i)
         else:
             on_branch.setdefault(b, []).append((s, i))
-    # side of each section toward increasing arc along its branch
-    inc: dict[int, int] = {}
-    for b, lst in on_branch.items():
-        lst.sort()
-        path = paths[b]
-        for k, (s, i) in enumerate(lst):
-            sec = sections[i]
-            t = path.tangent_at(s, max(float(path.radius_at(s)), 1e-3))
-            dot = float(np.dot(sec.normal, t))
-            if abs(dot) < 0.2 and len(lst) > 1:  # plane almost along the branch: use the neighbours
-                j = lst[k + 1][1] if k + 1 < len(lst) else lst[k - 1][1]
-                sgn = float(np.dot(sections[j].origin - sec.origin, sec.normal)) * (1 if k + 1 < len(lst) else -1)
-                dot = sgn
-            inc[i] = 1 if dot >= 0 else -1
+    inc = _increasing_sides(paths, on_branch, sections)
 
     parent = {int(n): int(n) for n in np.flatnonzero(degree >= 3)}
 
@@ -188,124 +220,58 @@ def plan_parts(skeleton: Skeleton, sections: tuple[Section, ...], *, cap_height:
             cluster_nodes.setdefault(root, []).append(node)
         else:
             caps.append((node, i, side))
+    h_closed = cap_height if cap_height > 0 else 0.5
     junctions: list[Part] = []
     for root in sorted(clusters):
         borders = tuple(dict.fromkeys(clusters[root]))  # unique, in order
         secs = list(dict.fromkeys(i for i, _ in borders))
         nodes = tuple(sorted(set(cluster_nodes[root])))
+        center = np.asarray(skeleton.nodes)[list(nodes)].mean(axis=0)
         if len(secs) >= 2:
             pts = np.concatenate([sections[i].quad for i in secs])
-            junctions.append(Part("junction", pts, borders, nodes=nodes))
-        else:  # one quad only: close it like a leaf, on every side the cluster lies
+            junctions.append(Part("junction", pts, borders, nodes=nodes, center=center))
+        else:  # one quad only: close it like a leaf on every side the cluster lies
             i = secs[0]
-            h = cap_height if cap_height > 0 else 0.5
-            pts = [sections[i].quad] + [_apex(sections[i], side, h)[None] for _, side in borders]
-            junctions.append(Part("junction", np.concatenate(pts), borders, nodes=nodes))
+            apexes = tuple(((i, side), _apex(sections[i], side, h_closed)) for _, side in borders)
+            pts = np.concatenate([sections[i].quad] + [a[None] for _, a in apexes])
+            junctions.append(Part("junction", pts, borders, nodes=nodes, center=center, apexes=apexes))
     solid_borders = {i for p in tubes + junctions for i, _ in p.borders}
     cap_parts = []
     for node, i, side in sorted(caps):
         if cap_height <= 0 and i in solid_borders:
-            # flat cap: the leaf quad itself closes the tube
             cap_parts.append(Part("cap", np.array(sections[i].quad), ((i, side),), nodes=(node,), flat=True))
         else:
-            apex = _apex(sections[i], side, cap_height if cap_height > 0 else 0.5)
-            cap_parts.append(Part("cap", np.concatenate([sections[i].quad, apex[None]]), ((i, side),), nodes=(node,)))
+            apex = _apex(sections[i], side, h_closed)
+            cap_parts.append(
+                Part("cap", np.concatenate([sections[i].quad, apex[None]]), ((i, side),), nodes=(node,),
+                     apexes=(((i, side), apex),))
+            )
     for i in isolated:
-        h = cap_height if cap_height > 0 else 0.5
-        pts = np.concatenate([sections[i].quad, _apex(sections[i], 1, h)[None], _apex(sections[i], -1, h)[None]])
-        cap_parts.append(Part("cap", pts, ((i, 1), (i, -1)), nodes=(int(sections[i].node),)))
+        apexes = tuple(((i, side), _apex(sections[i], side, h_closed)) for side in (1, -1))
+        pts = np.concatenate([sections[i].quad] + [a[None] for _, a in apexes])
+        cap_parts.append(Part("cap", pts, ((i, 1), (i, -1)), nodes=(int(sections[i].node),), apexes=apexes))
     return tubes + junctions + cap_parts
 
 
-def _glued_solids(parts: list[Part], hulls: list[m3d.Manifold | None], sections: tuple[Section, ...]) -> list[m3d.Manifold]:
-    """Part hulls, with neighbours that meet face to face glued into one solid.
+def _increasing_sides(paths, on_branch, sections) -> dict[int, int]:
+    """Side (+1 / -1) of each located section's plane toward increasing arc of its branch.
 
-    Two hulls on opposite sides of a section whose quad is a face of both
-    touch exactly along that quad.  A boolean union of such exactly touching
-    faces is degenerate (in floating point the quad is never exactly planar,
-    so the two hulls triangulate it along different diagonals and overlap in a
-    sliver of zero volume), so instead the two quad faces are removed and the
-    hull meshes joined along the quad's edges (its corners are bit-identical
-    in both hulls).  A glued group that is not a valid, self-intersection-free
-    closed manifold falls back to its separate hulls.
+    From the branch tangent; where the plane is almost along the branch, from
+    the position of the neighbouring section.  Sorts ``on_branch`` lists in place.
     """
-    meshes = [from_manifold(h) if h is not None else None for h in hulls]
-    by_section: dict[int, list[tuple[int, int]]] = {}
-    for pid, p in enumerate(parts):
-        if meshes[pid] is None:
-            continue
-        for i, side in dict.fromkeys(p.borders):
-            by_section.setdefault(i, []).append((pid, side))
-    parent = list(range(len(parts)))
-
-    def find(x: int) -> int:
-        while parent[x] != x:
-            parent[x] = parent[parent[x]]
-            x = parent[x]
-        return x
-
-    drop: list[set[int]] = [set() for _ in parts]  # face indices to remove per part
-    for i, users in sorted(by_section.items()):
-        if len(users) != 2 or users[0][1] == users[1][1] or users[0][0] == users[1][0]:
-            continue
-        faces = [_quad_face(meshes[pid], sections[i], side) for pid, side in users]
-        if faces[0] is None or faces[1] is None:
-            continue
-        (pa, _), (pb, _) = users
-        ra, rb = find(pa), find(pb)
-        if ra == rb:
-            continue  # would close a cycle of glued parts; keep it a boolean
-        parent[max(ra, rb)] = min(ra, rb)
-        drop[pa].update(faces[0])
-        drop[pb].update(faces[1])
-
-    groups: dict[int, list[int]] = {}
-    for pid in range(len(parts)):
-        if meshes[pid] is not None:
-            groups.setdefault(find(pid), []).append(pid)
-    solids: list[m3d.Manifold] = []
-    for members in groups.values():
-        if len(members) == 1:
-            solids.append(hulls[members[0]])
-            continue
-        vs, fs, offset = [], [], 0
-        for pid in members:
-            v, f = meshes[pid]
-            keep = np.setdiff1d(np.arange(len(f)), np.fromiter(drop[pid], dtype=np.int64, count=len(drop[pid])))
-            vs.append(v)
-            fs.append(f[keep] + offset)
-            offset += len(v)
-        allv = np.concatenate(vs)
-        uniq, inverse = np.unique(allv, axis=0, return_inverse=True)
-        faces = inverse.ravel()[np.concatenate(fs)]
-        glued = to_manifold(uniq, faces)
-        ok = status_name(glued) == "NoError" and not glued.is_empty() and glued.volume() > 0
-        if ok and len(self_intersecting_pairs(uniq, faces, eps=1e-9)) == 0:
-            solids.append(glued)
-        else:
-            solids.extend(hulls[pid] for pid in members)
-    return solids
-
-
-def _quad_face(mesh: tuple[np.ndarray, np.ndarray], section: Section, side: int) -> list[int] | None:
-    """Indices of the hull triangles forming exactly the quad of ``section``, or None.
-
-    The quad is a face of the hull when the hull lies on side ``side`` of the
-    section plane and touches the plane only at the four quad corners.
-    """
-    v, f = mesh
-    n, o = np.asarray(section.normal), np.asarray(section.origin)
-    d = side * ((v - o) @ n)
-    scale = max(float(np.abs(v - o).max()), 1e-12)
-    tol = 1e-9 * scale
-    q = np.asarray(section.quad)
-    corner = (v[:, None, :] == q[None, :, :]).all(axis=2).any(axis=1)
-    if corner.sum() != 4 or np.any(d[~corner] <= tol) or np.any(d[corner] < -tol):
-        return None
-    on = corner[f].all(axis=1)
-    if on.sum() != 2:
-        return None
-    return np.flatnonzero(on).tolist()
+    inc: dict[int, int] = {}
+    for b, lst in on_branch.items():
+        lst.sort()
+        path = paths[b]
+        for k, (s, i) in enumerate(lst):
+            sec = sections[i]
+            t = path.tangent_at(s, max(float(path.radius_at(s)), 1e-3))
+            dot = float(np.dot(sec.normal, t))
+            if abs(dot) < 0.2 and len(lst) > 1:
+                j = lst[k + 1][1] if k + 1 < len(lst) else lst[k - 1][1]
+                dot = float(np.dot(sections[j].origin - sec.origin, sec.normal)) * (1 if k + 1 < len(lst) else -1)
+            inc[i] = 1 if dot >= 0 else -1
+    return inc
 
 
 def _apex(section: Section, side: int, cap_height: float) -> np.ndarray:
@@ -315,73 +281,285 @@ def _apex(section: Section, side: int, cap_height: float) -> np.ndarray:
     return q.mean(axis=0) + side * cap_height * max(half, 1e-4) * np.asarray(section.normal)
 
 
-def _hull(points: np.ndarray) -> m3d.Manifold | None:
-    """Convex hull as a Manifold; a flat point set is thickened slightly; None if hopeless."""
+# --------------------------------------------------------------------------- part meshes
+
+
+def _quad_faces(section: Section, outward_sign: int, offset: int) -> np.ndarray:
+    """(2, 3) triangles of a quad (vertex ids offset..offset+3) facing ``outward_sign × normal``."""
+    f = np.array([[0, 1, 2], [0, 2, 3]]) + offset
+    return f if outward_sign > 0 else f[:, ::-1]
+
+
+def _part_mesh(part: Part, sections: tuple[Section, ...], convex: bool = False) -> Mesh | None:
+    """Closed mesh of a part (None when degenerate); border quads are faces unless ``convex``.
+
+    ``convex`` forces the convex hull of the part's points (the paper's construction).
+    """
+    mesh = None
+    if convex:
+        pass
+    elif part.kind == "tube":
+        mesh = _loft(part, sections)
+    elif part.kind == "junction" and not part.apexes:
+        mesh = _star_junction(part, sections)
+    elif part.apexes:
+        mesh = _pyramids(part, sections)
+    if mesh is None or not _valid(mesh):
+        mesh = _hull_mesh(part.points)
+    return mesh
+
+
+def _loft(part: Part, sections: tuple[Section, ...]) -> Mesh | None:
+    """Tube between two quads: matched corners, convex side diagonals."""
+    (i, si), (j, sj) = part.borders
+    qa, qb = np.asarray(sections[i].quad), np.asarray(sections[j].quad)
+    ta = si * np.asarray(sections[i].normal)  # travel direction at A (toward B)
+    tb = -sj * np.asarray(sections[j].normal)  # travel direction at B (away from A)
+    # corner order counter-clockwise about the travel direction
+    ia = np.arange(4) if si > 0 else np.array([0, 3, 2, 1])
+    ib = np.arange(4) if sj < 0 else np.array([0, 3, 2, 1])
+    if np.dot(ta, tb) <= 0:
+        return None
+    a, b = qa[ia], qb[ib]
+    costs = [float(np.sum((a - np.roll(b, -k, axis=0)) ** 2)) for k in range(4)]
+    k = int(np.argmin(costs))
+    ib = np.roll(ib, -k)
+    b = qb[ib]
+    v = np.concatenate([qa, qb])
+    A, B = ia, 4 + ib  # vertex ids in ring order
+    faces = [_quad_faces(sections[i], -si, 0), _quad_faces(sections[j], -sj, 4)]
+    for m in range(4):
+        a0, a1, b0, b1 = A[m], A[(m + 1) % 4], B[m], B[(m + 1) % 4]
+        n1 = np.cross(v[a1] - v[a0], v[b1] - v[a0])
+        if np.dot(v[b0] - v[a0], n1) <= 0:  # b0 behind (a0, a1, b1): that diagonal is convex
+            faces.append(np.array([[a0, a1, b1], [a0, b1, b0]]))
+        else:
+            faces.append(np.array([[a0, a1, b0], [a1, b1, b0]]))
+    return v, np.concatenate(faces)
+
+
+def _star_junction(part: Part, sections: tuple[Section, ...]) -> Mesh | None:
+    """Junction spanned by its quads, star-shaped around its node (module docstring)."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    secs = list(dict.fromkeys(i for i, _ in part.borders))
+    side = dict(part.borders)
+    v = np.concatenate([np.asarray(sections[i].quad) for i in secs])
+    c = np.asarray(part.center)
+    d = v - c
+    norm = np.linalg.norm(d, axis=1)
+    if np.any(norm < 1e-9):
+        return None
+    d = d / norm[:, None]
+    # connectivity from quads shrunk (in direction space) to half size: a quad's
+    # own corners are then much closer to each other than to other quads', so
+    # the hull (a spherical Delaunay triangulation) keeps each quad as two triangles
+    centre = d.reshape(-1, 4, 3).mean(axis=1, keepdims=True)
+    shrunk = (centre + 0.5 * (d.reshape(-1, 4, 3) - centre)).reshape(-1, 3)
+    shrunk /= np.linalg.norm(shrunk, axis=1)[:, None]
+    try:
+        hull = ConvexHull(shrunk)
+    except (QhullError, ValueError):
+        return None
+    if np.any(hull.equations[:, 3] >= -1e-9):  # the node must see all around
+        return None
+    tri = hull.simplices.copy()
+    e = shrunk
+    flip = np.einsum("kd,kd->k", np.cross(e[tri[:, 1]] - e[tri[:, 0]], e[tri[:, 2]] - e[tri[:, 0]]), hull.equations[:, :3]) < 0
+    tri[flip] = tri[flip][:, ::-1]
+    quad_of = np.repeat(np.arange(len(secs)), 4)
+    own = quad_of[tri]
+    inside_quad = (own[:, 0] == own[:, 1]) & (own[:, 1] == own[:, 2])
+    if np.bincount(own[inside_quad, 0], minlength=len(secs)).tolist() != [2] * len(secs):
+        return None  # some quad is not exactly two hull triangles
+    keep = tri[~inside_quad]
+    faces = [keep] + [_quad_faces(sections[i], -side[i], 4 * k) for k, i in enumerate(secs)]
+    faces = np.concatenate(faces)
+    t = v[keep]
+    outward = np.einsum("kd,kd->k", np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), t[:, 0] - c)
+    if np.any(outward <= 0):
+        return None
+    return v, faces
+
+
+def _pyramids(part: Part, sections: tuple[Section, ...]) -> Mesh:
+    """A quad closed by one pyramid per listed side."""
+    i = part.apexes[0][0][0]
+    q = np.asarray(sections[i].quad)
+    v = [q]
+    faces = []
+    sides = [s for (_, s), _ in part.apexes]
+    for k, ((_, side), apex) in enumerate(part.apexes):
+        a = 4 + k
+        v.append(apex[None])
+        ring = [0, 1, 2, 3] if side > 0 else [0, 3, 2, 1]  # counter-clockwise about the outward side
+        faces.append(np.array([[ring[m], ring[(m + 1) % 4], a] for m in range(4)]))
+    if len(sides) == 1:
+        faces.append(_quad_faces(sections[i], -sides[0], 0))
+    return np.concatenate(v), np.concatenate(faces)
+
+
+def _hull_mesh(points: np.ndarray) -> Mesh | None:
+    """Convex hull; a flat point set is thickened slightly; None if hopeless."""
     pts = np.array(points, dtype=np.float64, copy=True)
     hull = m3d.Manifold.hull_points(pts)
-    if not hull.is_empty() and hull.volume() > 1e-12:
-        return hull
-    centred = pts - pts.mean(axis=0)
-    _, sv, vt = np.linalg.svd(centred, full_matrices=False)
-    if len(sv) < 3 or sv[0] <= 1e-12:
+    if hull.is_empty() or hull.volume() <= 1e-12:
+        centred = pts - pts.mean(axis=0)
+        _, sv, vt = np.linalg.svd(centred, full_matrices=False)
+        if len(sv) < 3 or sv[0] <= 1e-12:
+            return None
+        eps = 1e-3 * float(sv[0]) / np.sqrt(len(pts))
+        hull = m3d.Manifold.hull_points(np.concatenate([pts + eps * vt[-1], pts - eps * vt[-1]]))
+        if hull.is_empty():
+            return None
+    return from_manifold(hull)
+
+
+def _valid(mesh: Mesh) -> bool:
+    """Closed, oriented, positive volume and free of crossing triangles."""
+    v, f = mesh
+    m = to_manifold(v, f)
+    if status_name(m) != "NoError" or m.is_empty() or m.volume() <= 0:
+        return False
+    return len(self_intersecting_pairs(v, f, eps=1e-9)) == 0
+
+
+# --------------------------------------------------------------------------- welding
+
+
+def _quad_face_ids(mesh: Mesh, section: Section) -> np.ndarray | None:
+    """Indices of the two triangles of ``mesh`` made of exactly the quad's corners, or None."""
+    v, f = mesh
+    q = np.asarray(section.quad)
+    corner = (v[:, None, :] == q[None, :, :]).all(axis=2).any(axis=1)
+    if corner.sum() != 4:
         return None
-    eps = 1e-3 * float(sv[0]) / np.sqrt(len(pts))
-    thick = np.concatenate([pts + eps * vt[-1], pts - eps * vt[-1]])
-    hull = m3d.Manifold.hull_points(thick)
-    return None if hull.is_empty() else hull
+    on = np.flatnonzero(corner[f].all(axis=1))
+    return on if len(on) == 2 else None
 
 
-def _facet_planes(hull: m3d.Manifold | None) -> np.ndarray:
-    """(f, 4) outward unit facet planes [n, d] (n.x = d) of a convex hull; empty for None."""
-    if hull is None:
-        return np.zeros((0, 4))
-    v, f = from_manifold(hull)
-    t = v[f]
-    n = np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
-    length = np.linalg.norm(n, axis=1)
-    ok = length > 1e-14
-    n = n[ok] / length[ok, None]
-    return np.concatenate([n, np.einsum("fd,fd->f", n, t[ok, 0])[:, None]], axis=1)
+def _weld(parts: list[Part], meshes: list[Mesh | None], sections: tuple[Section, ...]) -> list[m3d.Manifold]:
+    """Glue parts meeting at shared quads into solids; split groups that fail (module docstring)."""
+    users: dict[int, list[tuple[int, int]]] = {}
+    for pid, p in enumerate(parts):
+        if meshes[pid] is not None:
+            for i, side in dict.fromkeys(p.borders):
+                users.setdefault(i, []).append((pid, side))
+    links = []  # (section, part a, face ids a, part b, face ids b)
+    for i, us in sorted(users.items()):
+        if len(us) != 2 or us[0][1] == us[1][1] or us[0][0] == us[1][0]:
+            continue
+        (pa, _), (pb, _) = us
+        fa, fb = _quad_face_ids(meshes[pa], sections[i]), _quad_face_ids(meshes[pb], sections[i])
+        if fa is not None and fb is not None:
+            links.append((i, pa, fa, pb, fb))
+
+    def groups_of(active: list[tuple]) -> list[list[int]]:
+        parent = list(range(len(parts)))
+
+        def find(x: int) -> int:
+            while parent[x] != x:
+                parent[x] = parent[parent[x]]
+                x = parent[x]
+            return x
+
+        for _, pa, _, pb, _ in active:
+            ra, rb = find(pa), find(pb)
+            if ra != rb:
+                parent[max(ra, rb)] = min(ra, rb)
+        out: dict[int, list[int]] = {}
+        for pid in range(len(parts)):
+            if meshes[pid] is not None:
+                out.setdefault(find(pid), []).append(pid)
+        return list(out.values())
+
+    def inner_links(members: set[int]) -> list[tuple]:
+        return [lk for lk in links if lk[1] in members and lk[3] in members]
+
+    accepted: list[tuple[set[int], list[tuple]]] = []
+    pending = [(set(g), 0) for g in groups_of(links)]
+    while pending:
+        members, level = pending.pop(0)
+        cand = inner_links(members)
+        if level == 1:  # second try: junctions on their own
+            cand = [lk for lk in cand if parts[lk[1]].kind != "junction" and parts[lk[3]].kind != "junction"]
+        if level >= 2:
+            cand = []
+        for group in groups_of(cand):
+            group_set = set(group) & members
+            if not group_set:
+                continue
+            inner = [lk for lk in cand if lk[1] in group_set and lk[3] in group_set]
+            if len(group_set) == 1 or _glue(group_set, inner, meshes) is not None:
+                accepted.append((group_set, inner))
+            else:
+                pending.append((group_set, level + 1))
+    solids = []
+    for members, inner in accepted:
+        solid = to_manifold(*meshes[next(iter(members))]) if len(members) == 1 else _glue(members, inner, meshes)
+        solids.append(solid)
+    return solids
 
 
-def _quad_planes(section: Section) -> np.ndarray:
-    """(6, 4) planes of the zero-thickness box of a section's quad (its plane both ways + 4 sides).
+def _glue(members: set[int], links: list[tuple], meshes: list[Mesh | None]) -> m3d.Manifold | None:
+    """One solid from part meshes with the linked quad faces removed; None if invalid."""
+    drop: dict[int, set[int]] = {m: set() for m in members}
+    for _, pa, fa, pb, fb in links:
+        drop[pa].update(fa.tolist())
+        drop[pb].update(fb.tolist())
+    vs, fs, offset = [], [], 0
+    for pid in sorted(members):
+        v, f = meshes[pid]
+        keep = np.setdiff1d(np.arange(len(f)), np.fromiter(drop[pid], dtype=np.int64, count=len(drop[pid])))
+        vs.append(v)
+        fs.append(f[keep] + offset)
+        offset += len(v)
+    allv = np.concatenate(vs)
+    uniq, inverse = np.unique(allv, axis=0, return_inverse=True)
+    faces = inverse.ravel()[np.concatenate(fs)]
+    if not _valid((uniq, faces)):
+        return None
+    return to_manifold(uniq, faces)
 
-    """
-    q, n = np.asarray(section.quad), np.asarray(section.normal)
-    c = q.mean(axis=0)
-    rows = [np.append(n, n @ c), np.append(-n, -(n @ c))]
-    for k in range(4):
-        e = q[(k + 1) % 4] - q[k]
-        out = np.cross(e, n)
-        if out @ (q[k] - c) < 0:
-            out = -out
-        out /= max(np.linalg.norm(out), 1e-300)
-        rows.append(np.append(out, out @ q[k]))
-    return np.array(rows)
+
+# --------------------------------------------------------------------------- labels
 
 
-def _hull_distance(points: np.ndarray, planes: list[np.ndarray]) -> np.ndarray:
-    """(k, p) max facet-plane distance of each point to each part hull (0 on it, < 0 inside)."""
-    out = np.full((len(points), len(planes)), np.inf)
-    for p, pl in enumerate(planes):
-        if len(pl):
-            out[:, p] = (points @ pl[:, :3].T - pl[:, 3]).max(axis=1)
+def _part_surfaces(parts: list[Part], meshes: list[Mesh | None], sections: tuple[Section, ...]) -> list[np.ndarray]:
+    """(t, 3, 3) surface triangles of every part (a flat cap: its quad)."""
+    out = []
+    for p, m in zip(parts, meshes):
+        if p.flat:
+            q = np.asarray(sections[p.borders[0][0]].quad)
+            out.append(np.stack([q[[0, 1, 2]], q[[0, 2, 3]]]))
+        elif m is None:
+            out.append(np.zeros((0, 3, 3)))
+        else:
+            out.append(m[0][m[1]])
     return out
 
 
-def _nearest_part(points: np.ndarray, planes: list[np.ndarray], flat: np.ndarray) -> np.ndarray:
-    """(k,) part whose hull boundary is nearest to each point.
+def _surface_distance(points: np.ndarray, surfaces: list[np.ndarray]) -> np.ndarray:
+    """(k, p) distance of each point to each part surface (inf for empty parts)."""
+    out = np.full((len(points), len(surfaces)), np.inf)
+    for p, tri in enumerate(surfaces):
+        if len(tri):
+            out[:, p] = point_triangle_distance(points, tri).min(axis=1)
+    return out
+
+
+def _nearest_part(points: np.ndarray, surfaces: list[np.ndarray], flat: np.ndarray) -> np.ndarray:
+    """(k,) part whose surface is nearest to each point.
 
     On a leaf quad the flat cap wins the tie against the tube whose end face
     it is; otherwise ties go to the smaller part id.
     """
-    key = np.abs(_hull_distance(points, planes)) - 2e-9 * flat[None, :]
+    key = _surface_distance(points, surfaces) - 1e-9 * flat[None, :].astype(np.float64)
     return np.argmin(key, axis=1).astype(np.int64)
 
 
 def _vertex_parts(
-    shape: Shape, sections: tuple[Section, ...], parts: list[Part], planes: list[np.ndarray], alive: set[int]
+    shape: Shape, sections: tuple[Section, ...], parts: list[Part], surfaces: list[np.ndarray], alive: set[int]
 ) -> np.ndarray:
     """(n,) part id of every mesh vertex: the mesh cut by the section loops (module docstring)."""
     v = np.asarray(shape.vertices)
@@ -403,7 +581,6 @@ def _vertex_parts(
     graph = coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(n, n))
     n_comp, comp = connected_components(graph, directed=False)
 
-    # (component, section, side) contacts
     triples = []
     for i, e in touch:
         triples.append(np.stack([comp[e[:, 0]], np.full(len(e), i), np.full(len(e), -1)], axis=1))
@@ -431,7 +608,7 @@ def _vertex_parts(
     vertex_part = np.where(matched[comp], best[comp], -1)
     loose = np.flatnonzero(vertex_part < 0)
     if len(loose):
-        dist = _hull_distance(v[loose], planes)
+        dist = _surface_distance(v[loose], surfaces)
         dist[:, dead] = np.inf
         vertex_part[loose] = np.argmin(dist, axis=1)
     return vertex_part.astype(np.int64)

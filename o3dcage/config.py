@@ -154,6 +154,10 @@ class SectionsConfig:
     #: a junction's arm sections sit this multiple of the branch node's radius
     #: along each incident branch (just outside the junction ball)
     junction_scale: float = 1.0
+    #: ... then moved out along the branch until the quad's half-diagonal is at
+    #: most this multiple of the branch's own cross-section (the smaller quad of
+    #: four radii further out and of the next joint / mid-branch; 0 = never move)
+    arm_ratio: float = 1.5
     #: a branch between two junctions carries a tube only when the free length
     #: between their arm sections is at least this multiple of the larger
     #: junction radius; shorter ones are absorbed and the junctions merge
@@ -180,9 +184,6 @@ class SymmetryConfig:
     samples: int = 4000
     #: refinement iterations per candidate plane (reflect, closest points, refit)
     iterations: int = 12
-    #: Type II: two sections pair when the mirror of one lies within this
-    #: multiple of its quad's half-diagonal from the other
-    pair_distance: float = 1.0
 
 
 @dataclass

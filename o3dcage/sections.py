@@ -14,7 +14,14 @@ Where the planes go, per skeleton branch (a path between leaf / branch nodes):
   slices lengthwise through every limb meeting there, so "the contour loop
   around the node" becomes the whole silhouette.  Per-branch arm planes are
   well defined for every junction and give the junction hull of
-  :mod:`o3dcage.coarse` one quad per incident branch.  A joint within
+  :mod:`o3dcage.coarse` one quad per incident branch.  The junction ball
+  (radius = the node's skeleton radius) can be much thinner than the
+  junction's body in other directions (a torso is wider than deep), so an arm
+  plane is moved further out along its branch, in half-radius steps, until
+  its quad's half-diagonal is at most ``arm_ratio ×`` that of the branch's own
+  cross-section (the smaller of the quads four radii further out and at the
+  end of the search: the next joint or mid-branch) — the first plane whose contour is the
+  branch's own rather than a slice of the junction body.  A joint within
   ``min_spacing`` of an arm plane replaces it (the joint becomes the junction
   boundary); a joint deeper inside the junction ball is represented by the
   junction itself;
@@ -75,13 +82,16 @@ def cut_sections(shape: Shape, skeleton: Skeleton, joints: Joints, cfg: Sections
     degree = skeleton.degree
     joint_arcs = _snap_joints(paths, joints.centers, len(skeleton.nodes))
     plans: list[_Plan] = []
-    for path in paths:
-        plans.extend(_plan_branch(path, degree, skeleton.radii, joint_arcs[path.index], cfg))
-    for node in np.flatnonzero(degree == 0).tolist():
-        plans.append(_Plan(-1, 0.0, NodeKind.LEAF, int(node)))
-
     vertices = np.asarray(shape.vertices)
     faces = np.asarray(shape.faces)
+
+    def arm_fit(path: BranchPath, s0: float, direction: int, limit: float) -> float:
+        return _walk_arm(vertices, faces, path, s0, direction, limit, cfg)
+
+    for path in paths:
+        plans.extend(_plan_branch(path, degree, skeleton.radii, joint_arcs[path.index], cfg, arm_fit))
+    for node in np.flatnonzero(degree == 0).tolist():
+        plans.append(_Plan(-1, 0.0, NodeKind.LEAF, int(node)))
     sections: list[Section] = []
     for plan in plans:
         section = _cut(vertices, faces, skeleton, paths, plan, cfg)
@@ -135,9 +145,18 @@ def _snap_joints(paths: list[BranchPath], centers: np.ndarray, n_nodes: int) -> 
 
 
 def _plan_branch(
-    path: BranchPath, degree: np.ndarray, radii: np.ndarray, joint_s: list[float], cfg: SectionsConfig
+    path: BranchPath,
+    degree: np.ndarray,
+    radii: np.ndarray,
+    joint_s: list[float],
+    cfg: SectionsConfig,
+    arm_fit=None,
 ) -> list[_Plan]:
-    """Arc positions and kinds of the sections of one branch (see module docstring)."""
+    """Arc positions and kinds of the sections of one branch (see module docstring).
+
+    ``arm_fit(path, s, direction, limit) -> s'`` moves a junction arm section
+    outward until its cross-section is the branch's own (None: no move).
+    """
     L = path.length
     gap = lambda s1, s2: cfg.min_spacing * float(max(path.radius_at(s1), path.radius_at(s2)))  # noqa: E731
     cycle = path.closed and degree[path.start] == 2
@@ -165,6 +184,23 @@ def _plan_branch(
     s_end = L if end_leaf else L - cfg.junction_scale * float(radii[path.end])
     kind_start = NodeKind.LEAF if start_leaf else NodeKind.JUNCTION_ARM
     kind_end = NodeKind.LEAF if end_leaf else NodeKind.JUNCTION_ARM
+    if arm_fit is not None and not (start_leaf and end_leaf):
+        # walk each arm out of its junction body, but never past a joint: a
+        # joint met on the way becomes the junction boundary instead
+        arm_gap0 = cfg.min_spacing * float(radii[path.start])
+        arm_gap1 = cfg.min_spacing * float(radii[path.end])
+        if not start_leaf:
+            limit = L - gap(L, L) if end_leaf else 0.5 * L
+            ahead = [j for j in joint_s if j >= s_start - arm_gap0]
+            if not ahead or ahead[0] - s_start >= arm_gap0:
+                stop = min([limit] + [j - gap(j, j) for j in ahead])
+                s_start = arm_fit(path, s_start, 1, stop)
+        if not end_leaf:
+            limit = gap(0.0, 0.0) if start_leaf else 0.5 * L
+            ahead = [j for j in joint_s if j <= s_end + arm_gap1]
+            if not ahead or s_end - ahead[-1] >= arm_gap1:
+                stop = max([limit] + [j + gap(j, j) for j in ahead])
+                s_end = arm_fit(path, s_end, -1, stop)
     if start_leaf and end_leaf:
         if L < gap(0.0, L):
             return [_Plan(path.index, 0.5 * L, NodeKind.LEAF, path.nearest_node(0.5 * L))]
@@ -264,6 +300,58 @@ def _bend_split(path: BranchPath, s1: float, s2: float, cfg, gap, depth: int) ->
         + [(sm, NodeKind.JOINT)]
         + _bend_split(path, sm, s2, cfg, gap, depth - 1)
     )
+
+
+def _walk_arm(
+    vertices: np.ndarray,
+    faces: np.ndarray,
+    path: BranchPath,
+    s0: float,
+    direction: int,
+    limit: float,
+    cfg: SectionsConfig,
+) -> float:
+    """Arc position of a junction arm section, moved out of the junction body.
+
+    The branch's own cross-section size is the smaller of the quad sizes four
+    radii further out and at ``limit`` (the far end of the search): the arm moves from ``s0`` toward ``limit`` in
+    half-radius steps until its quad half-diagonal is at most ``arm_ratio ×``
+    that reference size.  ``s0`` when no step qualifies or ``arm_ratio <= 0``.
+    Only the triangles near the searched stretch are sliced.
+    """
+    if cfg.arm_ratio <= 0 or (limit - s0) * direction <= 0:
+        return s0
+    r0 = max(float(path.radius_at(s0)), 1e-3)
+    span = abs(limit - s0)
+    s_ref = s0 + direction * min(span, 4.0 * r0)
+    step = max(0.5 * r0, span / 12.0)
+    positions = s0 + direction * step * np.arange(int(span / step) + 1)
+    pts = path.point_at(np.append(positions, s_ref))
+    center = pts.mean(axis=0)
+    reach = cfg.max_loop_distance * max(float(path.radii.max()), 1e-3) + 4.0 * r0
+    radius = float(np.linalg.norm(pts - center, axis=1).max()) + reach
+    near_v = np.linalg.norm(vertices - center, axis=1) <= radius
+    sub = faces[near_v[faces].any(axis=1)]
+
+    def half_diagonal(s: float) -> float:
+        r = max(float(path.radius_at(s)), 1e-3)
+        origin = path.point_at(s)
+        normal = path.tangent_at(s, cfg.tangent_window * r)
+        loop = loop_around(vertices, sub, origin, normal, max_distance=cfg.max_loop_distance * r)
+        if loop is None or len(loop.points) < 3:
+            return np.inf
+        quad = fit_quad(loop.points, origin, normal)
+        return 0.5 * float(np.linalg.norm(quad[2] - quad[0]))
+
+    if len(sub) == 0:
+        return s0
+    ref = min(half_diagonal(s_ref), half_diagonal(limit))
+    if not np.isfinite(ref):
+        return s0
+    for s in positions.tolist():
+        if half_diagonal(s) <= cfg.arm_ratio * ref:
+            return float(s)
+    return s0
 
 
 def _cut(

@@ -2,6 +2,7 @@
 # Lengths are multiples of the local skeleton radius unless stated.
 min_spacing: 1.0
 junction_scale: 1.0
+arm_ratio: 1.5
 min_tube_length: 2.0
 bend_deviation: 1.0
 tangent_window: 1.0

@@ -3,4 +3,3 @@ mode: auto
 tolerance: 0.02
 samples: 4000
 iterations: 12
-pair_distance: 1.0

@@ -5,4 +5,3 @@ plane: [1.0, 0.0, 0.0, 0.0]
 tolerance: 0.02
 samples: 4000
 iterations: 12
-pair_distance: 1.0

@@ -1,0 +1,169 @@
+"""The coarse cage: one closed, crossing-free 2-manifold with part labels (o3dcage.coarse)."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from o3dcage.coarse import build_coarse_cage, plan_parts
+from o3dcage.config import SectionsConfig
+from o3dcage.errors import StageError
+from o3dcage.intersect import self_intersecting_pairs
+from o3dcage.manifold_ops import status_name, to_manifold
+from o3dcage.records import mesh_volume
+from o3dcage.sections import cut_sections
+from o3dcage.skelpath import branch_paths
+from o3dcage.topology import undirected_edges
+from synth_cases import capsule_case, from_synth, l_case, star_case, torus_case
+from conftest import needs_shared, shared_meshes
+
+CASES = {
+    "capsule": capsule_case,
+    "star3": lambda: star_case(3),
+    "star5": lambda: star_case(5),
+    "L": l_case,
+    "torus": torus_case,
+}
+
+
+@pytest.fixture(scope="module")
+def tpose():
+    from data_synth.character import tpose_character
+
+    return from_synth(tpose_character())
+
+
+def _case(name, tpose):
+    return tpose if name == "tpose" else CASES[name]()
+
+
+def _check_cage(shape, skel, sections, coarse, genus: int):
+    cage = coarse.cage
+    v, f = np.asarray(cage.vertices), np.asarray(cage.faces)
+    m = to_manifold(v, f)
+    assert status_name(m) == "NoError"
+    assert m.volume() > 0 and mesh_volume(v, f) > 0
+    assert len(m.decompose()) == 1  # one shell
+    assert m.genus() == genus
+    _, counts, _ = undirected_edges(f)
+    assert np.all(counts == 2)
+    assert len(self_intersecting_pairs(v, f, eps=1e-9)) == 0
+    # labels
+    parts = plan_parts(skel, sections)
+    assert len(coarse.part_kind) == len(parts)
+    assert set(coarse.part_kind) <= {"tube", "junction", "cap"}
+    assert cage.face_part.min() >= 0 and cage.face_part.max() < len(parts)
+    assert len(coarse.vertex_part) == len(shape.vertices)
+    assert coarse.vertex_part.min() >= 0 and coarse.vertex_part.max() < len(parts)
+    # every mesh vertex belongs to a part that has cage faces
+    assert set(np.unique(coarse.vertex_part)) <= set(np.unique(cage.face_part))
+    # one tube per branch that carries sections
+    alive = set(np.unique(cage.face_part).tolist())
+    tube_branches = {p.branch for pid, p in enumerate(parts) if p.kind == "tube" and pid in alive}
+    return tube_branches
+
+
+@pytest.mark.parametrize("name,genus", [("capsule", 0), ("star3", 0), ("star5", 0), ("L", 0), ("torus", 1), ("tpose", 0)])
+def test_closed_manifold_without_crossings(name, genus, tpose):
+    shape, skel, joints = _case(name, tpose)
+    sections = cut_sections(shape, skel, joints, SectionsConfig())
+    coarse = build_coarse_cage(shape, skel, sections)
+    tube_branches = _check_cage(shape, skel, sections, coarse, genus)
+    if name != "tpose":  # every branch of these skeletons is long enough for a tube
+        assert tube_branches == {p.index for p in branch_paths(skel)}
+    # roughly follows the shape: volume of the same order, vertices near the surface
+    ratio = mesh_volume(coarse.cage.vertices, coarse.cage.faces) / shape.volume
+    assert 0.5 < ratio < 2.0
+    from synth_cases import surface_distance
+
+    d = surface_distance(shape.vertices, shape.faces, coarse.cage.vertices)
+    assert d.max() < 0.6 * float(skel.radii.max()) + 0.02
+
+
+def test_tpose_face_budget_and_parts(tpose):
+    shape, skel, joints = tpose
+    sections = cut_sections(shape, skel, joints, SectionsConfig())
+    coarse = build_coarse_cage(shape, skel, sections)
+    assert len(coarse.cage.faces) <= 150
+    kinds = np.array(coarse.part_kind)
+    assert (kinds == "cap").sum() == len(skel.leaf_nodes)
+    assert (kinds == "junction").sum() >= 1
+    tube_branches = _check_cage(shape, skel, sections, coarse, 0)
+    # the limbs and the head each have tubes; only a torso shorter than twice its thickness is absorbed
+    assert len(tube_branches) >= len(branch_paths(skel)) - 1
+
+
+def test_merging_coplanar_triangles_never_adds_faces(tpose):
+    shape, skel, joints = star_case(5)
+    sections = cut_sections(shape, skel, joints, SectionsConfig())
+    merged = build_coarse_cage(shape, skel, sections)
+    raw = build_coarse_cage(shape, skel, sections, merge_tolerance=0.0)
+    assert len(merged.cage.faces) <= len(raw.cage.faces)
+
+
+def test_vertex_parts_follow_the_section_planes():
+    shape, skel, joints = capsule_case()
+    sections = cut_sections(shape, skel, joints, SectionsConfig())
+    coarse = build_coarse_cage(shape, skel, sections)
+    parts = plan_parts(skel, sections)
+    v = np.asarray(shape.vertices)
+    for pid, p in enumerate(parts):
+        mine = v[coarse.vertex_part == pid]
+        assert len(mine) > 0
+        for i, side in p.borders:
+            d = side * ((mine - sections[i].origin) @ sections[i].normal)
+            assert d.min() > -1e-9  # each part's vertices lie on its side of its bounding planes
+    # the cap faces are the leaf quads, the tube faces the rest
+    caps = [pid for pid, p in enumerate(parts) if p.kind == "cap"]
+    assert set(np.unique(coarse.cage.face_part)) == set(range(len(parts)))
+    assert np.isin(coarse.cage.face_part, caps).sum() == 2 * len(caps)
+
+
+def test_pyramid_caps_stay_inside_the_shape():
+    shape, skel, joints = star_case(3)
+    sections = cut_sections(shape, skel, joints, SectionsConfig())
+    coarse = build_coarse_cage(shape, skel, sections, cap_height=0.5)
+    _check_cage(shape, skel, sections, coarse, 0)
+    parts = plan_parts(skel, sections, cap_height=0.5)
+    from data_synth.labels import winding_numbers
+
+    apexes = np.array([p.apexes[0][1] for p in parts if p.kind == "cap"])
+    assert len(apexes) == 3
+    assert np.all(winding_numbers(shape.vertices, shape.faces, apexes) > 0.5)  # inside the tips
+
+
+def test_deterministic(tpose):
+    shape, skel, joints = tpose
+    sections = cut_sections(shape, skel, joints, SectionsConfig())
+    a = build_coarse_cage(shape, skel, sections)
+    b = build_coarse_cage(shape, skel, sections)
+    assert np.array_equal(a.cage.vertices, b.cage.vertices) and np.array_equal(a.cage.faces, b.cage.faces)
+    assert np.array_equal(a.cage.face_part, b.cage.face_part) and np.array_equal(a.vertex_part, b.vertex_part)
+
+
+def test_no_sections_is_an_error():
+    shape, skel, _ = capsule_case()
+    with pytest.raises(StageError):
+        build_coarse_cage(shape, skel, ())
+
+
+@needs_shared
+@pytest.mark.parametrize("path", shared_meshes()[:3], ids=lambda p: p.name)
+def test_shared_meshes_with_the_project_skeleton(path):
+    skeleton_stage = pytest.importorskip("o3dcage.skeleton")
+    from o3dcage.config import Config
+    from o3dcage.joints import predict_joints
+    from o3dcage.medial import compute_medial_axis
+    from o3dcage.sampling import sample_surface
+    from o3dcage.shape import load_shape
+
+    cfg = Config()
+    shape = load_shape(path, cfg.input)
+    samples = sample_surface(shape, cfg.sampling, cfg.seed)
+    medial = compute_medial_axis(shape, samples, cfg.medial)
+    skel = skeleton_stage.build_skeleton(medial, shape, cfg.skeleton, cfg.seed)
+    joints, skel = predict_joints(shape, skel, medial, cfg.joints, cfg.seed)
+    sections = cut_sections(shape, skel, joints, cfg.sections)
+    coarse = build_coarse_cage(shape, skel, sections)
+    m = to_manifold(coarse.cage.vertices, coarse.cage.faces)
+    assert status_name(m) == "NoError" and m.volume() > 0
+    assert len(self_intersecting_pairs(coarse.cage.vertices, coarse.cage.faces, eps=1e-9)) == 0
