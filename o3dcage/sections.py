@@ -30,7 +30,9 @@ Where the planes go, per skeleton branch (a path between leaf / branch nodes):
   farthest point (Douglas–Peucker), so curved limbs without predicted joints
   and skeleton cycles still get tubes that follow them (kind ``JOINT``).
 
-Sections closer than ``min_spacing × radius`` merge (leaf and junction
+Junction arm sections whose quads cross another boundary quad of the same
+junction are dropped (the next joint or bend along the branch becomes the
+boundary).  Sections closer than ``min_spacing × radius`` merge (leaf and junction
 sections win over joints, joints over bends).  A branch too short for its
 end sections is absorbed by its junction (no sections on it); in particular a
 branch between two junctions whose tube would be shorter than
@@ -92,11 +94,13 @@ def cut_sections(shape: Shape, skeleton: Skeleton, joints: Joints, cfg: Sections
         plans.extend(_plan_branch(path, degree, skeleton.radii, joint_arcs[path.index], cfg, arm_fit))
     for node in np.flatnonzero(degree == 0).tolist():
         plans.append(_Plan(-1, 0.0, NodeKind.LEAF, int(node)))
-    sections: list[Section] = []
+    cut: list[tuple[_Plan, Section]] = []
     for plan in plans:
         section = _cut(vertices, faces, skeleton, paths, plan, cfg)
         if section is not None:
-            sections.append(section)
+            cut.append((plan, section))
+    cut = _untangle_junctions(cut, paths, degree)
+    sections = [sec for _, sec in cut]
     if not sections:
         raise StageError(
             "sections",
@@ -300,6 +304,60 @@ def _bend_split(path: BranchPath, s1: float, s2: float, cfg, gap, depth: int) ->
         + [(sm, NodeKind.JOINT)]
         + _bend_split(path, sm, s2, cfg, gap, depth - 1)
     )
+
+
+def _untangle_junctions(
+    cut: list[tuple[_Plan, Section]], paths: list[BranchPath], degree: np.ndarray
+) -> list[tuple[_Plan, Section]]:
+    """Drop junction arm sections whose quads cross another boundary quad of the same junction.
+
+    Two boundary quads of one junction that cross each other (both planes cut
+    through the junction body) leave no room for a junction between them; the
+    arm section is dropped so that the next section along its branch (a joint
+    or bend) becomes the boundary.  Only ``JUNCTION_ARM`` sections on branches
+    that keep at least two sections are dropped; repeated until no such
+    crossing is left.
+    """
+    from .intersect import triangle_pairs_intersect
+
+    alive = [True] * len(cut)
+    while True:
+        ends: dict[int, list[int]] = {}  # junction node -> boundary section indices
+        by_branch: dict[int, list[int]] = {}
+        for k, (plan, _) in enumerate(cut):
+            if alive[k] and plan.branch >= 0:
+                by_branch.setdefault(plan.branch, []).append(k)
+        for b, ks in by_branch.items():
+            ks.sort(key=lambda k: cut[k][0].s)
+            path = paths[b]
+            if degree[path.start] >= 3:
+                ends.setdefault(path.start, []).append(ks[0])
+            if degree[path.end] >= 3:
+                ends.setdefault(path.end, []).append(ks[-1])
+        drop: set[int] = set()
+        for node in sorted(ends):
+            ks = sorted(set(ends[node]))
+            for x in range(len(ks)):
+                for y in range(x + 1, len(ks)):
+                    if _quads_cross(cut[ks[x]][1].quad, cut[ks[y]][1].quad, triangle_pairs_intersect):
+                        for k in (ks[x], ks[y]):
+                            plan = cut[k][0]
+                            if plan.kind == NodeKind.JUNCTION_ARM and len(by_branch[plan.branch]) >= 3:
+                                drop.add(k)
+        if not drop:
+            break
+        for k in drop:
+            alive[k] = False
+    return [c for c, keep in zip(cut, alive) if keep]
+
+
+def _quads_cross(qa: np.ndarray, qb: np.ndarray, pairs_intersect) -> bool:
+    ta = np.stack([qa[[0, 1, 2]], qa[[0, 2, 3]]])
+    tb = np.stack([qb[[0, 1, 2]], qb[[0, 2, 3]]])
+    a = np.repeat(ta, 2, axis=0)
+    b = np.tile(tb, (2, 1, 1))
+    scale = float(max(np.ptp(qa, axis=0).max(), np.ptp(qb, axis=0).max(), 1e-12))
+    return bool(pairs_intersect(a, b, 1e-9 * scale).any())
 
 
 def _walk_arm(
