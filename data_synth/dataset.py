@@ -241,9 +241,11 @@ def write_dataset(cfg: SynthConfig) -> dict[str, Any]:
 
         results = tqdm(results, total=len(jobs), desc="o3dcage-synth", unit="shape")
     entries = list(results)
+    # record what shapes the output: not where it went, nor how many workers made it
+    recorded = {k: v for k, v in asdict(cfg).items() if k not in ("out", "workers", "progress")}
     manifest = {
         "format": FORMAT_VERSION,
-        "config": asdict(cfg),
+        "config": recorded,
         "count": len(entries),
         "families": {f: sum(e["family"] == f for e in entries) for f in cfg.families},
         "shapes": entries,

@@ -134,15 +134,6 @@ def surface_distance(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray
     return _scene(vertices, faces).compute_distance(_query(points)).numpy().astype(np.float64)
 
 
-def occupancy(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray, rays: int = 5) -> np.ndarray:
-    """(k,) float64 fraction of ``rays`` random-direction parity tests saying "inside" (Open3D).
-
-    A fast screen for many points; use :func:`winding_numbers` where it must be exact.
-    """
-    scene = _scene(vertices, faces)
-    return scene.compute_occupancy(_query(points), nsamples=int(rays)).numpy().astype(np.float64)
-
-
 def check_shape(shape: SynthShape, exact_nodes: bool = False) -> dict[str, Any]:
     """Measured facts about a synthetic shape (no verdict; see :func:`is_valid`).
 
