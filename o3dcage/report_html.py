@@ -40,8 +40,8 @@ h1{font-size:1.5em;margin-bottom:4px} h2{font-size:1.15em;margin-top:28px;border
 .status{display:inline-block;padding:2px 10px;border-radius:10px;color:#fff;font-weight:600}
 .ok{background:#2e7d32}.failed{background:#c62828}.invalid_input{background:#6d4c41}
 table{border-collapse:collapse;font-size:.92em}td,th{border:1px solid #ddd;padding:3px 9px;text-align:left}
-td.num{text-align:right;font-variant-numeric:tabular-nums}.yes{color:#2e7d32;font-weight:600}
-.no{color:#c62828;font-weight:600}.error{background:#fdecea;border:1px solid #f5c2c0;padding:8px 12px}
+td.num{text-align:right;font-variant-numeric:tabular-nums}.good{color:#2e7d32;font-weight:600}
+.bad{color:#c62828;font-weight:600}.error{background:#fdecea;border:1px solid #f5c2c0;padding:8px 12px}
 img{max-width:100%;height:auto}.note{color:#666;font-style:italic}pre{background:#f6f8fa;padding:8px;
 overflow:auto;font-size:.8em}
 """
@@ -77,9 +77,14 @@ def verification_result(
     )
 
 
-def _fmt(value: Any) -> str:
+#: facts whose good value is False (shown green when False)
+_GOOD_WHEN_FALSE = frozenset({"self_intersecting"})
+
+
+def _fmt(value: Any, key: str = "") -> str:
     if isinstance(value, bool):
-        return f'<span class="{"yes" if value else "no"}">{"yes" if value else "no"}</span>'
+        good = (not value) if key in _GOOD_WHEN_FALSE else value
+        return f'<span class="{"good" if good else "bad"}">{"yes" if value else "no"}</span>'
     if isinstance(value, float):
         return f"{value:.6g}"
     if value is None:
@@ -93,7 +98,7 @@ def _facts_table(verification: dict[str, Any]) -> str:
         if key in verification:
             value = verification[key]
             cls = ' class="num"' if isinstance(value, (int, float)) and not isinstance(value, bool) else ""
-            rows.append(f"<tr><th>{html.escape(label)}</th><td{cls} data-fact=\"{key}\">{_fmt(value)}</td></tr>")
+            rows.append(f"<tr><th>{html.escape(label)}</th><td{cls} data-fact=\"{key}\">{_fmt(value, key)}</td></tr>")
     for key, value in sorted((verification.get("details") or {}).items()):
         rows.append(f"<tr><th>{html.escape(key)}</th><td data-fact=\"{html.escape(key)}\">{_fmt(value)}</td></tr>")
     return "<table>" + "".join(rows) + "</table>"

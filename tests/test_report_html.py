@@ -77,6 +77,8 @@ def test_cli_run_writes_self_contained_report_html(tmp_path):
     ver = report["verification"]
     assert fact(page, "watertight") == "yes" and fact(page, "enclosing") == "yes"
     assert fact(page, "self_intersecting") == "no"
+    assert re.search(r'data-fact="self_intersecting"><span class="good">no', page)  # "no" is the good answer here
+    assert re.search(r'data-fact="enclosing"><span class="good">yes', page)
     assert fact(page, "faces") == "12"
     assert float(fact(page, "volume_ratio")) == pytest.approx(ver["volume_ratio"], rel=1e-5)
     assert float(fact(page, "min_gap")) == pytest.approx(ver["min_gap"], rel=1e-5, abs=1e-12)
@@ -94,6 +96,7 @@ def test_verify_cli_writes_report_html_for_external_cage(tmp_path):
     assert r.returncode == 1  # the box is too small: not enclosing
     page = (out / "report.html").read_text()
     assert fact(page, "enclosing") == "no" and 'class="status failed"' in page
+    assert re.search(r'data-fact="enclosing"><span class="bad">no', page)
     assert "does not enclose" in page
     images = embedded_pngs(page)
     assert len(images) == 2 and orange_pixels(images[0]) > 1000
