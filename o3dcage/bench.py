@@ -401,7 +401,8 @@ def results_html(results: dict[str, Any], thumbnails: dict[tuple[str, str], byte
         body.append(f"<tr><td><b>{html.escape(mesh)}</b><br>{size}</td>{''.join(cells)}</tr>")
     summary_rows = "".join(
         f"<tr><td>{html.escape(m)}</td><td>{s['ok']} / {s['runs']}</td><td>{_num(s['mean_cv'])}</td>"
-        f"<td>{_num(s['mean_f'], 1)}</td><td>{_num(s['mean_total_s'], 3)}</td></tr>"
+        f"<td>{_num(s['mean_f'], 1)}</td><td>{_num(s['mean_total_s'], 3)}</td>"
+        f"<td>{_num(s.get('cv_ratio_to_hull'))}</td><td>{_num(s.get('cv_ratio_to_obb'))}</td></tr>"
         for m, s in results["summary"].items()
     )
     css = ("body{font-family:system-ui,Helvetica,Arial,sans-serif;margin:20px;color:#222}"
@@ -414,7 +415,8 @@ def results_html(results: dict[str, Any], thumbnails: dict[tuple[str, str], byte
         f"</code>; methods {html.escape(', '.join(methods))} (default = {html.escape(results['default_method'])}); "
         f"{results['seconds']:.1f} s.</p>",
         "<h2>Summary</h2><table><tr><th>method</th><th>ok / runs</th><th>mean c/v</th><th>mean f</th>"
-        f"<th>mean total s</th></tr>{summary_rows}</table>",
+        f"<th>mean total s</th><th>c/v ÷ hull</th><th>c/v ÷ obb</th></tr>{summary_rows}</table>"
+        "<p>c/v ÷ baseline: mean over the meshes where both cages verified of the per-mesh c/v ratio.</p>",
         "<h2>c/v versus faces</h2>" + (img_tag(scatter, "c/v versus faces scatter plot") if scatter else ""),
         f"<h2>Meshes</h2><table><tr><th>mesh</th>{head}</tr>",
         "\n".join(body),
