@@ -236,7 +236,7 @@ def test_write_dataset_valid_and_deterministic(tmp_path: Path) -> None:
 
 def test_cli_writes_valid_dataset(tmp_path: Path) -> None:
     out = tmp_path / "synth"
-    n = 2 * len(FAMILIES)
+    n = 4
     proc = subprocess.run(
         [sys.executable, "-m", "data_synth.cli", f"n={n}", f"out={out}", "medial=false", "progress=false", "seed=100"],
         cwd=REPO, capture_output=True, text=True, timeout=300,
