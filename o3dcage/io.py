@@ -161,6 +161,10 @@ def _atomic_write(path: Path, writer: Callable[[Path], None]) -> Path:
         writer(tmp)
         if not tmp.exists() or tmp.stat().st_size == 0:
             raise OSError(f"writing {path} produced no data")
+        # mkstemp creates 0600; give the file the mode a plain open() would
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
         os.replace(tmp, path)
     finally:
         if tmp.exists():

@@ -66,3 +66,14 @@ def test_atomic_write_leaves_no_temp_and_refuses_input(tmp_path):
         write_mesh(target, v, f, protect=(target,))
     write_json(tmp_path / "r.json", {"x": float("nan"), "y": np.float32(2.5), "z": np.arange(2)})
     assert (tmp_path / "r.json").read_text().split() == ["{", '"x":', "null,", '"y":', "2.5,", '"z":', "[", "0,", "1", "]", "}"]
+
+
+def test_atomic_write_gives_normal_permissions(tmp_path):
+    import os
+    import stat
+
+    v, f = box_arrays()
+    path = write_mesh(tmp_path / "cage.off", v, f)
+    umask = os.umask(0)
+    os.umask(umask)
+    assert stat.S_IMODE(path.stat().st_mode) == 0o666 & ~umask
