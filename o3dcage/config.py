@@ -128,10 +128,10 @@ class JointsConfig:
     extra: list[Any] = field(default_factory=list)
     #: path of PointNet++ weights; null = the shipped ones (o3dcage/joints/weights/)
     weights: Optional[str] = None
-    #: pointnet2: existence score threshold for predicted joints
-    threshold: float = 0.5
-    #: pointnet2: candidates closer than this (unit space) to a stronger one are suppressed
-    nms_distance: float = 0.06
+    #: pointnet2: existence score threshold; null = the value chosen in training (weights card)
+    threshold: Optional[float] = None
+    #: pointnet2: candidates this close (unit space) to a stronger one merge into it; null = from the weights
+    nms_distance: Optional[float] = None
     #: joints closer than this (unit space) merge; a joint this close to a skeleton node takes the node
     merge_distance: float = 0.03
     #: radius heuristic: relative radius change that marks a joint

@@ -173,3 +173,142 @@ def test_joints_config_composes_from_yaml():
     assert cfg.joints.points == [[1, 2, 3]]
     cfg = to_object(compose(["joints=radius"]))
     assert cfg.joints.method is JointsMethod.radius
+
+
+# ----------------------------------------------------------------------------- PointNet++ parts
+torch = pytest.importorskip("torch")
+
+from o3dcage.errors import StageError  # noqa: E402
+from o3dcage.joints import pointnet2 as pn  # noqa: E402
+from o3dcage.joints.metrics import match_joints, sphere_cd_hd, summarize  # noqa: E402
+
+
+def small_model_config() -> "pn.ModelConfig":
+    return pn.ModelConfig(
+        points=256, pool=1024, sa_npoint=[64, 16, 4], sa_nsample=[8, 8, 4],
+        sa_mlp=[[8, 16], [16, 32], [32, 32]], fp_mlp=[[32], [32]], head_nsample=8, head_mlp=[16, 8],
+    )
+
+
+def test_farthest_point_sample_spreads_points():
+    g = torch.Generator().manual_seed(0)
+    pts = torch.rand(2, 500, 3, generator=g)
+    idx = pn.farthest_point_sample(pts, 20)
+    assert idx.shape == (2, 20)
+    assert all(len(set(row.tolist())) == 20 for row in idx)
+    # every chosen point is at least as far from the earlier ones as the next choice's distance
+    chosen = pn.gather(pts, idx)[0]
+    d = torch.cdist(chosen, chosen) + torch.eye(20) * 9
+    rand = pts[0, :20]
+    dr = torch.cdist(rand, rand) + torch.eye(20) * 9
+    assert d.min() > dr.min()
+
+
+def test_ball_query_respects_radius():
+    pts = torch.tensor([[[0.0, 0, 0], [0.05, 0, 0], [0.5, 0, 0], [0.08, 0, 0]]])
+    idx, valid = pn.ball_query(0.1, 3, pts, pts[:, :1])
+    assert idx[0, 0].tolist() == [0, 1, 3]
+    assert valid.all()
+    idx, valid = pn.ball_query(0.06, 3, pts, pts[:, :1])
+    assert idx[0, 0].tolist() == [0, 1, 0] and valid[0, 0].tolist() == [True, True, False]
+
+
+def test_resample_medial_is_deterministic_and_even():
+    rng = np.random.default_rng(0)
+    # a dense cluster plus a sparse line: an even subsample keeps the line
+    cluster = rng.normal(scale=0.01, size=(3000, 3))
+    line = np.column_stack([np.linspace(0.1, 1.0, 300), np.zeros(300), np.zeros(300)])
+    c = np.vstack([cluster, line])
+    r = np.full(len(c), 0.02)
+    a = pn.resample_medial(c, r, 200, 4096, seed=3)
+    b = pn.resample_medial(c, r, 200, 4096, seed=3)
+    assert a[0].shape == (200, 3) and a[1].shape == (200,)
+    np.testing.assert_array_equal(a[0], b[0])
+    assert (a[0][:, 0] > 0.09).sum() > 60  # a random subset would keep about 17
+    few = pn.resample_medial(c[:50], r[:50], 200, 4096, seed=0)
+    assert few[0].shape == (200, 3)
+    with pytest.raises(StageError):
+        pn.resample_medial(np.zeros((0, 3)), np.zeros(0), 200, 4096, 0)
+
+
+def test_network_outputs_convex_combinations(tmp_path):
+    torch.manual_seed(0)
+    net = pn.JointNet(small_model_config()).eval()
+    rng = np.random.default_rng(1)
+    xyz = rng.uniform(-0.5, 0.5, size=(1, 256, 3)).astype(np.float32)
+    rad = rng.uniform(0.01, 0.05, size=(1, 256)).astype(np.float32)
+    with torch.no_grad():
+        out = net(torch.from_numpy(xyz), torch.from_numpy(rad))
+    assert out.centers.shape == (1, 64, 3) and out.logits.shape == (1, 64)
+    # a convex combination of neighbours within head_radius of the candidate
+    dist = (out.centers - out.seeds).norm(dim=-1)
+    assert float(dist.max()) <= net.cfg.head_radius + 1e-5
+    assert float(out.radii.min()) >= 0.01 - 1e-6 and float(out.radii.max()) <= 0.05 + 1e-6
+
+
+def test_weights_roundtrip_missing_and_corrupt(tmp_path):
+    torch.manual_seed(0)
+    net = pn.JointNet(small_model_config()).eval()
+    path = pn.save_weights(net, tmp_path / "w.pt", {"threshold": 0.0, "nms_distance": 0.05})
+    model = pn.load_weights(path)
+    assert model.inference["threshold"] == 0.0
+    rng = np.random.default_rng(2)
+    centers = rng.uniform(-0.5, 0.5, size=(700, 3))
+    radii = rng.uniform(0.01, 0.05, size=700)
+    p1 = pn.predict_from_model(model, centers, radii, seed=5)
+    p2 = pn.predict_from_model(pn.load_weights(path), centers, radii, seed=5)
+    np.testing.assert_array_equal(p1.centers, p2.centers)
+    assert len(p1.centers) >= 1  # threshold 0 keeps at least the best candidate
+    assert np.all(np.diff(p1.scores) <= 0)  # strongest first
+    with pytest.raises(StageError, match="not found: .*nope.pt"):
+        pn.load_weights(tmp_path / "nope.pt")
+    bad = tmp_path / "bad.pt"
+    bad.write_bytes(b"not a torch file")
+    with pytest.raises(StageError, match="bad.pt"):
+        pn.load_weights(bad)
+
+
+def test_predict_joints_pointnet2_dispatch(tmp_path):
+    torch.manual_seed(0)
+    net = pn.JointNet(small_model_config()).eval()
+    path = pn.save_weights(net, tmp_path / "w.pt", {"threshold": 0.0, "nms_distance": 0.1})
+    pts = straight(33, 1.6)
+    sk = polyline_skeleton(pts, np.full(33, 0.05))
+    rng = np.random.default_rng(0)
+    t = rng.uniform(-0.8, 0.8, 600)
+    medial = MedialAxis(
+        centers=np.column_stack([t, rng.normal(scale=0.003, size=600), np.zeros(600)]),
+        radii=np.full(600, 0.05), contacts=np.zeros((600, 2), dtype=np.int32),
+    )
+    cfg = JointsConfig(method=JointsMethod.pointnet2, weights=str(path))
+    joints, new_sk = predict_joints(tiny_shape(), sk, medial, cfg, seed=1)
+    assert joints.source == "pointnet2" and len(joints.centers) >= 1
+    # every joint is a node of the returned skeleton
+    for c in joints.centers:
+        assert np.min(np.linalg.norm(new_sk.nodes - c, axis=1)) < 1e-12
+    with pytest.raises(StageError, match="missing.pt"):
+        predict_joints(tiny_shape(), sk, medial, JointsConfig(method=JointsMethod.pointnet2,
+                                                              weights=str(tmp_path / "missing.pt")))
+
+
+def test_nms_merges_groups():
+    c = np.array([[0, 0, 0], [0.02, 0, 0], [1, 0, 0], [1.01, 0, 0]], float)
+    r = np.array([0.1, 0.2, 0.3, 0.3])
+    s = np.array([0.9, 0.9, 0.6, 0.1])
+    jc, jr, js = pn.nms(c, r, s, 0.5, 0.05)
+    np.testing.assert_allclose(jc, [[0.01, 0, 0], [1, 0, 0]])
+    np.testing.assert_allclose(jr, [0.15, 0.3])
+
+
+def test_match_and_sphere_metrics():
+    truth = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], float)
+    pred = np.array([[0.01, 0, 0], [1.2, 0, 0], [0, 1.03, 0], [0.02, 0, 0]])
+    m = match_joints(pred, truth, 0.05)
+    assert (m.tp, m.predicted, m.truth) == (2, 4, 3)
+    s = summarize([m])
+    assert s["precision"] == 0.5 and s["recall"] == pytest.approx(2 / 3)
+    assert s["loc_error"] == pytest.approx(0.02)
+    cd, hd = sphere_cd_hd(truth, np.full(3, 0.1), truth, np.full(3, 0.1))
+    assert cd < 1e-9 and hd < 1e-9
+    cd, hd = sphere_cd_hd(truth + [0.05, 0, 0], np.full(3, 0.1), truth, np.full(3, 0.1))
+    assert 0.0 < cd <= 0.05 + 1e-9 and hd == pytest.approx(0.05, abs=0.01)
