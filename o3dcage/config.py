@@ -56,6 +56,17 @@ class SupportMode(str, enum.Enum):
     nearest_part = "nearest_part"
 
 
+class InflateMethod(str, enum.Enum):
+    """Inflation methods (inflate.methods lists them in the order tried)."""
+
+    #: the paper's Eq. 3-5 on the coarse cage's faces, with repair rounds
+    eq5 = "eq5"
+    #: every convex part pushed out to its mesh part, re-welded by a union
+    parts = "parts"
+    #: one coarse convex hull around the whole mesh (the last resort)
+    hull = "hull"
+
+
 class MeshFormat(str, enum.Enum):
     obj = "obj"
     ply = "ply"
@@ -195,20 +206,47 @@ class CageConfig:
 
 @dataclass
 class InflateConfig:
+    """Cage inflation (:mod:`o3dcage.inflate`): Eq. 3-5, repair rounds, fallbacks."""
+
     #: anchor offset Δd, fraction of the bbox diagonal (0 = tight wrapping)
-    delta: float = 0.01
+    delta: float = 0.002
     #: λ of Eq. 5: weight of the face-normal term against the proximity term
     lambda_normal: float = 0.1
-    #: Eq. 3-5 passes
+    #: Eq. 3-5 passes per solve
     iterations: int = 5
-    #: local repair rounds after the iterations
-    repair_budget: int = 20
+    #: local repair rounds after the iterations (per method)
+    repair_budget: int = 12
     #: weight of the (soft) plane rows against the proximity rows in the least squares
     plane_weight: float = 100.0
     #: let faces that start outside their part move in to it (the paper keeps them)
     inward: bool = False
-    #: which mesh vertices bound a face in Eq. 3 (see SupportMode)
-    support: SupportMode = SupportMode.nearest_part
+    #: each Eq. 3-5 pass takes the faces' current normals (else the coarse ones throughout)
+    update_normals: bool = True
+    #: which mesh points bound a face in Eq. 3 (see SupportMode)
+    support: SupportMode = SupportMode.nearest
+    #: methods tried in order until one verifies
+    methods: list[InflateMethod] = field(
+        default_factory=lambda: [InflateMethod.eq5, InflateMethod.parts, InflateMethod.hull]
+    )
+    #: simplify the coarse cage within this fraction of the diagonal first (0 = off)
+    coarse_simplify: float = 0.003
+    #: vertices closer than this fraction of the diagonal are welded (else move as one);
+    #: thinner faces get no anchor plane
+    tie_tolerance: float = 0.001
+    #: smallest clearance a face keeps when it gives up Δd to untangle, fraction of the diagonal
+    min_clearance: float = 0.0001
+    #: spacing of the surface points on long triangles, fraction of the bbox diagonal
+    point_spacing: float = 0.01
+    #: at most this many extra surface points (the spacing grows to fit)
+    point_budget: int = 50000
+    #: parts: manifold3d simplification tolerance of the weld, fraction of the diagonal
+    weld_simplify: float = 0.0005
+    #: parts: facet normals of a piece within this angle (degrees) merge into one plane
+    piece_angle: float = 10.0
+    #: hull: facet normals within this angle (degrees) merge into one plane
+    hull_angle: float = 30.0
+    #: degenerate output triangles (lower than this fraction of the diagonal) are welded / flipped away
+    tidy_tolerance: float = 1.0e-6
 
 
 @dataclass

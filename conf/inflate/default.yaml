@@ -1,5 +1,19 @@
-# Cage inflation, the paper's Eq. 3-5 (inflate.py)
-delta: 0.01
-lambda_normal: 0.1
-iterations: 5
-repair_budget: 20
+# Cage inflation, the paper's Eq. 3-5 (o3dcage/inflate.py); keep in sync with config.InflateConfig
+delta: 0.002            # anchor offset Δd, fraction of the bbox diagonal (0 = tight)
+lambda_normal: 0.1      # λ of Eq. 5 (normal term vs proximity term)
+iterations: 5           # Eq. 3-5 passes per solve
+repair_budget: 12       # local repair rounds after the iterations (per method)
+plane_weight: 100.0     # weight of the soft plane rows in the least squares
+inward: false           # faces starting outside their part may move in (paper: no)
+update_normals: true    # each pass takes the faces' current normals
+support: nearest        # part (paper's M') | nearest | nearest_part
+methods: [eq5, parts, hull]   # tried in order until one verifies
+coarse_simplify: 0.003  # simplify the coarse cage first (fraction of the diagonal; 0 = off)
+tie_tolerance: 0.001    # weld closer vertices; thinner faces get no plane
+min_clearance: 0.0001   # clearance kept when a face gives up Δd to untangle
+point_spacing: 0.01     # surface point spacing on long triangles
+point_budget: 50000     # at most this many extra surface points
+weld_simplify: 0.0005   # parts: simplification of the weld
+piece_angle: 10.0       # parts: merge facet normals within this angle (degrees)
+hull_angle: 30.0        # hull: merge facet normals within this angle (degrees)
+tidy_tolerance: 1.0e-6  # degenerate output triangles are welded / flipped away

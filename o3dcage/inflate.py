@@ -1,0 +1,330 @@
+"""Cage inflation: anchors (Eq. 3–4), vertex solve (Eq. 5), iterations, repair.
+
+:func:`inflate_cage` takes the coarse cage (built inside / on the mesh) and
+pushes it out until it encloses the mesh.  Two methods, tried in order:
+
+**eq5** — the paper's Sec. 3.6 on the coarse cage's own faces:
+
+1. every face gets its anchor plane from the farthest mesh point of its part
+   along its normal (:mod:`o3dcage.anchors`; ``cfg.support`` picks the
+   paper's whole part or the points nearest to the face);
+2. all vertices move at once to the sparse least-squares solution of Eq. 5
+   (``cfg.iterations`` reweighted passes), then to the exact one-sided
+   projection onto their planes (:mod:`o3dcage.cage_solve`): every face ends
+   on the outer side of its anchor plane;
+3. repair rounds (≤ ``cfg.repair_budget``): :class:`o3dcage.untangle.MeshProbe`
+   finds every place where the mesh still crosses or lies outside the cage and
+   gives those points to the faces involved (targeted anchor updates over all
+   mesh points, local by construction); the solve runs again.
+
+**parts** — the fallback when eq5 does not verify (:mod:`o3dcage.part_union`):
+each convex piece of the coarse cage is pushed out to its mesh part and the
+pieces are re-welded with a manifold3d union, which is watertight and free of
+self-intersections by construction; the same probe repairs what it misses.
+
+The result is verified with :func:`o3dcage.verify.verify_arrays`; the first
+method whose cage verifies is returned, else the last cage with its failing
+facts (``verification.ok`` False) — the pipeline reports it, never silently.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .anchors import anchor_offsets, face_support, nearest_face_pairs, part_points, resolve_face_parts
+from .cage_clean import clean_cage, tidy_cage, triangle_heights, weld_close_vertices
+from .cage_solve import face_frames, incident_table, project_feasible, solve_planes, vertex_clusters
+from .config import InflateConfig, InflateMethod, SupportMode, VerifyConfig
+from .mesh_points import surface_points
+from .errors import StageError
+from .part_union import Piece, coarse_pieces, inflate_piece, support_planes, weld
+from .records import Cage, CoarseCage, Shape, Verification
+from .untangle import MeshProbe, cage_self_crossings
+from .verify import verify_arrays
+
+
+@dataclass(frozen=True, eq=False, slots=True)
+class InflationResult:
+    """The inflated cage (unit space) and what it took.
+
+    cage: the inflated cage (eq5 keeps the coarse faces and face_part; parts
+    re-welds them); verification: facts of the final cage against the shape;
+    iterations: Eq. 5 least-squares passes per solve; repair_rounds: repair
+    rounds of the returned method; stats: ``method`` and per-method facts and
+    timings.
+    """
+
+    cage: Cage
+    verification: Verification
+    iterations: int
+    repair_rounds: int
+    stats: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(slots=True)
+class _Problem:
+    """Data of one eq5 inflation; ``points``/``pairs`` grow in the repair rounds."""
+
+    faces: np.ndarray
+    face_part: np.ndarray
+    table: np.ndarray
+    coarse: np.ndarray
+    normals: np.ndarray
+    centroids: np.ndarray
+    points: np.ndarray
+    point_sets: list[np.ndarray]
+    pairs: np.ndarray
+    delta: np.ndarray
+    tol: float
+    planeless: np.ndarray
+
+
+def _planes(prob: _Problem, normals: np.ndarray, cfg: InflateConfig) -> np.ndarray:
+    """(f,) anchor-plane offsets d_t along ``normals`` (Eq. 3–4); -inf = no plane.
+    Eq. 4's floor is the coarse face's centroid."""
+    support = face_support(normals, prob.face_part, prob.point_sets, prob.points, prob.pairs)
+    offsets = anchor_offsets(normals, prob.centroids, support, prob.delta, cfg.inward)
+    return np.where(prob.planeless, -np.inf, offsets)
+
+
+def _solve(prob: _Problem, x: np.ndarray, cfg: InflateConfig) -> tuple[np.ndarray, float]:
+    """Eq. 5: ``cfg.iterations`` passes of anchors + sparse least squares.
+
+    With ``cfg.update_normals`` each pass takes the faces' current normals
+    (a face whose normal turned by more than 60° keeps its coarse one) and
+    ends with the one-sided projection; otherwise the coarse normals are kept
+    and the passes only reweight the normal term, with one projection at the
+    end.  Returns (c, 3) vertices and the worst remaining plane violation."""
+    y = x
+    normals = prob.normals
+    violation = np.zeros(1)
+    for it in range(cfg.iterations):
+        if cfg.update_normals and it > 0:
+            current, _, _ = face_frames(y, prob.faces)
+            keep = np.einsum("fd,fd->f", current, prob.normals) > 0.5
+            normals = np.where(keep[:, None], current, prob.normals)
+        offsets = _planes(prob, normals, cfg)
+        y = solve_planes(y, prob.faces, normals, offsets, cfg.lambda_normal, cfg.plane_weight, reference=prob.coarse)
+        if cfg.update_normals or it == cfg.iterations - 1:
+            y, violation = project_feasible(y, prob.table, normals, offsets, prob.tol)
+    return y, float(violation.max(initial=0.0))
+
+
+def _base_pairs(
+    x: np.ndarray, faces: np.ndarray, face_part: np.ndarray, points: np.ndarray, labels: np.ndarray, mode: SupportMode
+) -> np.ndarray:
+    """(k, 2) (face, point) support pairs of the nearest-feature modes."""
+    if mode is SupportMode.part:
+        return np.zeros((0, 2), dtype=np.int64)
+    if mode is SupportMode.nearest:
+        return nearest_face_pairs(x, faces, points)
+    out = []
+    covered = np.zeros(len(points), dtype=bool)
+    for p in np.unique(face_part).tolist():  # parts are few; each query vectorised
+        sel = np.flatnonzero(face_part == p)
+        ids = np.flatnonzero(labels == p)
+        covered[ids] = True
+        if len(ids):
+            sub = nearest_face_pairs(x, faces[sel], points[ids], ids)
+            out.append(np.stack([sel[sub[:, 0]], sub[:, 1]], axis=1))
+    rest = np.flatnonzero(~covered)  # points of parts without faces: any face
+    if len(rest):
+        out.append(nearest_face_pairs(x, faces, points[rest], rest))
+    return np.unique(np.concatenate(out), axis=0) if out else np.zeros((0, 2), dtype=np.int64)
+
+
+def _inflate_eq5(
+    coarse: CoarseCage, face_part: np.ndarray, points: np.ndarray, labels: np.ndarray,
+    probe: MeshProbe, delta: float, diag: float, cfg: InflateConfig,
+) -> tuple[Cage, int, dict[str, Any]]:
+    x0 = np.array(coarse.cage.vertices, dtype=np.float64, copy=True)
+    cf = np.asarray(coarse.cage.faces, dtype=np.int64)
+    normals, centroids, _ = face_frames(x0, cf)
+    # near-coincident vertices move as one; faces thinner than that have no plane
+    tie = cfg.tie_tolerance * diag
+    cluster = vertex_clusters(x0, tie)
+    k = int(cluster.max()) + 1
+    xc = np.zeros((k, 3))
+    np.add.at(xc, cluster, x0)
+    xc /= np.bincount(cluster, minlength=k)[:, None]
+    fc = cluster[cf]
+    planeless = triangle_heights(x0, cf) < tie
+    n_parts = int(max(labels.max(initial=-1), face_part.max(initial=-1))) + 1
+    sets = part_points(points, labels, n_parts) if cfg.support is SupportMode.part else [np.zeros((0, 3))] * n_parts
+    prob = _Problem(
+        faces=fc, face_part=face_part, table=incident_table(fc, k), coarse=xc.copy(),
+        normals=normals, centroids=centroids, points=points, point_sets=sets,
+        pairs=_sorted(_base_pairs(x0, cf, face_part, points, labels, cfg.support)), delta=np.full(len(cf), delta),
+        tol=1e-9 * diag, planeless=planeless,
+    )
+    redirect = _planeless_redirect(cf, planeless)
+    min_delta = cfg.min_clearance * diag
+    x, worst = _solve(prob, xc, cfg)
+    history, rounds = [], 0
+    for rounds in range(1, cfg.repair_budget + 1):
+        full = x[cluster]
+        faces_o, pts_o, facts = probe.offenders(full, cf)
+        selfx = cage_self_crossings(full, cf)
+        facts["self_crossings"] = int(len(selfx))
+        history.append(facts)
+        if len(faces_o) == 0 and len(selfx) == 0:
+            rounds -= 1
+            break
+        if len(selfx):
+            # step control: faces that cross each other give up part of their clearance
+            hit = np.unique(selfx)
+            prob.delta[hit] = np.maximum(0.5 * prob.delta[hit], min_delta)
+        if len(faces_o):
+            faces_o, pts_o = redirect(faces_o, pts_o)
+            base = len(prob.points)
+            prob.points = np.concatenate([prob.points, pts_o])
+            new = np.stack([faces_o, base + np.arange(len(pts_o))], axis=1)
+            pairs = np.concatenate([prob.pairs, new])
+            prob.pairs = pairs[np.argsort(pairs[:, 0], kind="stable")]
+        x, worst = _solve(prob, x, cfg)
+    stats = {
+        "plane_violation": worst, "repair_history": history, "support_pairs": int(len(prob.pairs)),
+        "tied_vertices": int(len(x0) - k), "planeless_faces": int(planeless.sum()),
+    }
+    return Cage(vertices=x[cluster], faces=cf, face_part=coarse.cage.face_part), rounds, stats
+
+
+def _sorted(pairs: np.ndarray) -> np.ndarray:
+    """(k, 2) pairs sorted by face (stable)."""
+    return pairs[np.argsort(pairs[:, 0], kind="stable")]
+
+
+def _planeless_redirect(faces: np.ndarray, planeless: np.ndarray):
+    """A function mapping (faces, points) offenders so that a point given to a
+    planeless face goes to every face sharing a vertex with it instead."""
+    if not np.any(planeless):
+        return lambda f, p: (f, p)
+    table = incident_table(faces, int(faces.max()) + 1)
+
+    def redirect(f: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        bad = planeless[f]
+        if not np.any(bad):
+            return f, p
+        around = table[faces[f[bad]]].reshape(int(bad.sum()), -1)  # (b, 3K)
+        rep = np.repeat(np.flatnonzero(bad), around.shape[1])
+        flat = around.ravel()
+        ok = flat >= 0
+        ok[ok] &= ~planeless[flat[ok]]
+        return np.concatenate([f[~bad], flat[ok]]), np.concatenate([p[~bad], p[rep[ok]]])
+
+    return redirect
+
+
+def _inflate_parts(
+    coarse: CoarseCage, face_part: np.ndarray, points: np.ndarray, labels: np.ndarray,
+    probe: MeshProbe, delta: float, diag: float, cfg: InflateConfig,
+) -> tuple[Cage, int, dict[str, Any]]:
+    pieces = coarse_pieces(coarse.cage.vertices, coarse.cage.faces, face_part, cfg.piece_angle)
+    index = {piece.part: k for k, piece in enumerate(pieces)}
+    # every point supports the piece of the coarse face nearest to it
+    pairs = nearest_face_pairs(coarse.cage.vertices, coarse.cage.faces, points)
+    owner = np.asarray(face_part)[pairs[:, 0]]
+    support = [points[np.unique(pairs[owner == piece.part, 1])] for piece in pieces]
+    simplify = cfg.weld_simplify * diag
+    for piece, pts in zip(pieces, support):
+        inflate_piece(piece, pts, delta + simplify, cfg.inward)
+    v, f, fp = weld(pieces, simplify)
+    history, rounds = [], 0
+    for rounds in range(1, cfg.repair_budget + 1):
+        faces_o, pts_o, facts = probe.offenders(v, f)
+        history.append(facts)
+        if len(faces_o) == 0:
+            rounds -= 1
+            break
+        owner = fp[faces_o]
+        touched = []
+        for part in np.unique(owner).tolist():  # parts are few
+            k = index.get(int(part))
+            if k is None:
+                continue
+            support[k] = np.concatenate([support[k], pts_o[owner == part]])
+            inflate_piece(pieces[k], support[k], delta + simplify, cfg.inward)
+            touched.append(k)
+        if not touched:
+            break
+        v, f, fp = weld(pieces, simplify)
+    stats = {"repair_history": history, "pieces": len(pieces)}
+    return tidy_cage(Cage(vertices=v, faces=f, face_part=fp), cfg.tidy_tolerance * diag), rounds, stats
+
+
+def _inflate_hull(
+    coarse: CoarseCage, face_part: np.ndarray, points: np.ndarray, labels: np.ndarray,
+    probe: MeshProbe, delta: float, diag: float, cfg: InflateConfig,
+) -> tuple[Cage, int, dict[str, Any]]:
+    """The last resort: one convex piece around all mesh points (a coarse
+    hull: hull facets merged within ``cfg.piece_angle``), pushed out by Δd."""
+    planes = support_planes(points, cfg.hull_angle)
+    if planes is None:
+        raise StageError("inflate", "the mesh points span no volume")
+    normals, offsets, center = planes
+    piece = Piece(-1, normals, offsets, offsets.copy(), center)
+    inflate_piece(piece, points, delta, inward=False)
+    v, f, _ = weld([piece], 0.0)
+    cage = tidy_cage(Cage.unlabelled(v, f), cfg.tidy_tolerance * diag)
+    return cage, 0, {"repair_history": [], "planes": int(len(normals))}
+
+
+def inflate_cage(
+    shape: Shape, coarse: CoarseCage, cfg: InflateConfig, verify_cfg: VerifyConfig
+) -> InflationResult:
+    """Inflate ``coarse`` around ``shape`` (both in unit space); see module doc."""
+    t0 = time.perf_counter()
+    mv = np.asarray(shape.vertices, dtype=np.float64)
+    mf = np.asarray(shape.faces, dtype=np.int64)
+    diag = float(np.linalg.norm(mv.max(axis=0) - mv.min(axis=0)))
+    delta = cfg.delta * diag
+    vpart = np.asarray(coarse.vertex_part, dtype=np.int64)
+    cage_in = coarse.cage
+    cleaned = clean_cage(coarse.cage, cfg.coarse_simplify * diag)
+    welded = weld_close_vertices(cleaned.vertices, cleaned.faces, cleaned.face_part, cfg.tie_tolerance * diag)
+    if welded is not None:
+        cleaned = Cage(vertices=welded[0], faces=welded[1], face_part=welded[2])
+    coarse = CoarseCage(cage=cleaned, vertex_part=vpart, part_kind=coarse.part_kind)
+    points, labels = surface_points(mv, mf, vpart, cfg.point_spacing * diag, cfg.point_budget)
+    _, centroids, _ = face_frames(coarse.cage.vertices, coarse.cage.faces)
+    n_parts = int(max(vpart.max(initial=-1), np.asarray(coarse.cage.face_part).max(initial=-1))) + 1
+    counts = np.bincount(labels[labels >= 0], minlength=n_parts)
+    face_part = resolve_face_parts(
+        coarse.cage.face_part, centroids, mv, vpart, [np.zeros((c, 3)) for c in counts]
+    )
+    probe = MeshProbe(mv, mf, points)
+    stats: dict[str, Any] = {
+        "coarse_faces_in": int(len(cage_in.faces)),
+        "coarse_faces": int(len(coarse.cage.faces)),
+        "coarse_welded": welded is not None,
+        "points": int(len(points)),
+        "time_setup": time.perf_counter() - t0,
+    }
+    methods = [InflateMethod(m) for m in cfg.methods]
+    if not methods:
+        methods = [InflateMethod.eq5]
+    result = None
+    for method in methods:
+        t1 = time.perf_counter()
+        run = {InflateMethod.eq5: _inflate_eq5, InflateMethod.parts: _inflate_parts, InflateMethod.hull: _inflate_hull}[
+            method
+        ]
+        cage, rounds, facts = run(coarse, face_part, points, labels, probe, delta, diag, cfg)
+        t2 = time.perf_counter()
+        verification = verify_arrays(mv, mf, cage.vertices, cage.faces, verify_cfg)
+        t3 = time.perf_counter()
+        facts.update(time=t2 - t1, time_verify=t3 - t2, ok=verification.ok, volume_ratio=verification.volume_ratio,
+                     faces=verification.faces)
+        stats[method.value] = facts
+        result = (cage, verification, rounds, method)
+        if verification.ok:
+            break
+    cage, verification, rounds, method = result
+    stats["method"] = method.value
+    stats["time_total"] = time.perf_counter() - t0
+    return InflationResult(
+        cage=cage, verification=verification, iterations=cfg.iterations, repair_rounds=rounds, stats=stats
+    )

@@ -1,0 +1,178 @@
+"""Inflation by parts: each convex piece of the coarse cage is pushed out to
+its mesh part and the pieces are re-welded with a manifold3d union.
+
+The coarse cage is a union of convex pieces (tubes, junctions, caps); the
+faces of part p lie on the boundary of its piece.  Here every piece is
+rebuilt as the convex hull of its faces' vertices, written as half-spaces
+``n_k·x ≤ h_k`` (one per distinct facet plane), and each ``h_k`` is raised to
+the support of the part's mesh points along ``n_k`` plus Δd — Eq. 3–4 applied
+to whole facets of a convex piece.  The inflated piece is the half-space
+intersection, so it contains every point of its part, and so every mesh
+triangle whose points all belong to the part; the union of the pieces is a
+closed, oriented 2-manifold without self-intersection by construction of
+manifold3d's booleans.  What the union still misses (triangles across part
+seams) is found by :class:`o3dcage.untangle.MeshProbe` and added to the
+support of the piece nearest to it; a piece only ever grows, so every point
+added is enclosed from then on.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import StageError
+from .manifold_ops import status_name
+
+
+@dataclass(slots=True)
+class Piece:
+    """One convex piece: half-spaces ``normals @ x <= offsets``.
+
+    part: coarse-cage part id; normals: (k, 3) unit; base: (k,) offsets of the
+    coarse piece; offsets: (k,) current offsets; center: (3,) an interior point.
+    """
+
+    part: int
+    normals: np.ndarray
+    base: np.ndarray
+    offsets: np.ndarray
+    center: np.ndarray
+
+
+def coarse_pieces(
+    vertices: np.ndarray, faces: np.ndarray, face_part: np.ndarray, angle_deg: float = 0.0
+) -> list[Piece]:
+    """Convex pieces of a coarse cage: per part id, the hull of its faces' vertices.
+
+    vertices: (c, 3); faces: (f, 3); face_part: (f,) int; angle_deg: facet
+    normals closer than this merge into one plane (:func:`support_planes`).
+    Parts whose vertices span no volume are skipped.
+    """
+    v = np.asarray(vertices, dtype=np.float64)
+    f = np.asarray(faces, dtype=np.int64)
+    fp = np.asarray(face_part, dtype=np.int64)
+    pieces = []
+    for p in np.unique(fp).tolist():  # parts are few (tens)
+        planes = support_planes(v[np.unique(f[fp == p])], angle_deg)
+        if planes is None:
+            continue
+        normals, offsets, center = planes
+        pieces.append(Piece(p, normals, offsets, offsets.copy(), center))
+    return pieces
+
+
+def support_planes(points: np.ndarray, angle_deg: float) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """Supporting planes of the convex hull of ``points`` (k, 3).
+
+    The hull's facets, coplanar ones merged; with ``angle_deg`` > 0, facets
+    whose normals lie within that angle of a larger facet's normal join it
+    (greedy by area) and the group's plane is the support plane along its
+    area-weighted normal — a polytope that still contains the hull, with fewer
+    faces.  Returns (normals (p, 3), offsets (p,), interior point (3,)) or None
+    for a flat / degenerate set.
+    """
+    import manifold3d as m3d
+
+    pts = np.asarray(points, dtype=np.float64)
+    if len(pts) < 4:
+        return None
+    hull = m3d.Manifold.hull_points(np.array(pts, copy=True))
+    if hull.is_empty() or hull.volume() <= 1e-12:
+        return None
+    mesh = hull.to_mesh64()
+    hv = np.asarray(mesh.vert_properties, dtype=np.float64)[:, :3]
+    ht = np.asarray(mesh.tri_verts, dtype=np.int64).reshape(-1, 3)
+    tri = hv[ht]
+    cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    area = np.linalg.norm(cross, axis=1)
+    ok = area > 1e-14
+    n, area = cross[ok] / area[ok, None], area[ok]
+    cos = np.cos(np.deg2rad(max(angle_deg, 1e-4)))
+    order = np.argsort(-area, kind="stable")
+    reps: list[int] = []
+    label = np.full(len(n), -1, dtype=np.int64)
+    for i in order.tolist():  # hull facets: tens to hundreds
+        if reps:
+            dots = n[reps] @ n[i]
+            j = int(np.argmax(dots))
+            if dots[j] >= cos:
+                label[i] = j
+                continue
+        label[i] = len(reps)
+        reps.append(i)
+    normals = np.zeros((len(reps), 3))
+    np.add.at(normals, label, n * area[:, None])
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    offsets = np.max(normals @ hv.T, axis=1)
+    return normals, offsets, hv.mean(axis=0)
+
+
+def piece_manifold(piece: Piece):  # -> m3d.Manifold
+    """The convex polytope of a piece (manifold3d hull of its vertices)."""
+    import manifold3d as m3d
+    from scipy.spatial import HalfspaceIntersection
+
+    from scipy.spatial import QhullError
+
+    halfspaces = np.concatenate([piece.normals, -piece.offsets[:, None]], axis=1)
+    inside = piece.center
+    if np.max(piece.normals @ inside - piece.offsets) >= -1e-9:
+        inside = _chebyshev_center(piece.normals, piece.offsets)
+    try:
+        pts = HalfspaceIntersection(halfspaces, inside).intersections
+    except QhullError:
+        try:
+            pts = HalfspaceIntersection(halfspaces, _chebyshev_center(piece.normals, piece.offsets)).intersections
+        except QhullError as exc:
+            raise StageError("inflate", f"part {piece.part}: no polytope from its planes ({exc.args[0][:60]})") from exc
+    pts = pts[np.all(np.isfinite(pts), axis=1)]
+    return m3d.Manifold.hull_points(np.array(pts, copy=True))
+
+
+def _chebyshev_center(normals: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    """(3,) centre of the largest ball inside ``normals @ x <= offsets``."""
+    from scipy.optimize import linprog
+
+    a = np.concatenate([normals, np.linalg.norm(normals, axis=1, keepdims=True)], axis=1)
+    res = linprog(c=[0, 0, 0, -1], A_ub=a, b_ub=offsets, bounds=[(None, None)] * 3 + [(0, None)])
+    if not res.success or res.x[3] <= 0:
+        raise StageError("inflate", "an inflated part has no interior")
+    return np.asarray(res.x[:3])
+
+
+def inflate_piece(piece: Piece, points: np.ndarray, delta: float, inward: bool) -> None:
+    """Set the piece's offsets to the support of ``points`` (k, 3) plus ``delta``
+    (in place).  ``inward=False`` never lowers an offset below the coarse one;
+    a piece without points keeps its coarse offsets."""
+    if len(points) == 0:
+        piece.offsets = piece.base.copy()
+        return
+    support = np.max(piece.normals @ np.asarray(points).T, axis=1) + delta
+    piece.offsets = support if inward else np.maximum(support, piece.base)
+
+
+def weld(pieces: list[Piece], simplify: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Union of the pieces: ((c, 3) vertices, (f, 3) int32 faces, (f,) int32 part)."""
+    import manifold3d as m3d
+
+    solids, part_of = [], {}
+    for piece in pieces:
+        solid = piece_manifold(piece).as_original()
+        part_of[int(solid.original_id())] = piece.part
+        solids.append(solid)
+    merged = m3d.Manifold.batch_boolean(solids, m3d.OpType.Add)
+    if simplify > 0:
+        merged = merged.simplify(simplify)
+    if status_name(merged) != "NoError" or merged.is_empty():
+        raise StageError("inflate", f"union of inflated parts failed ({status_name(merged)})")
+    mesh = merged.to_mesh64()
+    v = np.asarray(mesh.vert_properties, dtype=np.float64)[:, :3].copy()
+    f = np.asarray(mesh.tri_verts, dtype=np.int64).reshape(-1, 3).astype(np.int32)
+    run_ids = np.asarray(mesh.run_original_id, dtype=np.int64)
+    run_start = np.asarray(mesh.run_index, dtype=np.int64) // 3
+    run_part = np.array([part_of.get(int(i), -1) for i in run_ids], dtype=np.int32)
+    fp = np.repeat(run_part, np.diff(run_start)).astype(np.int32)
+    if len(fp) != len(f):
+        fp = np.full(len(f), -1, dtype=np.int32)
+    return v, f, fp

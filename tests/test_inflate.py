@@ -1,0 +1,265 @@
+"""Cage inflation: Eq. 3-5 pieces, the repair loop, the fallbacks and the guarantee."""
+from __future__ import annotations
+
+from itertools import combinations
+
+import manifold3d as m3d
+import numpy as np
+import pytest
+
+from o3dcage.anchors import anchor_offsets, face_support, nearest_face_pairs
+from o3dcage.cage_clean import tidy_cage, triangle_heights, weld_close_vertices
+from o3dcage.cage_solve import face_frames, incident_table, project_feasible, solve_planes
+from o3dcage.config import InflateConfig, InflateMethod, SupportMode, VerifyConfig
+from o3dcage.inflate import inflate_cage
+from o3dcage.manifold_ops import from_manifold
+from o3dcage.mesh_points import surface_points
+from o3dcage.records import Cage, Normalization, Shape
+from o3dcage.simple_coarse import hull_coarse, part_boxes_coarse, vertex_labels_from_faces
+from o3dcage.untangle import MeshProbe, cage_self_crossings
+from o3dcage.verify import verify_arrays
+
+
+def _unit_shape(manifold: m3d.Manifold, name: str) -> Shape:
+    v, f = from_manifold(manifold)
+    center = 0.5 * (v.max(axis=0) + v.min(axis=0))
+    scale = float(np.linalg.norm(v - center, axis=1).max())
+    norm = Normalization(center=center, scale=scale)
+    return Shape(vertices=norm.to_unit(v), faces=f, normalization=norm, name=name)
+
+
+@pytest.fixture(scope="module")
+def blob() -> Shape:
+    """A smooth convex-ish solid: an ellipsoid."""
+    return _unit_shape(m3d.Manifold.sphere(1.0, 48).scale((1.0, 0.6, 0.45)), "ellipsoid")
+
+
+@pytest.fixture(scope="module")
+def dumbbell() -> Shape:
+    """Two balls on a bar: concave, one part per ball for the box fixture."""
+    a = m3d.Manifold.sphere(0.5, 32).translate((-1.0, 0.0, 0.0))
+    b = m3d.Manifold.sphere(0.5, 32).translate((1.0, 0.0, 0.0))
+    bar = m3d.Manifold.cylinder(2.0, 0.2, 0.2, 24).rotate((0.0, 90.0, 0.0)).translate((-1.0, 0.0, 0.0))
+    return _unit_shape(a + b + bar, "dumbbell")
+
+
+@pytest.fixture(scope="module")
+def character():
+    from data_synth.character import tpose_character
+
+    synth = tpose_character(0)
+    norm = synth.normalization()
+    shape = Shape(vertices=norm.to_unit(synth.vertices), faces=synth.faces, normalization=norm, name="tpose")
+    labels = vertex_labels_from_faces(synth.faces, synth.face_part, len(synth.vertices))
+    return shape, labels
+
+
+def _check(shape: Shape, result) -> None:
+    """The guarantee: ok means watertight, enclosing, no crossings — re-measured."""
+    v = result.verification
+    again = verify_arrays(shape.vertices, shape.faces, result.cage.vertices, result.cage.faces, VerifyConfig())
+    assert again.ok == v.ok
+    assert v.ok, (result.stats.get("method"), v.to_dict())
+    assert v.watertight and v.enclosing and not v.self_intersecting
+    assert len(cage_self_crossings(result.cage.vertices, result.cage.faces)) == 0
+    assert v.volume_ratio > 1.0
+    assert len(result.cage.face_part) == len(result.cage.faces)
+
+
+# ---------------------------------------------------------------- solver pieces
+
+
+def test_project_feasible_is_the_exact_nearest_point():
+    rng = np.random.default_rng(3)
+    c, k = 40, 6
+    normals = rng.normal(size=(c * k, 3))
+    normals[:, 2] = np.abs(normals[:, 2]) + 0.5  # a common outward cone: always feasible
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    offsets = rng.uniform(-0.2, 0.5, size=c * k)
+    table = np.arange(c * k).reshape(c, k)
+    x0 = rng.normal(scale=0.3, size=(c, 3))
+    x, viol = project_feasible(x0, table, normals, offsets, 1e-12)
+    assert np.all(viol == 0)
+    slack = np.einsum("ckd,cd->ck", normals[table], x) - offsets[table]
+    assert slack.min() > -1e-9
+    # brute force: the nearest feasible point among all active sets of <= 3 planes
+    for i in range(c):
+        best = np.inf
+        a_all, b_all = normals[table[i]], offsets[table[i]]
+        for size in (0, 1, 2, 3):
+            for s in combinations(range(k), size):
+                a, b = a_all[list(s)], b_all[list(s)]
+                if size == 0:
+                    y = x0[i]
+                else:
+                    g = a @ a.T
+                    if abs(np.linalg.det(g)) < 1e-10:
+                        continue
+                    y = x0[i] - a.T @ np.linalg.solve(g, a @ x0[i] - b)
+                if np.all(a_all @ y - b_all >= -1e-9):
+                    best = min(best, float(np.linalg.norm(y - x0[i])))
+        assert np.linalg.norm(x[i] - x0[i]) == pytest.approx(best, abs=1e-9)
+
+
+def test_solve_planes_moves_a_cube_onto_its_offset_planes():
+    v, f = from_manifold(m3d.Manifold.cube((1.0, 1.0, 1.0), True))
+    normals, centroids, _ = face_frames(v, f)
+    offsets = np.einsum("fd,fd->f", normals, centroids) + 0.1
+    x = solve_planes(v, f, normals, offsets, lambda_normal=0.1, plane_weight=1e6)
+    x, viol = project_feasible(x, incident_table(f, len(v)), normals, offsets, 1e-12)
+    assert np.all(viol == 0)
+    # every corner of the cube moves out to (+-0.6, +-0.6, +-0.6)
+    assert np.allclose(np.abs(x), 0.6, atol=1e-4)
+
+
+def test_anchor_offsets_follow_eq4():
+    normals = np.array([[0.0, 0.0, 1.0]] * 3)
+    centroids = np.zeros((3, 3))
+    support = np.array([0.3, -0.3, -np.inf])  # outside, inside, no points
+    d = anchor_offsets(normals, centroids, support, 0.05)
+    assert d == pytest.approx([0.35, 0.0, 0.0])  # P_f + Δd; g_t; g_t
+    d_in = anchor_offsets(normals, centroids, support, 0.05, inward=True)
+    assert d_in[:2] == pytest.approx([0.35, -0.25])
+
+
+def test_face_support_with_pairs_and_parts():
+    normals = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+    points = np.array([[2.0, 0.0, 0.0], [0.0, 5.0, 0.0], [3.0, 1.0, 0.0]])
+    pairs = np.array([[1, 2], [0, 0], [1, 1]])
+    sup = face_support(normals, np.array([0, 0]), [np.zeros((0, 3))], points, pairs)
+    assert sup == pytest.approx([2.0, 5.0])
+    sup_part = face_support(normals, np.array([0, 0]), [points], None, None)
+    assert sup_part == pytest.approx([3.0, 5.0])
+
+
+def test_nearest_face_pairs_gives_vertex_regions_to_all_faces():
+    v, f = from_manifold(m3d.Manifold.cube((1.0, 1.0, 1.0), True))
+    corner = np.array([[1.0, 1.0, 1.0]])  # beyond the (+,+,+) corner
+    pairs = nearest_face_pairs(v, f, corner)
+    normals, _, _ = face_frames(v, f)
+    hit = normals[pairs[:, 0]]
+    # the faces around the corner: normals +x, +y and +z all present
+    for axis in range(3):
+        assert np.any(hit[:, axis] > 0.99)
+
+
+def test_surface_points_cover_long_triangles():
+    v = np.array([[0.0, 0, 0], [1.0, 0, 0], [0.0, 1.0, 0], [0.0, 0, 1.0]])
+    f = np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]])
+    pts, part = surface_points(v, f, np.zeros(4, dtype=np.int64), 0.1)
+    assert len(pts) > 4 and np.allclose(pts[:4], v) and np.all(part == 0)
+    # every point lies on the tetrahedron's surface
+    on_face = np.isclose(pts.min(axis=1), 0.0) | np.isclose(pts.sum(axis=1), 1.0)
+    assert np.all(on_face)
+
+
+def test_weld_and_tidy_remove_degenerate_triangles():
+    v, f = from_manifold(m3d.Manifold.cube((1.0, 1.0, 1.0), True))
+    # split one edge with a vertex 1e-9 from an endpoint: two slivers appear
+    a, b = f[0][0], f[0][1]
+    extra = v[a] + 1e-9 * (v[b] - v[a])
+    v2 = np.vstack([v, extra])
+    faces = []
+    for tri in f.tolist():
+        s = set(tri)
+        if {a, b} <= s:
+            i = tri.index(a)
+            j = tri.index(b)
+            t1, t2 = list(tri), list(tri)
+            t1[j] = len(v)
+            t2[i] = len(v)
+            faces += [t1, t2]
+        else:
+            faces.append(tri)
+    f2 = np.array(faces)
+    assert triangle_heights(v2, f2).min() < 1e-8
+    welded = weld_close_vertices(v2, f2, np.zeros(len(f2), dtype=np.int32), 1e-6)
+    assert welded is not None and len(welded[1]) == len(f)
+    tidy = tidy_cage(Cage.unlabelled(v2, f2), 1e-6)
+    assert triangle_heights(tidy.vertices, tidy.faces).min() > 1e-3
+
+
+def test_probe_finds_what_pokes_out(blob):
+    probe = MeshProbe(blob.vertices, blob.faces)
+    inner = hull_coarse(blob, points=30, shrink=0.9).cage  # wholly inside the mesh
+    faces, points, facts = probe.offenders(inner.vertices, inner.faces)
+    assert facts["outside_points"] == len(blob.vertices) and facts["mesh_edge_hits"] == 0
+    crossing = hull_coarse(blob, points=30, shrink=1.05).cage  # partly outside
+    faces, points, facts = probe.offenders(crossing.vertices, crossing.faces)
+    assert 0 < facts["outside_points"] < len(blob.vertices) and facts["mesh_edge_hits"] > 0
+    assert len(faces) == len(points) and faces.max() < len(crossing.faces)
+
+
+# ------------------------------------------------------------------ inflation
+
+
+def test_eq5_encloses_a_convex_shape(blob):
+    coarse = hull_coarse(blob, points=40, shrink=0.85)
+    cfg = InflateConfig(methods=[InflateMethod.eq5])
+    result = inflate_cage(blob, coarse, cfg, VerifyConfig())
+    _check(blob, result)
+    assert result.stats["method"] == "eq5"
+    assert result.verification.faces <= len(coarse.cage.faces)
+    assert result.verification.volume_ratio < 1.6
+
+
+@pytest.mark.parametrize("support", [SupportMode.part, SupportMode.nearest, SupportMode.nearest_part])
+def test_support_modes_all_enclose(blob, support):
+    coarse = hull_coarse(blob, points=30, shrink=0.9)
+    result = inflate_cage(blob, coarse, InflateConfig(support=support), VerifyConfig())
+    _check(blob, result)
+
+
+def test_delta_sweep_tightens_while_enclosing(blob):
+    coarse = hull_coarse(blob, points=40, shrink=0.85)
+    ratios = []
+    for delta in (0.02, 0.01, 0.004, 0.001):
+        result = inflate_cage(blob, coarse, InflateConfig(delta=delta, methods=[InflateMethod.eq5]), VerifyConfig())
+        _check(blob, result)
+        ratios.append(result.verification.volume_ratio)
+    assert all(a > b for a, b in zip(ratios, ratios[1:])), ratios
+
+
+@pytest.mark.parametrize("method", [InflateMethod.eq5, InflateMethod.parts, InflateMethod.hull])
+def test_every_method_on_a_two_part_shape(dumbbell, method):
+    labels = (dumbbell.vertices[:, 0] > 0).astype(np.int32)
+    coarse = part_boxes_coarse(dumbbell, labels, minor_shrink=0.6, major_grow=1.0)
+    methods = [method] if method is not InflateMethod.eq5 else [InflateMethod.eq5, InflateMethod.parts]
+    result = inflate_cage(dumbbell, coarse, InflateConfig(methods=methods), VerifyConfig())
+    _check(dumbbell, result)
+    if method is InflateMethod.hull:
+        # the last resort is convex: every mesh point on the inner side of every face plane
+        n, g, _ = face_frames(result.cage.vertices, result.cage.faces)
+        side = np.einsum("pfd,fd->pf", dumbbell.vertices[:, None, :] - g[None], n)
+        assert side.max() < 1e-9
+
+
+def test_articulated_character_is_enclosed(character):
+    shape, labels = character
+    coarse = part_boxes_coarse(shape, labels, minor_shrink=0.6, major_grow=1.2, simplify=0.001)
+    result = inflate_cage(shape, coarse, InflateConfig(), VerifyConfig())
+    _check(shape, result)
+    assert result.stats["method"] in ("eq5", "parts", "hull")
+    for method in result.stats:
+        if method in ("eq5", "parts", "hull"):
+            assert "ok" in result.stats[method] and "time" in result.stats[method]
+
+
+def test_failure_is_reported_not_hidden(dumbbell):
+    labels = (dumbbell.vertices[:, 0] > 0).astype(np.int32)
+    coarse = part_boxes_coarse(dumbbell, labels, minor_shrink=0.6, major_grow=1.0)
+    # eq5 without repair and with the faces pulled onto the supports (inward, Δd = 0)
+    cfg = InflateConfig(methods=[InflateMethod.eq5], repair_budget=0, delta=0.0, inward=True, coarse_simplify=0.0)
+    result = inflate_cage(dumbbell, coarse, cfg, VerifyConfig())
+    again = verify_arrays(dumbbell.vertices, dumbbell.faces, result.cage.vertices, result.cage.faces, VerifyConfig())
+    assert result.verification.ok == again.ok
+    assert result.stats["eq5"]["ok"] == result.verification.ok
+    assert result.stats["method"] == "eq5"
+
+
+def test_deterministic(blob):
+    coarse = hull_coarse(blob, points=30, shrink=0.9)
+    a = inflate_cage(blob, coarse, InflateConfig(), VerifyConfig())
+    b = inflate_cage(blob, coarse, InflateConfig(), VerifyConfig())
+    assert np.array_equal(a.cage.vertices, b.cage.vertices)
+    assert np.array_equal(a.cage.faces, b.cage.faces)
