@@ -67,6 +67,15 @@ class InflateMethod(str, enum.Enum):
     hull = "hull"
 
 
+class MedialMethod(str, enum.Enum):
+    """Shrinking-ball search of the medial stage."""
+
+    #: bound search in a kd-tree with fitted surface-shell bounds (o3dcage.surface_tree)
+    tree = "tree"
+    #: Ma et al.'s nearest-neighbour iteration with scipy's cKDTree (slow on spheres)
+    kdtree = "kdtree"
+
+
 class MeshFormat(str, enum.Enum):
     obj = "obj"
     ply = "ply"
@@ -102,10 +111,10 @@ class SamplingConfig:
 
 @dataclass
 class MedialConfig:
-    #: maximum shrinking iterations per ball (unconverged balls are dropped)
-    max_iterations: int = 30
-    #: relative emptiness tolerance: a ball is empty when no sample is closer than r (1 - tolerance)
-    tolerance: float = 0.01
+    #: shrinking search: ``tree`` (bounded surface kd-tree, default) or ``kdtree`` (scipy, Ma et al. iteration)
+    method: MedialMethod = MedialMethod.tree
+    #: relative tolerance τ: radii are at most 1 / (1 - τ) times the exact shrinking-ball radius
+    tolerance: float = 0.005
     #: denoise: minimum separation angle (degrees) at the centre between the two contacts
     min_separation_deg: float = 25.0
     #: denoise: drop balls smaller than this (unit space)
@@ -114,20 +123,26 @@ class MedialConfig:
     min_radius_spacing: float = 0.5
     #: rays start this far inside the surface along the inward normal (unit space)
     ray_offset: float = 1e-6
-    #: group certification: centre cell size as a fraction of tolerance * radius
-    group_cell: float = 0.25
-    #: group certification: minimum number of near-coincident balls forming a group
-    group_min: int = 4
-    #: kd-tree query threads (scipy ``workers``; -1 = all cores)
-    workers: int = 1
+    #: tree method: target samples per leaf
+    leaf_size: int = 8
+    #: tree method: second-pass samples start from the seed contacts of 2**this nearby leaves
+    seed_leaves_log2: int = 2
+    #: kdtree method: maximum shrinking iterations (unconverged balls are dropped)
+    max_iterations: int = 30
+    #: threads for the searches (-1 = all cores)
+    workers: int = 2
 
 
 @dataclass
 class SkeletonConfig:
-    #: target number of clusters (skeleton nodes before pruning)
-    nodes: int = 400
+    #: width of the geodesic level-set bands (unit space): about the node spacing
+    band_width: float = 0.04
     #: prune a leaf branch shorter than this multiple of its attachment radius
     prune_ratio: float = 1.5
+    #: the mesh is midpoint-subdivided for the geodesic field up to this many faces
+    max_refined_faces: int = 400000
+    #: rounds of branch-node merging and leaf pruning
+    max_clean_rounds: int = 6
 
 
 @dataclass
@@ -381,7 +396,7 @@ def validate(cfg: Any) -> None:
             (cfg.cage.offset >= 0, f"cage.offset must be >= 0, got {cfg.cage.offset}"),
             (cfg.inflate.delta >= 0, f"inflate.delta must be >= 0, got {cfg.inflate.delta}"),
             (cfg.inflate.iterations >= 1, f"inflate.iterations must be >= 1, got {cfg.inflate.iterations}"),
-            (cfg.skeleton.nodes >= 8, f"skeleton.nodes must be >= 8, got {cfg.skeleton.nodes}"),
+            (cfg.skeleton.band_width > 0, f"skeleton.band_width must be > 0, got {cfg.skeleton.band_width}"),
         ]
     inp = cfg.input
     checks += [

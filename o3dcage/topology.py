@@ -23,7 +23,10 @@ def undirected_edges(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndar
     """
     directed = face_edges(faces)
     key = np.sort(directed, axis=1)
-    edges, inverse, counts = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+    n = int(key.max()) + 1 if len(key) else 1
+    code = key[:, 0] * n + key[:, 1]  # one int64 per edge: far faster than unique(axis=0)
+    uniq, inverse, counts = np.unique(code, return_inverse=True, return_counts=True)
+    edges = np.stack([uniq // n, uniq % n], axis=1)
     return edges, counts, inverse.ravel()
 
 
