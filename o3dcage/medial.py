@@ -29,12 +29,21 @@ ball to pass through the sample nearest to its centre.
    search runs in two passes: first for one seed sample per leaf, then for
    the others starting from the seeds' contacts nearby (any sample ``q``
    gives the upper bound ``r_q``; a neighbour's contact gives a nearly tight
-   one), which prunes most of the tree from the start.  ``cfg.tolerance`` τ
-   allows the radius to exceed the exact minimum by a factor ``1 / (1 - τ)``.
+   one), which prunes most of the tree from the start.
+
+   **Depth tolerance.**  A sample only blocks a ball when it lies deeper
+   inside than ``ε = cfg.tolerance · r0`` (recomputed from the final radius
+   for balls that shrink far below ``r0``).  Without it, faceted curved meshes
+   give the exact but useless answer of the *polyhedral* medial axis: a
+   sample next to a slightly convex edge is limited by a neighbour on the
+   next facet lying only ~1e-4 inside its ball.  The balls tangent at ``p``
+   that admit no sample deeper than ε are exactly the balls tangent at
+   ``p - ε n`` that admit none, enlarged by ε, so the tree search stays exact
+   (and its balls nested) from the offset point.
 
    ``method=kdtree`` is the straightforward alternative kept for comparison:
    Ma et al.'s iteration with scipy's ``cKDTree`` — query the sample nearest
-   to the centre within ``r (1 - τ)``, shrink to the ball through it, repeat —
+   to the centre within ``r (1 - cfg.tolerance)``, shrink to the ball through it, repeat —
    vectorised over all samples with an active mask, from the same Embree start.
 
 3. **Denoising.**  A ball is kept when (a) its separation angle — the angle
@@ -111,6 +120,8 @@ def _shrink_tree(
     ``ε = cfg.tolerance · r0``; the balls tangent at ``p`` that exclude every
     sample deeper than ε are exactly the balls tangent at ``p' = p - ε n`` that
     exclude every sample, plus ε — so the search runs exactly from ``p'``.
+    Balls that end far below ``r0`` are searched again with ``ε`` from their
+    own radius, so that ε stays within a factor 2 of ``cfg.tolerance · r``.
     """
     tree = SurfaceTree(points, normals, leaf_size=cfg.leaf_size)
     eps = np.where(valid, cfg.tolerance * np.nan_to_num(r0), 0.0)
@@ -151,7 +162,28 @@ def _shrink_tree(
         c_start[better] = cand[better]
     r, c, work = tree.shrink(origin[rest], inward[rest], r_start, c_start, 0.0, cfg.workers)
     radius[rest], contact[rest] = r, c
-    return radius + eps, contact, pairs + work
+    pairs += work
+    radius += eps
+
+    # balls that shrank far below r0 got a depth tolerance too large for them:
+    # redo those with ε from their radius (a smaller ε can only shrink them further)
+    for _ in range(3):
+        redo = np.flatnonzero(valid & (eps > 2.0 * cfg.tolerance * radius))
+        if len(redo) == 0:
+            break
+        eps[redo] = cfg.tolerance * radius[redo]
+        origin[redo] = points[redo] + eps[redo, None] * inward[redo]
+        start = radius[redo] - eps[redo]
+        if np.any(contact[redo] >= 0):
+            # the current contact is a valid (nearly tight) bound from the new origin
+            has = contact[redo] >= 0
+            rq = np.full(len(redo), np.inf)
+            rq[has] = shrink_radius_to(origin[redo[has]], inward[redo[has]], points[contact[redo[has]]])
+            start = np.minimum(start, rq)
+        r, c, work = tree.shrink(origin[redo], inward[redo], start, contact[redo], 0.0, cfg.workers)
+        radius[redo], contact[redo] = r + eps[redo], c
+        pairs += work
+    return radius, contact, pairs
 
 
 def _shrink_kdtree(

@@ -1,3 +1,4 @@
 # Dense Poisson-disk surface sampling (sampling.py)
 points: 50000
-oversample: 4
+oversample: 3
+smooth_angle_deg: 30.0
