@@ -106,14 +106,18 @@ class SamplingConfig:
     #: number of surface samples in the dense cloud
     points: int = 50000
     #: oversampling factor before Poisson-disk thinning
-    oversample: int = 4
+    oversample: int = 3
+    #: sample normals interpolate corner normals averaged over the faces around each
+    #: vertex within this angle of the sample's face (0 = flat triangle normals)
+    smooth_angle_deg: float = 30.0
 
 
 @dataclass
 class MedialConfig:
     #: shrinking search: ``tree`` (bounded surface kd-tree, default) or ``kdtree`` (scipy, Ma et al. iteration)
     method: MedialMethod = MedialMethod.tree
-    #: relative tolerance τ: radii are at most 1 / (1 - τ) times the exact shrinking-ball radius
+    #: a sample blocks a ball only when deeper than this fraction of the ray-start radius
+    #: (kdtree method: of the current radius); hides the facets of curved meshes
     tolerance: float = 0.005
     #: denoise: minimum separation angle (degrees) at the centre between the two contacts
     min_separation_deg: float = 25.0
