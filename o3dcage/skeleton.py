@@ -1,140 +1,221 @@
-"""Curve skeleton from the medial axis: a level-set (Reeb) graph placed on medial balls.
+"""Curve skeleton from the medial axis: a geodesic level-set (Reeb) graph on the medial balls.
 
 Method, per connected component of the surface:
 
-1. **Geodesic field.**  The mesh is midpoint-subdivided until its edges are
-   shorter than a third of the band width (bounded in size), and the graph
-   distance along mesh edges is computed from a root found by a double sweep
-   (the vertex farthest from the vertex farthest from an arbitrary start): the
-   root is an extremity (a foot, a finger tip), so it is a genuine leaf.
-2. **Bands.**  The distance range is cut into bands of width ``band_width``
-   (unit space); the vertices of one band split into edge-connected pieces.
-   Each piece is one skeleton node; two pieces in consecutive bands joined by
-   a mesh edge are joined by a skeleton edge.  This is a discrete Reeb graph:
-   a tube gives a chain, a junction of k tubes a node of degree k, a handle a
-   cycle (a genus-g surface gives g independent cycles), and a sheet (a chair
-   seat, a wing) gives curves across it, because its bands are loops around
-   the sheet.
-3. **Placement on the medial axis.**  Each medial ball is attached to the piece
-   of the mesh vertex nearest its first contact sample.  A node sits at the mean
-   centre of its balls with their median radius, i.e. on the medial axis between
-   the two sides of its band; a node whose mean lies outside the shape takes the
-   ball centre nearest that mean; a piece without balls (very thin) takes its
-   vertex centroid and the distance from there to the surface.
-4. **Cleaning.**  A branch node joined to another branch node by a path
-   shorter than their larger radius is merged with it (a junction spread over
-   two bands); a leaf branch shorter than ``prune_ratio`` times the radius of
-   the node it hangs from is removed (bumps, tessellation noise, the root cap
-   of a torus); both repeat until nothing changes.
+1. **Surface graph.**  ``cfg.graph_points`` even samples of the surface
+   (:func:`o3dcage.sampling.sample_surface_with_faces`, seeded) are joined to
+   their ``cfg.neighbors`` nearest neighbours when they lie on the same mesh
+   component, closer than ``cfg.link_factor`` times the mean spacing, and
+   their normals are less than 120° apart (so the two faces of a thin plate or
+   two fingers that nearly touch are not linked through the gap, while sharp
+   convex edges are).  Pieces of a component the links leave apart are joined
+   by their closest pair, so every surface component is one connected graph.
+2. **Level sets.**  Graph-geodesic distance from a root found by a double
+   sweep (the sample farthest from the sample farthest from an arbitrary one:
+   an extremity such as a foot or a fingertip).  The distance range is cut
+   into bands ``cfg.band_width`` wide (unit space); the samples of one band
+   split into graph-connected *pieces*; each piece is a node, and pieces in
+   consecutive bands that share a graph edge are joined.  This is a discrete
+   Reeb graph: a tube gives a chain, a junction of k tubes a node of degree k,
+   a handle a cycle, and a sheet (a chair seat, a wing) a curve, because its
+   bands are loops around the sheet's rim — sheets collapse to curves.
+3. **Placement on the medial axis.**  Every sample takes its nearest medial
+   ball centre (medial centres lie on a 1-D or 2-D set, so these queries are
+   cheap); a node sits at the mean of its samples' centres, with the median of
+   their radii — the medial axis between the two sides of its band.  When the
+   mean falls farther than half the radius from every one of those centres
+   (a strongly curved band) the node takes the nearest of them instead, so
+   nodes always lie inside the shape.
+4. **Cleaning**, repeated until nothing changes:
+   (a) cycles beyond the surface's genus are contracted, shortest first
+   (level sets that split and rejoin around a saddle leave small loops that
+   are not handles); (b) two branch nodes joined by a path shorter than their
+   larger radius are merged (a junction spread over two bands); (c) leaf
+   branches shorter than ``cfg.prune_ratio`` times the radius of the node they
+   hang from are removed (bumps, tessellation noise, the root cap of a torus);
+   (d) a component left as a single node keeps it.
 
-Everything is deterministic (no randomness; ``seed`` is accepted for the
-common stage signature).
+Branch nodes have degree > 2, leaves degree 1.  The skeleton has exactly one
+connected component per surface component.  Same input and ``seed`` give the
+same skeleton.
 """
 from __future__ import annotations
 
 import numpy as np
 from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components, dijkstra
+from scipy.sparse.csgraph import connected_components, dijkstra, minimum_spanning_tree
 from scipy.spatial import cKDTree
 
-from .config import SkeletonConfig
+from .config import SamplingConfig, SkeletonConfig
 from .errors import StageError
 from .records import MedialAxis, Shape, Skeleton
+from .sampling import sample_surface_with_faces
 from .topology import face_components, undirected_edges
 
 
 def build_skeleton(medial: MedialAxis, shape: Shape, cfg: SkeletonConfig, seed: int = 0) -> Skeleton:
-    """Curve skeleton of ``shape`` placed on ``medial`` (both unit space).
+    """Curve skeleton of ``shape`` placed on ``medial`` (both in unit-sphere space).
 
-    Returns a Skeleton with one connected component per surface component.
+    Returns a :class:`Skeleton` with one connected component per surface
+    component; raises :class:`StageError` when there are no medial balls.
     """
+    if len(medial.centers) == 0:
+        raise StageError("skeleton", "no medial balls to build a skeleton from")
     if cfg.band_width <= 0:
         raise StageError("skeleton", f"skeleton.band_width must be > 0, got {cfg.band_width}")
-    v, f = _refine(np.asarray(shape.vertices), np.asarray(shape.faces, dtype=np.int64), cfg)
-    edges, _, _ = undirected_edges(f)
-    lengths = np.linalg.norm(v[edges[:, 0]] - v[edges[:, 1]], axis=1)
-    n = len(v)
-    graph = coo_matrix((lengths, (edges[:, 0], edges[:, 1])), shape=(n, n)).tocsr()
-    vertex_comp = _vertex_components(f, n)
-
-    distance = np.full(n, np.inf)
-    for c in range(int(vertex_comp.max()) + 1):
-        members = np.flatnonzero(vertex_comp == c)
-        if len(members) == 0:
-            continue
-        far = _farthest(graph, int(members[0]), members)
-        root = _farthest(graph, far, members)
-        distance[members] = dijkstra(graph, directed=False, indices=root)[members]
-    if not np.all(np.isfinite(distance)):
-        raise StageError("skeleton", "geodesic field did not reach every vertex")
+    samples, tri = sample_surface_with_faces(
+        shape, SamplingConfig(points=cfg.graph_points, oversample=2, smooth_angle_deg=0.0), seed
+    )
+    points = np.asarray(samples.points)
+    comp = face_components(np.asarray(shape.faces))[tri]
+    graph, lengths_edges = _surface_graph(points, np.asarray(samples.normals), comp, cfg)
+    distance = _geodesic_from_extremity(graph, comp)
 
     band = np.floor(distance / cfg.band_width).astype(np.int64)
-    # pieces: edge-connected vertices of one band (and one surface component)
-    same = band[edges[:, 0]] == band[edges[:, 1]]
-    e_same = edges[same]
-    g_same = coo_matrix((np.ones(len(e_same)), (e_same[:, 0], e_same[:, 1])), shape=(n, n))
-    _, piece = connected_components(g_same, directed=False)
-    n_pieces = int(piece.max()) + 1
+    e = lengths_edges
+    same = band[e[:, 0]] == band[e[:, 1]]
+    n = len(points)
+    within = coo_matrix((np.ones(int(same.sum())), (e[same, 0], e[same, 1])), shape=(n, n))
+    n_pieces, piece = connected_components(within, directed=False)
+    cross = e[~same]
+    pair = np.sort(np.stack([piece[cross[:, 0]], piece[cross[:, 1]]], axis=1), axis=1)
+    pair = np.unique(pair[pair[:, 0] != pair[:, 1]], axis=0)
 
-    cross = edges[~same]
-    pa, pb = piece[cross[:, 0]], piece[cross[:, 1]]
-    pair = np.unique(np.sort(np.stack([pa, pb], axis=1), axis=1), axis=0)
-    pair = pair[pair[:, 0] != pair[:, 1]]
-
-    nodes, radii, has_balls = _place_nodes(v, piece, n_pieces, medial, shape)
-    skeleton = _merge_slivers(Skeleton(nodes=nodes, radii=radii, edges=pair), has_balls)
-    skeleton = _collapse_spurious_cycles(skeleton, _genus(v, f, edges))
-    skeleton = _clean(skeleton, cfg)
-    return skeleton
+    nodes, radii = _place_nodes(points, piece, n_pieces, medial)
+    skeleton = Skeleton(nodes=nodes, radii=radii, edges=pair)
+    genus = _genus(np.asarray(shape.faces))
+    return _clean(skeleton, genus, cfg)
 
 
-def _merge_slivers(sk: Skeleton, has_balls: np.ndarray) -> Skeleton:
-    """Merge each piece that caught no medial ball and is thinner than half its
-    thickest neighbour into that neighbour: such pieces are slivers of a band
-    cut at a saddle, not parts of the shape."""
-    neighbors = sk.neighbors()
-    roots = np.arange(len(sk.nodes))
-    for i in np.flatnonzero(~has_balls).tolist():
-        if not neighbors[i]:
-            continue
-        best = max(neighbors[i], key=lambda j: (sk.radii[j], -j))
-        if sk.radii[i] < 0.5 * sk.radii[best] and has_balls[best]:
-            roots[i] = best
-    if np.all(roots == np.arange(len(sk.nodes))):
-        return sk
-    return _contract_into(sk, roots)
+# ---------------------------------------------------------------- surface graph
+def _surface_graph(
+    points: np.ndarray, normals: np.ndarray, comp: np.ndarray, cfg: SkeletonConfig
+) -> tuple[object, np.ndarray]:
+    """Sparse symmetric graph of the samples and its (e, 2) int64 edges (i < j)."""
+    n = len(points)
+    tree = cKDTree(points)
+    k = min(cfg.neighbors + 1, n)
+    dist, idx = tree.query(points, k=k)
+    spacing = float(np.median(dist[:, 1])) if k > 1 else 1.0
+    rows = np.repeat(np.arange(n), k - 1)
+    cols = idx[:, 1:].ravel()
+    d = dist[:, 1:].ravel()
+    ok = (
+        (comp[rows] == comp[cols])
+        & (d < cfg.link_factor * spacing)
+        & (np.einsum("ij,ij->i", normals[rows], normals[cols]) > -0.5)
+    )
+    e = np.sort(np.stack([rows[ok], cols[ok]], axis=1), axis=1)
+    e = np.unique(e, axis=0)
+    e = _join_pieces(points, comp, e)
+    w = np.linalg.norm(points[e[:, 0]] - points[e[:, 1]], axis=1) + 1e-12
+    graph = coo_matrix((w, (e[:, 0], e[:, 1])), shape=(n, n)).tocsr()
+    return graph, e
 
 
-def _contract_into(sk: Skeleton, roots: np.ndarray) -> Skeleton:
-    """Merge nodes into their root keeping the root's position and radius."""
-    uniq, label = np.unique(roots, return_inverse=True)
-    label = label.ravel()
-    e = label[sk.edges]
-    e = np.unique(np.sort(e, axis=1), axis=0)
-    e = e[e[:, 0] != e[:, 1]]
-    return Skeleton(nodes=sk.nodes[uniq], radii=sk.radii[uniq], edges=e)
+def _join_pieces(points: np.ndarray, comp: np.ndarray, e: np.ndarray) -> np.ndarray:
+    """Add closest-pair edges until each surface component is one graph component."""
+    n = len(points)
+    for _ in range(n):
+        g = coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(n, n))
+        _, part = connected_components(g, directed=False)
+        added = []
+        for c in np.unique(comp).tolist():
+            members = np.flatnonzero(comp == c)
+            parts, sizes = np.unique(part[members], return_counts=True)
+            if len(parts) < 2:
+                continue
+            main = parts[int(np.argmax(sizes))]
+            inside = members[part[members] == main]
+            tree = cKDTree(points[inside])
+            for p in parts.tolist():
+                if p == main:
+                    continue
+                others = members[part[members] == p]
+                d, j = tree.query(points[others])
+                best = int(np.argmin(d))
+                added.append((int(others[best]), int(inside[j[best]])))
+        if not added:
+            return e
+        extra = np.sort(np.array(added, dtype=np.int64), axis=1)
+        e = np.unique(np.vstack([e, extra]), axis=0)
+    return e
 
 
-def _genus(v: np.ndarray, f: np.ndarray, edges: np.ndarray) -> int:
+def _geodesic_from_extremity(graph: object, comp: np.ndarray) -> np.ndarray:
+    """(n,) graph distance from a double-sweep root, per component."""
+    distance = np.full(len(comp), np.inf)
+    for c in np.unique(comp).tolist():
+        members = np.flatnonzero(comp == c)
+        start = int(members[0])
+        d = dijkstra(graph, directed=False, indices=start)
+        far = int(members[np.argmax(np.where(np.isfinite(d[members]), d[members], -1.0))])
+        d = dijkstra(graph, directed=False, indices=far)
+        root = int(members[np.argmax(np.where(np.isfinite(d[members]), d[members], -1.0))])
+        distance[members] = dijkstra(graph, directed=False, indices=root)[members]
+    if not np.all(np.isfinite(distance)):
+        raise StageError("skeleton", "surface graph does not reach every sample")
+    return distance
+
+
+def _genus(faces: np.ndarray) -> int:
     """Total genus of a closed surface: sum over components of (2 - χ) / 2."""
-    comp = _vertex_components(f, len(v))
-    n_comp = int(comp.max()) + 1
-    chi = len(np.unique(f)) - len(edges) + len(f)
+    edges, _, _ = undirected_edges(faces)
+    n_comp = int(face_components(faces).max()) + 1
+    chi = len(np.unique(faces)) - len(edges) + len(faces)
     return max(0, (2 * n_comp - chi) // 2)
 
 
-def _cycle_rank(sk: Skeleton) -> int:
-    return int(len(sk.edges) - len(sk.nodes) + (sk.components().max() + 1 if len(sk.nodes) else 0))
+# ---------------------------------------------------------------- placement
+def _place_nodes(
+    points: np.ndarray, piece: np.ndarray, n_pieces: int, medial: MedialAxis
+) -> tuple[np.ndarray, np.ndarray]:
+    """(q, 3) node positions and (q,) radii, one per piece."""
+    centres = np.asarray(medial.centers)
+    radii = np.asarray(medial.radii)
+    _, ball = cKDTree(centres).query(points)
+    count = np.bincount(piece, minlength=n_pieces).astype(np.float64)
+    mean = np.stack([np.bincount(piece, weights=centres[ball, k], minlength=n_pieces) for k in range(3)], axis=1)
+    mean /= np.maximum(count, 1.0)[:, None]
+    # median radius per piece
+    order = np.lexsort((radii[ball], piece))
+    starts = np.searchsorted(piece[order], np.arange(n_pieces))
+    ends = np.searchsorted(piece[order], np.arange(n_pieces), side="right")
+    node_r = radii[ball[order[(starts + ends - 1) // 2]]]
+    # snap means that left the medial axis to the nearest centre of their own piece
+    offset = np.linalg.norm(centres[ball] - mean[piece], axis=1)
+    nearest = np.full(n_pieces, np.inf)
+    np.minimum.at(nearest, piece, offset)
+    far = np.flatnonzero(nearest > 0.5 * node_r)
+    nodes = mean.copy()
+    if len(far):
+        is_best = offset == nearest[piece]
+        pick = np.full(n_pieces, -1, dtype=np.int64)
+        pick[piece[is_best]] = ball[is_best]
+        nodes[far] = centres[pick[far]]
+        node_r[far] = radii[pick[far]]
+    return nodes, node_r
 
 
-def _collapse_spurious_cycles(sk: Skeleton, genus: int) -> Skeleton:
-    """Contract the shortest cycles until the skeleton has as many as the surface's genus.
+# ---------------------------------------------------------------- cleaning
+def _clean(sk: Skeleton, genus: int, cfg: SkeletonConfig) -> Skeleton:
+    for _ in range(cfg.max_clean_rounds):
+        before = (len(sk.nodes), len(sk.edges))
+        sk = _collapse_cycles(sk, genus)
+        sk = _merge_branch_nodes(sk)
+        sk = _prune_leaves(sk, cfg.prune_ratio)
+        if (len(sk.nodes), len(sk.edges)) == before:
+            break
+    return sk
 
-    Level sets that briefly split and rejoin near a junction (a saddle of the
-    discrete distance) leave small loops that are not handles; they are the
-    shortest cycles, and each is merged into one node.
-    """
-    while _cycle_rank(sk) > genus:
+
+def _n_components(sk: Skeleton) -> int:
+    return int(sk.components().max()) + 1 if len(sk.nodes) else 0
+
+
+def _collapse_cycles(sk: Skeleton, genus: int) -> Skeleton:
+    """Contract the shortest cycle while the cycle rank exceeds the genus."""
+    while len(sk.edges) - len(sk.nodes) + _n_components(sk) > genus:
         cycle = _shortest_cycle(sk)
         roots = np.arange(len(sk.nodes))
         roots[cycle] = cycle[0]
@@ -142,139 +223,51 @@ def _collapse_spurious_cycles(sk: Skeleton, genus: int) -> Skeleton:
     return sk
 
 
+def _edge_lengths(sk: Skeleton) -> np.ndarray:
+    e = sk.edges
+    return np.linalg.norm(sk.nodes[e[:, 0]] - sk.nodes[e[:, 1]], axis=1) + 1e-12
+
+
 def _shortest_cycle(sk: Skeleton) -> np.ndarray:
-    """Nodes of the shortest fundamental cycle of a shortest-path forest.
-
-    Each edge u-v outside the forest closes a cycle; its length is the shortest
-    path u->v avoiding the edge plus the edge. Only those few edges are tried.
-    """
-    from scipy.sparse.csgraph import minimum_spanning_tree
-
+    """Nodes of the shortest cycle closed by an edge outside a minimum spanning forest."""
     q = len(sk.nodes)
     e = sk.edges.astype(np.int64)
-    w = np.linalg.norm(sk.nodes[e[:, 0]] - sk.nodes[e[:, 1]], axis=1) + 1e-12
+    w = _edge_lengths(sk)
     full = coo_matrix((w, (e[:, 0], e[:, 1])), shape=(q, q)).tocsr()
-    tree = minimum_spanning_tree(full).tocoo()
-    in_tree = set(zip(np.minimum(tree.row, tree.col).tolist(), np.maximum(tree.row, tree.col).tolist()))
-    best = (np.inf, None)
+    forest = minimum_spanning_tree(full).tocoo()
+    in_forest = set(zip(np.minimum(forest.row, forest.col).tolist(), np.maximum(forest.row, forest.col).tolist()))
+    best_len, best_path = np.inf, None
     for i, (a, b) in enumerate(e.tolist()):
-        if (min(a, b), max(a, b)) in in_tree:
+        if (a, b) in in_forest:
             continue
         mask = np.ones(len(e), dtype=bool)
         mask[i] = False
         g = coo_matrix((w[mask], (e[mask, 0], e[mask, 1])), shape=(q, q)).tocsr()
         dist, pred = dijkstra(g, directed=False, indices=a, return_predecessors=True)
-        if np.isfinite(dist[b]) and dist[b] + w[i] < best[0]:
+        if np.isfinite(dist[b]) and dist[b] + w[i] < best_len:
             path = [b]
             while path[-1] != a:
                 path.append(int(pred[path[-1]]))
-            best = (dist[b] + w[i], np.array(path))
-    if best[1] is None:
-        raise StageError("skeleton", "cycle rank above genus but no cycle found")
-    return best[1]
+            best_len, best_path = dist[b] + w[i], np.array(path)
+    if best_path is None:
+        raise StageError("skeleton", "cycle rank above the genus but no cycle found")
+    return best_path
 
 
-def _refine(v: np.ndarray, f: np.ndarray, cfg: SkeletonConfig) -> tuple[np.ndarray, np.ndarray]:
-    """Midpoint-subdivide until edges < band_width / 3 (at most ``cfg.max_refined_faces`` faces)."""
-    import open3d as o3d
-
-    edges, _, _ = undirected_edges(f)
-    longest = float(np.linalg.norm(v[edges[:, 0]] - v[edges[:, 1]], axis=1).max())
-    target = cfg.band_width / 3.0
-    levels = 0
-    while longest / 2**levels > target and len(f) * 4 ** (levels + 1) <= cfg.max_refined_faces:
-        levels += 1
-    if levels == 0:
-        return v, f
-    mesh = o3d.geometry.TriangleMesh(
-        o3d.utility.Vector3dVector(np.array(v, dtype=np.float64, copy=True)),
-        o3d.utility.Vector3iVector(np.array(f, dtype=np.int32, copy=True)),
-    )
-    mesh = mesh.subdivide_midpoint(number_of_iterations=levels)
-    return np.asarray(mesh.vertices, dtype=np.float64), np.asarray(mesh.triangles, dtype=np.int64)
-
-
-def _vertex_components(f: np.ndarray, n: int) -> np.ndarray:
-    labels = face_components(f)
-    comp = np.full(n, -1, dtype=np.int64)
-    comp[f.ravel()] = np.repeat(labels, 3)
-    return comp
-
-
-def _farthest(graph, start: int, members: np.ndarray) -> int:
-    d = dijkstra(graph, directed=False, indices=start)[members]
-    d[~np.isfinite(d)] = -1.0
-    return int(members[int(np.argmax(d))])
-
-
-def _place_nodes(
-    v: np.ndarray, piece: np.ndarray, n_pieces: int, medial: MedialAxis, shape: Shape
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(q, 3) node positions, (q,) radii and (q,) bool "has medial balls" per piece."""
-    import open3d as o3d
-
-    counts_v = np.bincount(piece, minlength=n_pieces).astype(np.float64)
-    centroid = np.stack([np.bincount(piece, weights=v[:, k], minlength=n_pieces) for k in range(3)], axis=1)
-    centroid /= np.maximum(counts_v, 1.0)[:, None]
-
-    nodes = centroid.copy()
-    radii = np.zeros(n_pieces)
-    has_balls = np.zeros(n_pieces, dtype=bool)
-    scene = _scene(shape)
-    if len(medial.centers):
-        # a ball's nearest surface point is one of its contacts: it names the ball's piece
-        q = o3d.core.Tensor(np.array(medial.centers, dtype=np.float32, copy=True))
-        closest = scene.compute_closest_points(q)["points"].numpy().astype(np.float64)
-        _, nearest_vertex = cKDTree(v).query(closest)
-        ball_piece = piece[nearest_vertex]
-        counts_b = np.bincount(ball_piece, minlength=n_pieces).astype(np.float64)
-        has_balls = counts_b > 0
-        mean = np.stack(
-            [np.bincount(ball_piece, weights=medial.centers[:, k], minlength=n_pieces) for k in range(3)], axis=1
-        ) / np.maximum(counts_b, 1.0)[:, None]
-        nodes[has_balls] = mean[has_balls]
-        order = np.lexsort((medial.radii, ball_piece))
-        sorted_piece = ball_piece[order]
-        starts = np.searchsorted(sorted_piece, np.arange(n_pieces))
-        ends = np.searchsorted(sorted_piece, np.arange(n_pieces), side="right")
-        mid = (starts + ends - 1) // 2
-        ok = ends > starts
-        radii[ok] = medial.radii[order][mid[ok]]
-    query = o3d.core.Tensor(np.array(nodes, dtype=np.float32, copy=True))
-    inside = scene.compute_occupancy(query, nsamples=3).numpy() > 0.5
-    outside = np.flatnonzero(~inside & has_balls)
-    if len(outside):
-        _, idx = cKDTree(medial.centers).query(nodes[outside])
-        nodes[outside] = medial.centers[idx]
-    missing = ~has_balls
-    if np.any(missing):
-        query = o3d.core.Tensor(np.array(nodes[missing], dtype=np.float32, copy=True))
-        radii[missing] = scene.compute_distance(query).numpy().astype(np.float64)
-    radii = np.maximum(radii, 1e-6)
-    return nodes, radii, has_balls
-
-
-def _scene(shape: Shape):  # -> o3d.t.geometry.RaycastingScene
-    import open3d as o3d
-
-    scene = o3d.t.geometry.RaycastingScene()
-    scene.add_triangles(
-        o3d.core.Tensor(np.array(shape.vertices, dtype=np.float32, copy=True)),
-        o3d.core.Tensor(np.array(shape.faces, dtype=np.uint32, copy=True)),
-    )
-    return scene
-
-
-def _clean(skeleton: Skeleton, cfg: SkeletonConfig) -> Skeleton:
-    """Merge close branch nodes and prune short leaf branches until stable."""
-    for _ in range(cfg.max_clean_rounds):
-        merged = _merge_branch_nodes(skeleton)
-        pruned = _prune_leaves(merged, cfg.prune_ratio)
-        changed = len(pruned.nodes) != len(skeleton.nodes) or len(pruned.edges) != len(skeleton.edges)
-        skeleton = pruned
-        if not changed:
-            break
-    return skeleton
+def _contract(sk: Skeleton, roots: np.ndarray) -> Skeleton:
+    """Merge nodes sharing a root label: mean position, largest radius; drop self-loops."""
+    uniq, label = np.unique(roots, return_inverse=True)
+    label = label.ravel()
+    k = len(uniq)
+    count = np.bincount(label, minlength=k).astype(np.float64)
+    nodes = np.stack([np.bincount(label, weights=sk.nodes[:, j], minlength=k) for j in range(3)], axis=1)
+    nodes /= count[:, None]
+    radii = np.zeros(k)
+    np.maximum.at(radii, label, sk.radii)
+    e = label[sk.edges]
+    e = np.unique(np.sort(e, axis=1), axis=0)
+    e = e[e[:, 0] != e[:, 1]]
+    return Skeleton(nodes=nodes, radii=radii, edges=e)
 
 
 def _path_length(nodes: np.ndarray, path: list[int]) -> float:
@@ -290,10 +283,10 @@ def _merge_branch_nodes(sk: Skeleton) -> Skeleton:
     def find(a: int) -> int:
         while parent[a] != a:
             parent[a] = parent[parent[a]]
-            a = parent[a]
+            a = int(parent[a])
         return a
 
-    merged_any = False
+    merged = False
     for path in sk.branches():
         a, b = path[0], path[-1]
         if a == b or deg[a] < 3 or deg[b] < 3:
@@ -301,37 +294,20 @@ def _merge_branch_nodes(sk: Skeleton) -> Skeleton:
         if _path_length(sk.nodes, path) < max(sk.radii[a], sk.radii[b]):
             for node in path[1:]:
                 parent[find(node)] = find(a)
-            merged_any = True
-    if not merged_any:
+            merged = True
+    if not merged:
         return sk
-    roots = np.array([find(i) for i in range(len(sk.nodes))])
-    return _contract(sk, roots)
-
-
-def _contract(sk: Skeleton, roots: np.ndarray) -> Skeleton:
-    """Merge nodes with the same root label: mean position, max radius; drop self-loops."""
-    uniq, label = np.unique(roots, return_inverse=True)
-    label = label.ravel()
-    k = len(uniq)
-    counts = np.bincount(label, minlength=k).astype(np.float64)
-    nodes = np.stack([np.bincount(label, weights=sk.nodes[:, j], minlength=k) for j in range(3)], axis=1)
-    nodes /= counts[:, None]
-    radii = np.zeros(k)
-    np.maximum.at(radii, label, sk.radii)
-    e = label[sk.edges]
-    e = np.unique(np.sort(e, axis=1), axis=0)
-    e = e[e[:, 0] != e[:, 1]]
-    return Skeleton(nodes=nodes, radii=radii, edges=e)
+    return _contract(sk, np.array([find(i) for i in range(len(sk.nodes))]))
 
 
 def _prune_leaves(sk: Skeleton, ratio: float) -> Skeleton:
-    """Remove leaf branches shorter than ``ratio`` × the radius of their attachment node."""
+    """Remove leaf branches shorter than ``ratio`` × the radius of their branch node."""
     deg = sk.degree
     drop = np.zeros(len(sk.nodes), dtype=bool)
     for path in sk.branches():
-        a, b = path[0], path[-1]
-        for leaf, attach, p in ((a, b, path), (b, a, path[::-1])):
-            if deg[leaf] == 1 and deg[attach] >= 3:
+        for leaf_end, p in ((path[0], path), (path[-1], path[::-1])):
+            attach = p[-1]
+            if deg[leaf_end] == 1 and deg[attach] >= 3:
                 if _path_length(sk.nodes, p) < ratio * sk.radii[attach]:
                     drop[p[:-1]] = True
                 break
