@@ -191,7 +191,7 @@ def _mat_cage(shape: Shape, config: Config, timer: StageTimer) -> MatOutputs:
     with timer.stage("medial"):
         medial = compute_medial_axis(shape, samples, config.medial)
     with timer.stage("skeleton"):
-        skeleton = build_skeleton(medial, shape, config.skeleton, seed, samples=samples)
+        skeleton = build_skeleton(medial, shape, config.skeleton, seed)
     with timer.stage("joints"):
         joints, skeleton = predict_joints(shape, skeleton, medial, config.joints, seed)
     with timer.stage("sections"):
