@@ -36,7 +36,9 @@ Loss (per shape; the batch loss is the mean over shapes)
     set of matched pairs ``(j, m)``.
 
     * joint term        ``L_joint = 1/|M| sum_(j,m) ( ||c_j - g_m||_1 + |rho_j - q_m| )``
-    * existence term    ``L_exist = 1/S sum_j BCE(e_j, [j matched])``
+    * existence term    ``L_exist = 1/S sum_j BCE(e_j, t_j)`` with the soft target
+      ``t_j = exp(-min_m ||s_j - g_m||^2 / (2 sigma^2))`` of the candidate's seed
+      ``s_j`` (``sigma = exist_sigma``; with ``exist_sigma = 0``, ``t_j = [j matched]``)
     * sphere-point term (Eq. 1 of the paper on the matched spheres; ``Y_m`` are
       the ``n_y`` samples of ``Y`` nearest to ``g_m``, i.e. the surface points whose
       closest joint sphere is the one of ``g_m``)
@@ -108,6 +110,9 @@ class LossConfig:
     gate: float = 0.08
     #: surface samples per ground-truth joint in the first sphere-point term
     surface_neighbors: int = 8
+    #: existence target: exp(-d^2 / 2 sigma^2) of the seed's distance d to the nearest
+    #: joint when > 0; 0 = 1 for matched candidates, 0 otherwise
+    exist_sigma: float = 0.025
 
 
 # ----------------------------------------------------------------------------- PointNet++ ops
@@ -352,6 +357,35 @@ def resample_many(
     return np.stack([c for c, _ in pairs]), np.stack([r for _, r in pairs])
 
 
+def fps_numpy(points: np.ndarray, npoint: int) -> np.ndarray:
+    """:func:`farthest_point_sample` of one point set in numpy (cheaper for a single shape).
+
+    (N, 3) float32 -> (npoint,) int64, starting at index 0.
+    """
+    n = len(points)
+    npoint = min(npoint, n)
+    idx = np.zeros(npoint, dtype=np.int64)
+    dist = np.full(n, np.inf, dtype=points.dtype)
+    far = 0
+    for i in range(npoint):  # sequential by definition; each step is vectorised
+        idx[i] = far
+        d = points - points[far]
+        np.minimum(dist, np.einsum("ij,ij->i", d, d), out=dist)
+        far = int(np.argmax(dist))
+    return idx
+
+
+def fps_levels_numpy(xyz: np.ndarray, cfg: ModelConfig) -> list[torch.Tensor]:
+    """:func:`fps_levels` of one (N, 3) float32 point set, as (1, S_l) tensors."""
+    out = []
+    cur = xyz
+    for npoint in cfg.sa_npoint:
+        idx = fps_numpy(cur, npoint)
+        out.append(torch.from_numpy(idx)[None])
+        cur = cur[idx]
+    return out
+
+
 def fps_levels(xyz: torch.Tensor, cfg: ModelConfig) -> list[torch.Tensor]:
     """The FPS indices of the three set-abstraction levels for (B, N, 3) points."""
     out = []
@@ -468,8 +502,9 @@ def run_model(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """All candidates of one shape: ((S, 3) centres, (S,) radii, (S,) scores), float64."""
     xyz, r = resample_medial(centers, radii, model.net.cfg.points, model.net.cfg.pool, seed)
+    fps = fps_levels_numpy(xyz, model.net.cfg)
     with torch.no_grad():
-        out = model.net(torch.from_numpy(xyz)[None], torch.from_numpy(r)[None])
+        out = model.net(torch.from_numpy(xyz)[None], torch.from_numpy(r)[None], fps)
     return (
         out.centers[0].double().numpy(),
         out.radii[0].double().numpy(),

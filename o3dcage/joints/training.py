@@ -133,6 +133,7 @@ def match(
 
 
 def batch_loss(
+    seeds: torch.Tensor,
     out_centers: torch.Tensor,
     out_radii: torch.Tensor,
     out_logits: torch.Tensor,
@@ -144,11 +145,18 @@ def batch_loss(
 ) -> tuple[torch.Tensor, dict[str, float]]:
     """The loss of :mod:`o3dcage.joints.pointnet2` averaged over the batch.
 
-    out_* (B, S[, 3]); surface (B, s, 3) (already in the batch's rotated frame);
+    seeds (B, S, 3) candidate seeds; out_* (B, S[, 3]); surface (B, s, 3) (already in the batch's rotated frame);
     joints[b] (J_b, 3) in the same frame.
     """
     b = out_centers.shape[0]
     target = torch.zeros_like(out_logits)
+    if cfg.exist_sigma > 0:
+        # existence target: a Gaussian of the candidate seed's distance to the nearest joint
+        for i in range(b):
+            if len(joints[i]):
+                g = torch.from_numpy(joints[i]).to(seeds.dtype)
+                d2 = torch.cdist(seeds[i], g).min(dim=1).values ** 2
+                target[i] = torch.exp(-d2 / (2.0 * cfg.exist_sigma**2))
     l_joint = out_centers.new_zeros(())
     l_sp = out_centers.new_zeros(())
     n_shapes_matched = 0
@@ -160,7 +168,8 @@ def batch_loss(
             continue
         n_shapes_matched += 1
         rows_t = torch.from_numpy(rows)
-        target[i, rows_t] = 1.0
+        if cfg.exist_sigma <= 0:
+            target[i, rows_t] = 1.0
         c = out_centers[i, rows_t]
         r = out_radii[i, rows_t]
         g = torch.from_numpy(joints[i][cols]).to(c.dtype)
@@ -228,7 +237,7 @@ def train(
                 joints = [j @ r.T for j, r in zip(joints, rot)]
             out = net(xyz, radii, fps)
             loss, parts = batch_loss(
-                out.centers, out.radii, out.logits, surface, joints,
+                out.seeds, out.centers, out.radii, out.logits, surface, joints,
                 [data.joint_radii[k] for k in sel], [data.surf_nb[k] for k in sel], loss_cfg,
             )
             opt.zero_grad(set_to_none=True)
