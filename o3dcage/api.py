@@ -12,7 +12,7 @@ from .errors import ConfigError, InvalidMeshError
 from .io import read_mesh
 from .pipeline import generate_cage
 from .records import Cage, Shape, Verification
-from .report import build_report, config_dict
+from .report import build_report, config_dict, input_facts
 from .shape import load_shape, make_shape
 from .verify import verify_arrays
 
@@ -68,19 +68,9 @@ def verification_report(
     shape: Shape, mesh_path: Any, cage_path: Any, verification: Verification, cfg: Any
 ) -> dict[str, Any]:
     """report.json content of ``o3dcage-verify``."""
-    scale = shape.normalization.scale
     report = build_report(cfg=None, input_path=str(mesh_path))
     report["status"] = "ok" if verification.ok else "failed"
-    report["input"].update(
-        {
-            "name": shape.name,
-            "vertices": int(len(shape.vertices)),
-            "faces": int(len(shape.faces)),
-            "volume": float(shape.volume * scale**3),
-            "bbox_diagonal": float(shape.bbox_diagonal * scale),
-            "repairs": list(shape.repairs),
-        }
-    )
+    report["input"].update(input_facts(shape))
     report["cage"] = {"path": str(cage_path), "vertices": verification.vertices, "faces": verification.faces,
                       "method": "external"}
     report["verification"] = verification.to_dict()

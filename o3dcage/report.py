@@ -9,7 +9,7 @@ from dataclasses import asdict, is_dataclass
 from typing import Any
 
 from .errors import O3dcageError
-from .records import CageResult, Verification
+from .records import CageResult, Shape, Verification
 
 STATUS_OK = "ok"
 STATUS_FAILED = "failed"
@@ -36,6 +36,20 @@ def _plain(value: Any) -> Any:
     if hasattr(value, "value") and hasattr(value, "name") and not isinstance(value, (str, int, float, bool)):
         return value.value
     return value
+
+
+def input_facts(shape: Shape) -> dict[str, Any]:
+    """report.json ``input`` facts of a validated shape, in the input's own units."""
+    scale = shape.normalization.scale
+    return {
+        "name": shape.name,
+        "vertices": int(len(shape.vertices)),
+        "faces": int(len(shape.faces)),
+        "volume": float(shape.volume * scale**3),
+        "bbox_diagonal": float(shape.bbox_diagonal * scale),
+        "repairs": list(shape.repairs),
+        "normalization": {"center": shape.normalization.center.tolist(), "scale": scale},
+    }
 
 
 def verification_dict(v: Verification) -> dict[str, Any]:
@@ -65,22 +79,7 @@ def build_report(
             report["error"] = {"type": type(error).__name__, "message": str(error), "facts": {}}
     report["input"] = {"path": input_path}
     if result is not None:
-        shape = result.shape
-        scale = shape.normalization.scale
-        report["input"].update(
-            {
-                "name": shape.name,
-                "vertices": int(len(shape.vertices)),
-                "faces": int(len(shape.faces)),
-                "volume": float(shape.volume * scale**3),
-                "bbox_diagonal": float(shape.bbox_diagonal * scale),
-                "repairs": list(shape.repairs),
-                "normalization": {
-                    "center": shape.normalization.center.tolist(),
-                    "scale": scale,
-                },
-            }
-        )
+        report["input"].update(input_facts(result.shape))
         report["cage"] = {
             "path": cage_path,
             "vertices": int(len(result.cage.vertices)),
