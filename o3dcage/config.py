@@ -141,12 +141,20 @@ class MedialConfig:
 class SkeletonConfig:
     #: width of the geodesic level-set bands (unit space): about the node spacing
     band_width: float = 0.04
-    #: prune a leaf branch shorter than this multiple of its attachment radius
+    #: prune a leaf branch sticking out of its branch node's ball by less than this
+    #: multiple of its own thickness
     prune_ratio: float = 1.5
-    #: the mesh is midpoint-subdivided for the geodesic field up to this many faces
-    max_refined_faces: int = 400000
-    #: rounds of branch-node merging and leaf pruning
-    max_clean_rounds: int = 6
+    #: surface samples of the level-set graph
+    graph_points: int = 12000
+    #: nearest neighbours each graph sample links to
+    neighbors: int = 10
+    #: links longer than this multiple of the median sample spacing are dropped
+    link_factor: float = 3.0
+    #: rounds of cycle collapse, branch-node merging and leaf pruning
+    max_clean_rounds: int = 8
+    #: node radius = this quantile of the distances to the node's surface samples
+    #: (at least the inscribed radius); 0 = inscribed radius
+    radius_quantile: float = 0.3
 
 
 @dataclass
@@ -192,9 +200,18 @@ class SectionsConfig:
     #: between their arm sections is at least this multiple of the larger
     #: junction radius; shorter ones are absorbed and the junctions merge
     min_tube_length: float = 2.0
+    #: a leaf branch shorter than this (unit space: the bounding sphere has
+    #: radius 1) and without a joint is absorbed by its junction (0 = keep all)
+    min_leaf_length: float = 0.1
     #: add a section where a branch leaves the straight tube between its
     #: neighbouring sections by more than this multiple of the radius (0 = never)
     bend_deviation: float = 1.0
+    #: ... and by at least this much (unit space), so thin wiggly branches get no bend sections
+    bend_min_deviation: float = 0.05
+    #: coarsen (drop bends, absorb the shortest joint-free leaf branches, then the
+    #: shortest joint-free branches between junctions) until at most this many
+    #: sections are planned; joints are always kept (0 = no budget)
+    max_sections: int = 20
     #: the skeleton direction at a section is averaged over +- this multiple of the radius
     tangent_window: float = 1.0
     #: when no contour loop surrounds the node, accept the nearest one within this multiple of the radius
@@ -260,12 +277,18 @@ class InflateConfig:
     point_budget: int = 50000
     #: parts: manifold3d simplification tolerance of the weld, fraction of the diagonal
     weld_simplify: float = 0.0005
+    #: parts: the planes of a piece come from the coarse piece ("coarse") or its points' hull ("points")
+    piece_planes: str = "points"
     #: parts: facet normals of a piece within this angle (degrees) merge into one plane
     piece_angle: float = 10.0
     #: hull: facet normals within this angle (degrees) merge into one plane
     hull_angle: float = 30.0
     #: degenerate output triangles (lower than this fraction of the diagonal) are welded / flipped away
     tidy_tolerance: float = 1.0e-6
+    #: a verified cage with more faces is decimated (enclosing edge collapses) down to this
+    max_faces: int = 160
+    #: no collapse may add more than this fraction of the mesh volume
+    decimate_max_cost: float = 0.01
 
 
 @dataclass

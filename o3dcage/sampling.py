@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 import open3d as o3d
+from scipy.spatial import cKDTree
 
 from .config import SamplingConfig
 from .errors import StageError
@@ -95,12 +96,13 @@ def uniform_samples(
     count: int,
     rng: np.random.Generator,
     smooth_angle_deg: float = 0.0,
-) -> tuple[np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Area-weighted uniform points on the surface with their normals.
 
     vertices: (n, 3) float64; faces: (m, 3) int; count: number of points;
     smooth_angle_deg: crease angle of the interpolated normals (0 = face normals).
-    Returns ((count, 3) float64 points, (count, 3) float64 unit outward normals).
+    Returns ((count, 3) float64 points, (count, 3) float64 unit outward normals,
+    (count,) int64 triangle of each point).
     """
     normals, areas = triangle_normals(vertices, faces)
     total = float(areas.sum())
@@ -117,14 +119,14 @@ def uniform_samples(
     a, b, c = vertices[f[:, 0]], vertices[f[:, 1]], vertices[f[:, 2]]
     points = a + u[:, None] * (b - a) + v[:, None] * (c - a)
     if smooth_angle_deg <= 0.0:
-        return points, normals[tri]
+        return points, normals[tri], tri
     corners = corner_normals(vertices, faces, smooth_angle_deg)[tri]
     n = (1.0 - u - v)[:, None] * corners[:, 0] + u[:, None] * corners[:, 1] + v[:, None] * corners[:, 2]
     length = np.linalg.norm(n, axis=1)
     bad = length < 1e-12
     n[bad] = normals[tri[bad]]
     length[bad] = 1.0
-    return points, n / length[:, None]
+    return points, n / length[:, None], tri
 
 
 def sample_surface(shape: Shape, cfg: SamplingConfig, seed: int) -> Samples:
@@ -133,6 +135,12 @@ def sample_surface(shape: Shape, cfg: SamplingConfig, seed: int) -> Samples:
     Returns :class:`Samples` with exactly ``cfg.points`` points (k, 3) and
     normals (k, 3).  Same ``shape``, ``cfg`` and ``seed`` give identical output.
     """
+    samples, _ = sample_surface_with_faces(shape, cfg, seed)
+    return samples
+
+
+def sample_surface_with_faces(shape: Shape, cfg: SamplingConfig, seed: int) -> tuple[Samples, np.ndarray]:
+    """:func:`sample_surface` plus the (k,) int64 triangle each sample lies on."""
     if cfg.points < 1:
         raise StageError("sampling", f"sampling.points must be positive, got {cfg.points}")
     if cfg.oversample < 1:
@@ -140,11 +148,11 @@ def sample_surface(shape: Shape, cfg: SamplingConfig, seed: int) -> Samples:
     rng = np.random.default_rng(seed)
     vertices = np.array(shape.vertices, dtype=np.float64)
     faces = np.array(shape.faces, dtype=np.int64)
-    dense_points, dense_normals = uniform_samples(
+    dense_points, dense_normals, dense_tri = uniform_samples(
         vertices, faces, cfg.points * cfg.oversample, rng, cfg.smooth_angle_deg
     )
     if cfg.oversample == 1:
-        return Samples(points=dense_points, normals=dense_normals)
+        return Samples(points=dense_points, normals=dense_normals), dense_tri
 
     mesh = o3d.geometry.TriangleMesh(
         o3d.utility.Vector3dVector(vertices), o3d.utility.Vector3iVector(faces.astype(np.int32))
@@ -162,6 +170,10 @@ def sample_surface(shape: Shape, cfg: SamplingConfig, seed: int) -> Samples:
             returned=len(points),
             expected=cfg.points,
         )
+    # the thinning keeps a subset of the dense points: find each one's source
+    dist, source = cKDTree(dense_points).query(points)
+    if float(dist.max()) > 1e-9:
+        raise StageError("sampling", f"a thinned point is {dist.max():.3g} from every dense point")
     # the thinning copies the input normals; renormalise against float round-off
     normals = normals / np.linalg.norm(normals, axis=1, keepdims=True)
-    return Samples(points=points, normals=normals)
+    return Samples(points=points, normals=normals), dense_tri[source]

@@ -29,11 +29,21 @@ Method, per connected component of the surface:
 4. **Cleaning**, repeated until nothing changes:
    (a) cycles beyond the surface's genus are contracted, shortest first
    (level sets that split and rejoin around a saddle leave small loops that
-   are not handles); (b) two branch nodes joined by a path shorter than their
-   larger radius are merged (a junction spread over two bands); (c) leaf
-   branches shorter than ``cfg.prune_ratio`` times the radius of the node they
-   hang from are removed (bumps, tessellation noise, the root cap of a torus);
+   are not handles); (b) two branch nodes joined by a path shorter than the sum
+   of their radii are merged (one junction spread over several bands), and a
+   branch node moves to the largest medial ball centred inside its own ball
+   (the core of the junction, where the piece centroid leans toward the
+   arms); (c) leaf
+   branches whose spheres stick out of the ball of the node they hang from by
+   less than ``cfg.prune_ratio`` times their own thickness are removed (bumps,
+   tessellation noise, the root cap inside a torus), whatever their length;
    (d) a component left as a single node keeps it.
+5. **Section radii.**  Cleaning uses the inscribed radii (distance from the
+   node to the surface).  The final radius of a node is the
+   ``cfg.radius_quantile`` quantile of the distances to the surface samples
+   nearest to it (at least the inscribed radius): the tube radius on limbs,
+   and on flattened blobs a radius between their half-thickness and
+   half-width, so that the union of node spheres follows the shape.
 
 Branch nodes have degree > 2, leaves degree 1.  The skeleton has exactly one
 connected component per surface component.  Same input and ``seed`` give the
@@ -48,6 +58,7 @@ from scipy.spatial import cKDTree
 
 from .config import SamplingConfig, SkeletonConfig
 from .errors import StageError
+from .raycast import RayScene
 from .records import MedialAxis, Shape, Skeleton
 from .sampling import sample_surface_with_faces
 from .topology import face_components, undirected_edges
@@ -68,23 +79,78 @@ def build_skeleton(medial: MedialAxis, shape: Shape, cfg: SkeletonConfig, seed: 
     )
     points = np.asarray(samples.points)
     comp = face_components(np.asarray(shape.faces))[tri]
-    graph, lengths_edges = _surface_graph(points, np.asarray(samples.normals), comp, cfg)
+    graph, edges = _surface_graph(points, np.asarray(samples.normals), comp, cfg)
     distance = _geodesic_from_extremity(graph, comp)
 
-    band = np.floor(distance / cfg.band_width).astype(np.int64)
-    e = lengths_edges
-    same = band[e[:, 0]] == band[e[:, 1]]
-    n = len(points)
-    within = coo_matrix((np.ones(int(same.sum())), (e[same, 0], e[same, 1])), shape=(n, n))
-    n_pieces, piece = connected_components(within, directed=False)
-    cross = e[~same]
-    pair = np.sort(np.stack([piece[cross[:, 0]], piece[cross[:, 1]]], axis=1), axis=1)
-    pair = np.unique(pair[pair[:, 0] != pair[:, 1]], axis=0)
-
-    nodes, radii = _place_nodes(points, piece, n_pieces, medial)
+    piece, n_pieces, pair = _mapper(distance, edges, cfg.band_width)
+    points2 = np.repeat(points, 2, axis=0)
+    valid = piece >= 0
+    nodes, radii = _place_nodes(points2[valid], piece[valid], n_pieces, medial, shape, points)
     skeleton = Skeleton(nodes=nodes, radii=radii, edges=pair)
     genus = _genus(np.asarray(shape.faces))
-    return _clean(skeleton, genus, cfg)
+    skeleton = _clean(skeleton, genus, cfg, medial)
+    return _section_radii(skeleton, points, cfg.radius_quantile)
+
+
+def _section_radii(sk: Skeleton, surface: np.ndarray, quantile: float) -> Skeleton:
+    """Radii that describe each node's cross-section, not only its inscribed ball.
+
+    Every surface sample goes to its nearest node; a node's radius becomes the
+    ``quantile`` of its samples' distances (never less than its inscribed
+    radius).  On a tube both are the tube's radius; on a flattened blob the
+    quantile follows the wider cross-section, as the sphere-union shape of the
+    skeleton (CD-Con / HD-Con) needs.  ``quantile <= 0`` keeps the inscribed radii.
+    """
+    if quantile <= 0.0 or len(sk.nodes) == 0:
+        return sk
+    d, owner = cKDTree(sk.nodes).query(surface)
+    order = np.lexsort((d, owner))
+    q = len(sk.nodes)
+    starts = np.searchsorted(owner[order], np.arange(q))
+    ends = np.searchsorted(owner[order], np.arange(q), side="right")
+    has = ends > starts
+    pos = starts + np.floor(quantile * np.maximum(ends - starts - 1, 0)).astype(np.int64)
+    radii = np.array(sk.radii, copy=True)
+    radii[has] = np.maximum(radii[has], d[order][np.minimum(pos[has], len(d) - 1)])
+    return Skeleton(nodes=sk.nodes, radii=radii, edges=sk.edges)
+
+
+def _mapper(distance: np.ndarray, edges: np.ndarray, width: float) -> tuple[np.ndarray, int, np.ndarray]:
+    """Level-set pieces over half-overlapping intervals (the Mapper construction).
+
+    Interval ``b`` covers distances ``[b w, (b + 2) w)``; every sample lies in
+    two intervals.  A piece is a connected component of the samples of one
+    interval (graph edges with both ends in it); pieces of consecutive
+    intervals that share a sample are joined.  The overlap keeps a piece
+    connected even where a band is only a few samples wide.
+    Returns ((2n,) int64 piece of copy ``2i + s`` of sample ``i`` in interval
+    ``band_i - 1 + s`` (-1 where that interval does not exist), number of
+    pieces, (e, 2) int64 piece adjacency).
+    """
+    n = len(distance)
+    band = np.floor(distance / width).astype(np.int64)
+    a, b = edges[:, 0], edges[:, 1]
+    lo = np.where(band[a] <= band[b], a, b)
+    hi = np.where(band[a] <= band[b], b, a)
+    step = band[hi] - band[lo]
+    flat = step == 0
+    up = step == 1
+    # copy 0 of a sample is its interval band-1, copy 1 its interval band
+    la = np.concatenate([2 * lo[flat], 2 * lo[flat] + 1, 2 * lo[up] + 1])
+    lb = np.concatenate([2 * hi[flat], 2 * hi[flat] + 1, 2 * hi[up]])
+    exists = np.ones(2 * n, dtype=bool)
+    exists[0::2] = band >= 1
+    keep = exists[la] & exists[lb]
+    lifted = coo_matrix((np.ones(int(keep.sum())), (la[keep], lb[keep])), shape=(2 * n, 2 * n))
+    _, label = connected_components(lifted, directed=False)
+    label = np.where(exists, label, -1)
+    used, piece = np.unique(label[exists], return_inverse=True)
+    out = np.full(2 * n, -1, dtype=np.int64)
+    out[exists] = piece.ravel()
+    both = np.flatnonzero(band >= 1)
+    pair = np.sort(np.stack([out[2 * both], out[2 * both + 1]], axis=1), axis=1)
+    pair = np.unique(pair[pair[:, 0] != pair[:, 1]], axis=0)
+    return out, len(used), pair
 
 
 # ---------------------------------------------------------------- surface graph
@@ -168,45 +234,102 @@ def _genus(faces: np.ndarray) -> int:
 
 # ---------------------------------------------------------------- placement
 def _place_nodes(
-    points: np.ndarray, piece: np.ndarray, n_pieces: int, medial: MedialAxis
+    points: np.ndarray,
+    piece: np.ndarray,
+    n_pieces: int,
+    medial: MedialAxis,
+    shape: Shape,
+    surface: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """(q, 3) node positions and (q,) radii, one per piece."""
+    """(q, 3) node positions and (q,) radii, one per piece.
+
+    points: (s, 3) samples (with repeats) and piece: (s,) their piece; surface:
+    (n, 3) the graph samples, used for distances to the surface.
+    A node sits at the centroid of its piece — the centre of a level-set loop,
+    on the axis of a tube — unless that centroid is outside the shape or much
+    closer to the surface than the piece's medial balls, in which case it
+    takes the mean of the medial centres nearest to the piece's samples (or
+    the nearest such centre).  Its radius is its distance to the surface.
+    """
     centres = np.asarray(medial.centers)
     radii = np.asarray(medial.radii)
     _, ball = cKDTree(centres).query(points)
-    count = np.bincount(piece, minlength=n_pieces).astype(np.float64)
-    mean = np.stack([np.bincount(piece, weights=centres[ball, k], minlength=n_pieces) for k in range(3)], axis=1)
-    mean /= np.maximum(count, 1.0)[:, None]
-    # median radius per piece
+    count = np.maximum(np.bincount(piece, minlength=n_pieces).astype(np.float64), 1.0)[:, None]
+
+    def per_piece_mean(values: np.ndarray) -> np.ndarray:
+        return np.stack([np.bincount(piece, weights=values[:, k], minlength=n_pieces) for k in range(3)], axis=1) / count
+
+    centroid = per_piece_mean(points)
+    medial_mean = per_piece_mean(centres[ball])
+    # median radius of the piece's balls
     order = np.lexsort((radii[ball], piece))
     starts = np.searchsorted(piece[order], np.arange(n_pieces))
     ends = np.searchsorted(piece[order], np.arange(n_pieces), side="right")
-    node_r = radii[ball[order[(starts + ends - 1) // 2]]]
-    # snap means that left the medial axis to the nearest centre of their own piece
-    offset = np.linalg.norm(centres[ball] - mean[piece], axis=1)
+    ball_r = radii[ball[order[(starts + ends - 1) // 2]]]
+
+    surface_tree = cKDTree(surface)
+    d_centroid, _ = surface_tree.query(centroid)
+    inside = _inside(shape, centroid)
+    use_centroid = inside & (d_centroid >= 0.5 * ball_r)
+    nodes = np.where(use_centroid[:, None], centroid, medial_mean)
+    # medial means that left the medial axis take the nearest centre of their own piece
+    offset = np.linalg.norm(centres[ball] - nodes[piece], axis=1)
     nearest = np.full(n_pieces, np.inf)
     np.minimum.at(nearest, piece, offset)
-    far = np.flatnonzero(nearest > 0.5 * node_r)
-    nodes = mean.copy()
+    far = np.flatnonzero(~use_centroid & (nearest > 0.5 * ball_r))
     if len(far):
         is_best = offset == nearest[piece]
         pick = np.full(n_pieces, -1, dtype=np.int64)
         pick[piece[is_best]] = ball[is_best]
         nodes[far] = centres[pick[far]]
-        node_r[far] = radii[pick[far]]
-    return nodes, node_r
+    node_r, _ = surface_tree.query(nodes)
+    return nodes, np.maximum(node_r, 1e-6)
+
+
+def _inside(shape: Shape, x: np.ndarray) -> np.ndarray:
+    """(k,) bool — majority of three axis rays from ``x`` leave the solid through a back face."""
+    scene = RayScene(shape.vertices, shape.faces)
+    votes = np.zeros(len(x), dtype=np.int64)
+    for direction in ((0.57735, 0.57735, 0.57735), (-0.8, 0.6, 0.0), (0.0, -0.6, -0.8)):
+        d = np.broadcast_to(np.asarray(direction, dtype=np.float64), x.shape)
+        hits = scene.first_hits(x, d / np.linalg.norm(d, axis=1, keepdims=True))
+        votes += (hits.hit & hits.backface).astype(np.int64)
+    return votes >= 2
 
 
 # ---------------------------------------------------------------- cleaning
-def _clean(sk: Skeleton, genus: int, cfg: SkeletonConfig) -> Skeleton:
+def _clean(sk: Skeleton, genus: int, cfg: SkeletonConfig, medial: MedialAxis) -> Skeleton:
+    centres = np.asarray(medial.centers)
+    tree = cKDTree(centres)
     for _ in range(cfg.max_clean_rounds):
         before = (len(sk.nodes), len(sk.edges))
         sk = _collapse_cycles(sk, genus)
         sk = _merge_branch_nodes(sk)
+        sk = _centre_junctions(sk, centres, np.asarray(medial.radii), tree)
         sk = _prune_leaves(sk, cfg.prune_ratio)
         if (len(sk.nodes), len(sk.edges)) == before:
             break
     return sk
+
+
+def _centre_junctions(sk: Skeleton, centres: np.ndarray, radii: np.ndarray, tree: cKDTree) -> Skeleton:
+    """Move every branch node to the largest medial ball centred inside its own ball.
+
+    A junction piece's centroid leans toward its arms; the largest ball of the
+    junction is its core, the point the arms and the pruning test refer to.
+    """
+    branch = sk.branch_nodes
+    if len(branch) == 0:
+        return sk
+    nodes = np.array(sk.nodes, copy=True)
+    node_r = np.array(sk.radii, copy=True)
+    for i, near in zip(branch.tolist(), tree.query_ball_point(sk.nodes[branch], sk.radii[branch])):
+        if near:
+            near = np.asarray(near)
+            best = near[int(np.argmax(radii[near]))]
+            if radii[best] > node_r[i]:
+                nodes[i], node_r[i] = centres[best], radii[best]
+    return Skeleton(nodes=nodes, radii=node_r, edges=sk.edges)
 
 
 def _n_components(sk: Skeleton) -> int:
@@ -276,7 +399,10 @@ def _path_length(nodes: np.ndarray, path: list[int]) -> float:
 
 
 def _merge_branch_nodes(sk: Skeleton) -> Skeleton:
-    """Contract paths between two branch nodes shorter than the larger of their radii."""
+    """Contract paths between two branch nodes whose inscribed balls overlap along the path.
+
+    (path length below the sum of their radii: one junction split over
+    consecutive level sets)."""
     deg = sk.degree
     parent = np.arange(len(sk.nodes))
 
@@ -291,7 +417,7 @@ def _merge_branch_nodes(sk: Skeleton) -> Skeleton:
         a, b = path[0], path[-1]
         if a == b or deg[a] < 3 or deg[b] < 3:
             continue
-        if _path_length(sk.nodes, path) < max(sk.radii[a], sk.radii[b]):
+        if _path_length(sk.nodes, path) < sk.radii[a] + sk.radii[b]:
             for node in path[1:]:
                 parent[find(node)] = find(a)
             merged = True
@@ -301,15 +427,24 @@ def _merge_branch_nodes(sk: Skeleton) -> Skeleton:
 
 
 def _prune_leaves(sk: Skeleton, ratio: float) -> Skeleton:
-    """Remove leaf branches shorter than ``ratio`` × the radius of their branch node."""
+    """Remove leaf branches that do not stick out of their branch node's ball.
+
+    A leaf branch (leaf ... branch node ``a``) is kept when its spheres reach
+    beyond the ball of ``a`` by at least ``ratio`` times the branch's own
+    thickness: ``max_i(|n_i - a| + r_i) - r_a >= ratio · max_i r_i``.  Limbs
+    pass whatever their length (a pig's short legs stick out of its body);
+    bumps, tessellation noise and the root cap inside a torus do not.
+    """
     deg = sk.degree
     drop = np.zeros(len(sk.nodes), dtype=bool)
     for path in sk.branches():
         for leaf_end, p in ((path[0], path), (path[-1], path[::-1])):
             attach = p[-1]
             if deg[leaf_end] == 1 and deg[attach] >= 3:
-                if _path_length(sk.nodes, p) < ratio * sk.radii[attach]:
-                    drop[p[:-1]] = True
+                own = np.asarray(p[:-1])
+                reach = np.linalg.norm(sk.nodes[own] - sk.nodes[attach], axis=1) + sk.radii[own]
+                if reach.max() - sk.radii[attach] < ratio * sk.radii[own].max():
+                    drop[own] = True
                 break
     if not np.any(drop):
         return sk
