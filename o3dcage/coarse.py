@@ -38,7 +38,9 @@ then into single parts — and the pieces are united with manifold3d booleans.
 The result goes through ``as_original().simplify(merge_tolerance)`` (merges
 coplanar triangles, drops slivers) unless that creates crossings.  Should the
 union still not be a closed manifold free of crossing triangles, the whole
-cage is rebuilt from the paper's plain convex hulls (glued the same way).  Each final triangle takes the part
+cage is rebuilt from the paper's plain convex hulls (glued the same way), and
+if that fails too, from the first solids each scaled by a hair (1e-6, then
+1e-5 relative) to break exact coincidences between non-neighbouring parts.  Each final triangle takes the part
 whose surface it lies on (nearest part triangle; on a leaf quad the flat cap).
 
 Mesh parts (``vertex_part``): every section's contour loop (the one around
@@ -57,6 +59,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
 from .errors import StageError
+from .collapse import collapse_unprotected
 from .intersect import self_intersecting_pairs
 from .manifold_ops import from_manifold, status_name, to_manifold
 from .records import Cage, CoarseCage, Section, Shape, Skeleton
@@ -113,11 +116,15 @@ def build_coarse_cage(
     if not parts:
         raise StageError("coarse", f"the {len(sections)} sections form no tube, junction or cap", sections=len(sections))
     result = None
-    for convex in (False, True):  # lofts and star junctions first; all convex hulls as the fallback
+    # lofts and star junctions first; the paper's convex hulls next; then the
+    # first again with every solid scaled by a hair (1e-6, 1e-5 relative, a
+    # different factor per solid) to break exact coincidences the boolean
+    # cannot resolve (touching coplanar faces of non-neighbouring parts)
+    for convex, jitter in ((False, 0.0), (True, 0.0), (False, 1e-6), (False, 1e-5)):
         meshes = [None if p.flat else _part_mesh(p, sections, convex=convex) for p in parts]
         if all(m is None for m in meshes):
             raise StageError("coarse", "every part is degenerate (flat)", parts=len(parts))
-        result = _assemble(parts, meshes, sections, merge_tolerance)
+        result = _assemble(parts, meshes, sections, merge_tolerance, jitter)
         if result is not None:
             break
     if result is None:
@@ -136,9 +143,22 @@ def build_coarse_cage(
     return CoarseCage(cage=cage, vertex_part=vertex_part.astype(np.int32), part_kind=tuple(p.kind for p in parts))
 
 
-def _assemble(parts: list[Part], meshes: list[Mesh | None], sections: tuple[Section, ...], merge_tolerance: float):
-    """Weld, unite and merge the part meshes; None when the result is not valid."""
+def _assemble(
+    parts: list[Part], meshes: list[Mesh | None], sections: tuple[Section, ...], merge_tolerance: float,
+    jitter: float = 0.0, collapse: bool = True,
+):
+    """Weld, unite and merge the part meshes; None when the result is not valid.
+
+    ``jitter > 0`` scales solid ``k`` about its centroid by ``1 + jitter (1 + k mod 5)``.
+    """
     solids = _weld(parts, meshes, sections)
+    if jitter > 0:
+        scaled = []
+        for k, solid in enumerate(solids):
+            v, f = from_manifold(solid)
+            c = v.mean(axis=0)
+            scaled.append(to_manifold(c + (v - c) * (1.0 + jitter * (1 + k % 5)), f))
+        solids = scaled
     union = solids[0] if len(solids) == 1 else m3d.Manifold.batch_boolean(solids, m3d.OpType.Add)
     if status_name(union) != "NoError" or union.is_empty() or union.volume() <= 0:
         return None
@@ -152,9 +172,21 @@ def _assemble(parts: list[Part], meshes: list[Mesh | None], sections: tuple[Sect
             and len(mf) <= len(faces)
             and len(self_intersecting_pairs(mv, mf, eps=1e-9)) == 0
         ):
-            return mv, mf
-    if len(self_intersecting_pairs(vertices, faces, eps=1e-9)):
+            vertices, faces = mv, mf
+        elif len(self_intersecting_pairs(vertices, faces, eps=1e-9)):
+            return None
+    elif len(self_intersecting_pairs(vertices, faces, eps=1e-9)):
         return None
+    if collapse:
+        corners = np.concatenate(
+            [np.asarray(s.quad) for s in sections] + [np.asarray(a)[None] for p in parts for _, a in p.apexes]
+        )
+        scale = float(np.linalg.norm(vertices.max(axis=0) - vertices.min(axis=0)))
+        near = point_triangle_distance(vertices, np.repeat(corners[:, None, :], 3, axis=1)).min(axis=1)
+        protected = near <= 1e-5 * max(scale, 1e-12) + 10 * jitter * scale
+        cv, cf = collapse_unprotected(vertices, faces, protected)
+        if len(cf) < len(faces) and _valid((cv, cf)):
+            vertices, faces = cv, cf
     return vertices, faces
 
 

@@ -21,18 +21,21 @@ Where the planes go, per skeleton branch (a path between leaf / branch nodes):
   its quad's half-diagonal is at most ``arm_ratio ×`` that of the branch's own
   cross-section (the smaller of the quads four radii further out and at the
   end of the search: the next joint or mid-branch) — the first plane whose contour is the
-  branch's own rather than a slice of the junction body.  A joint within
-  ``min_spacing`` of an arm plane replaces it (the joint becomes the junction
-  boundary); a joint deeper inside the junction ball is represented by the
-  junction itself;
+  branch's own rather than a slice of the junction body; it never walks
+  past a joint.  A joint inside the junction ball or within ``min_spacing``
+  of the arm plane replaces the arm section (the joint nearest to the arm
+  plane becomes the junction boundary, deeper ones are represented by the
+  junction);
 - **bends**: where a branch leaves the straight line between two neighbouring
   sections by more than ``bend_deviation × radius`` a section is added at the
   farthest point (Douglas–Peucker), so curved limbs without predicted joints
   and skeleton cycles still get tubes that follow them (kind ``JOINT``).
 
-Junction arm sections whose quads cross another boundary quad of the same
-junction are dropped (the next joint or bend along the branch becomes the
-boundary).  Sections closer than ``min_spacing × radius`` merge (leaf and junction
+Sections whose quads cross a neighbour's quad (the next one along the
+branch, or another boundary quad of the same junction) are dropped one at a
+time, lowest rank first: bends, then junction arms (the next section along the
+branch becomes the junction boundary), then joints along a branch; leaves
+and the joints bounding a junction are kept.  Sections closer than ``min_spacing × radius`` merge (leaf and junction
 sections win over joints, joints over bends).  A branch too short for its
 end sections is absorbed by its junction (no sections on it); in particular a
 branch between two junctions whose tube would be shorter than
@@ -47,7 +50,7 @@ its quad is the SVD-aligned bounding rectangle of the loop points
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -58,14 +61,28 @@ from .skelpath import BranchPath, branch_paths, segment_projection
 from .slicing import fit_quad, loop_around
 
 
+#: planning-only kinds: sections added for bends / to split a cycle (reported as JOINT)
+_BEND = "bend"
+_FILL = "fill"
+#: which section of two crossing ones is dropped first (lowest rank)
+_RANK = {_BEND: 0, _FILL: 0, NodeKind.JUNCTION_ARM: 1, NodeKind.JOINT: 2, NodeKind.LEAF: 3}
+
+
 @dataclass(frozen=True, slots=True)
 class _Plan:
-    """A planned section: branch (or -1 for an isolated node), arc position, kind, node."""
+    """A planned section: branch (or -1 for an isolated node), arc position, kind, node.
+
+    ``kind`` is a NodeKind or one of the planning-only kinds ``_BEND`` / ``_FILL``.
+    """
 
     branch: int
     s: float
-    kind: NodeKind
+    kind: object
     node: int
+
+    @property
+    def node_kind(self) -> NodeKind:
+        return NodeKind.JOINT if self.kind in (_BEND, _FILL) else NodeKind(self.kind)
 
 
 def cut_sections(shape: Shape, skeleton: Skeleton, joints: Joints, cfg: SectionsConfig) -> tuple[Section, ...]:
@@ -90,8 +107,12 @@ def cut_sections(shape: Shape, skeleton: Skeleton, joints: Joints, cfg: Sections
     def arm_fit(path: BranchPath, s0: float, direction: int, limit: float) -> float:
         return _walk_arm(vertices, faces, path, s0, direction, limit, cfg)
 
+    absorbed, eff, plan_cfg = _fit_budget(paths, degree, skeleton.radii, joint_arcs, cfg)
     for path in paths:
-        plans.extend(_plan_branch(path, degree, skeleton.radii, joint_arcs[path.index], cfg, arm_fit))
+        if path.index not in absorbed:
+            plans.extend(
+                _plan_branch(path, eff, skeleton.radii, joint_arcs[path.index], plan_cfg, arm_fit, original_degree=degree)
+            )
     for node in np.flatnonzero(degree == 0).tolist():
         plans.append(_Plan(-1, 0.0, NodeKind.LEAF, int(node)))
     cut: list[tuple[_Plan, Section]] = []
@@ -99,7 +120,7 @@ def cut_sections(shape: Shape, skeleton: Skeleton, joints: Joints, cfg: Sections
         section = _cut(vertices, faces, skeleton, paths, plan, cfg)
         if section is not None:
             cut.append((plan, section))
-    cut = _untangle_junctions(cut, paths, degree)
+    cut = _untangle(cut, paths, degree)
     sections = [sec for _, sec in cut]
     if not sections:
         raise StageError(
@@ -148,6 +169,94 @@ def _snap_joints(paths: list[BranchPath], centers: np.ndarray, n_nodes: int) -> 
     return [sorted(a) for a in out]
 
 
+def _prune_leaves(paths: list[BranchPath], degree: np.ndarray, joint_arcs: list[list[float]], cfg: SectionsConfig):
+    """Leaf branches too small for the cage, and the node degrees without them.
+
+    A leaf branch (leaf to junction) shorter than ``min_leaf_length`` (unit
+    space) that carries no joint is absorbed by its junction: it gets no
+    sections, and the junction loses one arm.  Repeated while any is found
+    (a hand whose short fingers are all absorbed becomes a leaf end itself).
+    Returns (absorbed branch indices, (q,) effective degree).
+    """
+    eff = np.array(degree, dtype=np.int64)
+    absorbed: set[int] = set()
+    if cfg.min_leaf_length <= 0:
+        return absorbed, eff
+    order = sorted(paths, key=lambda p: (p.length, p.index))
+    changed = True
+    while changed:
+        changed = False
+        for p in order:
+            if p.index in absorbed or p.closed or joint_arcs[p.index] or p.length >= cfg.min_leaf_length:
+                continue
+            a, z = p.start, p.end
+            if eff[a] == 1 and eff[z] >= 3:
+                leaf, other = a, z
+            elif eff[z] == 1 and eff[a] >= 3:
+                leaf, other = z, a
+            else:
+                continue
+            absorbed.add(p.index)
+            eff[leaf] -= 1
+            eff[other] -= 1
+            changed = True
+    return absorbed, eff
+
+
+def _fit_budget(paths, degree, radii, joint_arcs, cfg: SectionsConfig):
+    """Leaf pruning, then coarsening until the planned sections fit ``max_sections``.
+
+    The count is estimated from plans without the (costly) arm walk.  Steps,
+    each repeated while over budget: drop the bend sections (the bend rule is
+    switched off); absorb the shortest leaf branch without a joint; absorb the
+    shortest branch between two junctions without a joint (the junctions
+    merge).  Joints are never given up, so a skeleton with many joints can stay
+    over budget.  Returns (absorbed branches, effective degree, the config the
+    final plan uses).
+    """
+    absorbed, eff = _prune_leaves(paths, degree, joint_arcs, cfg)
+    if cfg.max_sections <= 0:
+        return absorbed, eff, cfg
+
+    def count(absorbed_, eff_, cfg_) -> int:
+        return sum(
+            len(_plan_branch(p, eff_, radii, joint_arcs[p.index], cfg_, None, original_degree=degree))
+            for p in paths
+            if p.index not in absorbed_
+        ) + int(np.count_nonzero(degree == 0))
+
+    plan_cfg = cfg
+    if count(absorbed, eff, plan_cfg) <= cfg.max_sections:
+        return absorbed, eff, plan_cfg
+    plan_cfg = replace(cfg, bend_deviation=0.0)
+    while count(absorbed, eff, plan_cfg) > cfg.max_sections:
+        leaf_cands, link_cands = [], []
+        for p in paths:
+            if p.index in absorbed or p.closed or joint_arcs[p.index]:
+                continue
+            a, z = p.start, p.end
+            if (eff[a] == 1 and eff[z] >= 3) or (eff[z] == 1 and eff[a] >= 3):
+                leaf_cands.append((p.length, p.index))
+            elif eff[a] >= 3 and eff[z] >= 3 and a != z:
+                link_cands.append((p.length, p.index))
+        if leaf_cands:
+            _, b = min(leaf_cands)
+        elif link_cands:
+            _, b = min(link_cands)
+        else:
+            break
+        p = paths[b]
+        absorbed.add(b)
+        if eff[p.start] == 1 or eff[p.end] == 1:
+            eff[p.start] -= 1
+            eff[p.end] -= 1
+        else:
+            # two junctions merge into one: it keeps the other branches of both
+            eff[p.start] += eff[p.end] - 2
+            eff[p.end] = eff[p.start]
+    return absorbed, eff, plan_cfg
+
+
 def _plan_branch(
     path: BranchPath,
     degree: np.ndarray,
@@ -155,16 +264,20 @@ def _plan_branch(
     joint_s: list[float],
     cfg: SectionsConfig,
     arm_fit=None,
+    original_degree: np.ndarray | None = None,
 ) -> list[_Plan]:
     """Arc positions and kinds of the sections of one branch (see module docstring).
 
-    ``arm_fit(path, s, direction, limit) -> s'`` moves a junction arm section
-    outward until its cross-section is the branch's own (None: no move).
+    ``degree`` is the effective degree (after leaf pruning): an end of degree
+    1 is a leaf, >= 3 a junction, 2 a junction that lost its other arms and is
+    passed through (no end section there).  ``arm_fit(path, s, direction,
+    limit) -> s'`` moves a junction arm section outward until its
+    cross-section is the branch's own (None: no move).
     """
     L = path.length
     gap = lambda s1, s2: cfg.min_spacing * float(max(path.radius_at(s1), path.radius_at(s2)))  # noqa: E731
-    cycle = path.closed and degree[path.start] == 2
-    plans: list[tuple[float, NodeKind]] = []
+    cycle = path.closed and (original_degree if original_degree is not None else degree)[path.start] == 2
+    plans: list[tuple[float, object]] = []
     if cycle:
         interior = []
         for s in joint_s:
@@ -178,80 +291,95 @@ def _plan_branch(
         elif len(interior) == 2:
             a, b = sorted(interior)
             interior = [a, b, 0.5 * (a + b) if b - a >= L - (b - a) else 0.5 * (b + a + L)]
-        plans = sorted(((s % L if L > 0 else 0.0, NodeKind.JOINT) for s in interior), key=lambda x: x[0])
+        plans = sorted(
+            ((s % L if L > 0 else 0.0, NodeKind.JOINT if s in joint_s else _FILL) for s in interior),
+            key=lambda x: x[0],
+        )
         plans = _add_bends(path, plans, cfg, gap, cyclic=True)
         return [_Plan(path.index, s, k, path.nearest_node(s)) for s, k in plans]
 
-    start_leaf = degree[path.start] <= 1
-    end_leaf = degree[path.end] <= 1
-    s_start = 0.0 if start_leaf else cfg.junction_scale * float(radii[path.start])
-    s_end = L if end_leaf else L - cfg.junction_scale * float(radii[path.end])
-    kind_start = NodeKind.LEAF if start_leaf else NodeKind.JUNCTION_ARM
-    kind_end = NodeKind.LEAF if end_leaf else NodeKind.JUNCTION_ARM
-    if arm_fit is not None and not (start_leaf and end_leaf):
-        # walk each arm out of its junction body, but never past a joint: a
-        # joint met on the way becomes the junction boundary instead
-        arm_gap0 = cfg.min_spacing * float(radii[path.start])
-        arm_gap1 = cfg.min_spacing * float(radii[path.end])
-        if not start_leaf:
-            limit = L - gap(L, L) if end_leaf else 0.5 * L
-            ahead = [j for j in joint_s if j >= s_start - arm_gap0]
-            if not ahead or ahead[0] - s_start >= arm_gap0:
-                stop = min([limit] + [j - gap(j, j) for j in ahead])
-                s_start = arm_fit(path, s_start, 1, stop)
-        if not end_leaf:
-            limit = gap(0.0, 0.0) if start_leaf else 0.5 * L
-            ahead = [j for j in joint_s if j <= s_end + arm_gap1]
-            if not ahead or s_end - ahead[-1] >= arm_gap1:
-                stop = max([limit] + [j + gap(j, j) for j in ahead])
-                s_end = arm_fit(path, s_end, -1, stop)
-    if start_leaf and end_leaf:
-        if L < gap(0.0, L):
-            return [_Plan(path.index, 0.5 * L, NodeKind.LEAF, path.nearest_node(0.5 * L))]
-    elif start_leaf or end_leaf:
-        # one junction: keep its arm at least one gap away from the leaf
-        if end_leaf:
-            wanted = s_start
-            s_start = min(s_start, L - gap(s_start, L))
-            if s_start < 0.5 * wanted:
+    def end_type(node: int) -> str:
+        return "leaf" if degree[node] <= 1 else ("pass" if degree[node] == 2 else "junction")
+
+    t0, t1 = end_type(path.start), end_type(path.end)
+    ends: list[list] = [[None, None, False], [None, None, False]]  # [s, kind, is a joint]
+    if t0 == "leaf":
+        ends[0][:2] = [0.0, NodeKind.LEAF]
+    elif t0 == "junction":
+        ends[0][:2] = [cfg.junction_scale * float(radii[path.start]), NodeKind.JUNCTION_ARM]
+    if t1 == "leaf":
+        ends[1][:2] = [L, NodeKind.LEAF]
+    elif t1 == "junction":
+        ends[1][:2] = [L - cfg.junction_scale * float(radii[path.end]), NodeKind.JUNCTION_ARM]
+    if t0 == "leaf" and t1 == "leaf" and L < gap(0.0, L):
+        return [_Plan(path.index, 0.5 * L, NodeKind.LEAF, path.nearest_node(0.5 * L))]
+
+    # joints inside a junction ball (or within its spacing of the arm plane):
+    # the one nearest the arm plane becomes the junction boundary; otherwise the
+    # arm walks out of the junction body, but never past the next joint
+    if t0 == "junction":
+        arm_gap = cfg.min_spacing * float(radii[path.start])
+        zone = [j for j in joint_s if j < ends[0][0] + arm_gap]
+        if zone:
+            ends[0] = [max(zone), NodeKind.JOINT, True]
+        elif arm_fit is not None:
+            limit = L - gap(L, L) if t1 == "leaf" else 0.5 * L
+            ends[0][0] = arm_fit(path, ends[0][0], 1, min([limit] + [j - gap(j, j) for j in joint_s]))
+    if t1 == "junction":
+        arm_gap = cfg.min_spacing * float(radii[path.end])
+        zone = [j for j in joint_s if j > ends[1][0] - arm_gap and not (ends[0][2] and j <= ends[0][0])]
+        if zone:
+            ends[1] = [min(zone), NodeKind.JOINT, True]
+        elif arm_fit is not None:
+            limit = gap(0.0, 0.0) if t0 == "leaf" else 0.5 * L
+            ends[1][0] = arm_fit(path, ends[1][0], -1, max([limit] + [j + gap(j, j) for j in joint_s]))
+
+    # a junction arm keeps at least one gap from a leaf section; too short: absorbed
+    for k, (tk, other) in enumerate(((t0, t1), (t1, t0))):
+        if tk == "junction" and other == "leaf" and not ends[k][2]:
+            wanted = ends[k][0] if k == 0 else L - ends[k][0]
+            if k == 0:
+                ends[0][0] = min(ends[0][0], L - gap(ends[0][0], L))
+                got = ends[0][0]
+            else:
+                ends[1][0] = max(ends[1][0], gap(0.0, ends[1][0]))
+                got = L - ends[1][0]
+            if got < 0.5 * wanted:
                 return []
-        else:
-            wanted = L - s_end
-            s_end = max(s_end, gap(0.0, s_end))
-            if L - s_end < 0.5 * wanted:
-                return []
-    elif s_end - s_start < max(
-        gap(s_start, s_end), cfg.min_tube_length * float(max(radii[path.start], radii[path.end]))
-    ):
-        return []  # both ends junctions, too close for a tube: the junctions merge
+    lo = ends[0][0] if ends[0][0] is not None else -np.inf
+    hi = ends[1][0] if ends[1][0] is not None else np.inf
+    if t0 == "junction" and t1 == "junction":
+        has_joint = ends[0][2] or ends[1][2] or any(lo < j < hi for j in joint_s)
+        if hi - lo < gap(lo, hi) or (
+            not has_joint and hi - lo < cfg.min_tube_length * float(max(radii[path.start], radii[path.end]))
+        ):
+            return []  # both ends junctions, too close for a tube (and no joint): the junctions merge
+    if ends[0][0] is not None and ends[1][0] is not None and hi - lo <= 1e-9 * max(L, 1e-12):
+        return []
 
     interior: list[float] = []
-    moved_start = moved_end = False
-    # a joint replaces an arm section when closer than the junction's own spacing
-    arm_gap_start = 0.0 if start_leaf else cfg.min_spacing * float(radii[path.start])
-    arm_gap_end = 0.0 if end_leaf else cfg.min_spacing * float(radii[path.end])
     for s in joint_s:
-        if not start_leaf and not moved_start and abs(s - s_start) < max(gap(s, s_start), arm_gap_start):
-            s_start, kind_start, moved_start = s, NodeKind.JOINT, True
+        if (ends[0][2] and s == lo) or (ends[1][2] and s == hi):
             continue
-        if not end_leaf and not moved_end and abs(s - s_end) < max(gap(s, s_end), arm_gap_end):
-            s_end, kind_end, moved_end = s, NodeKind.JOINT, True
+        if (ends[0][0] is not None and s - lo < gap(s, lo)) or (ends[1][0] is not None and hi - s < gap(s, hi)):
+            continue  # next to an end section (or inside a junction ball behind it)
+        if s < lo or s > hi:
             continue
-        if s - s_start < gap(s, s_start) or s_end - s < gap(s, s_end):
-            continue  # inside a junction ball or next to a leaf section
         if interior and s - interior[-1] < gap(s, interior[-1]):
             continue
         interior.append(s)
-    if s_end - s_start <= 1e-9 * max(L, 1e-12):
-        return []  # both ends moved onto each other: absorbed by the junction(s)
-    interior = [s for s in interior if s - s_start >= gap(s, s_start) and s_end - s >= gap(s, s_end)]
-    plans = [(s_start, kind_start)] + [(s, NodeKind.JOINT) for s in interior] + [(s_end, kind_end)]
-    plans = _add_bends(path, plans, cfg, gap, cyclic=False)
+    plans = (
+        ([(lo, ends[0][1])] if ends[0][0] is not None else [])
+        + [(s, NodeKind.JOINT) for s in interior]
+        + ([(hi, ends[1][1])] if ends[1][0] is not None else [])
+    )
+    if len(plans) >= 2:
+        plans = _add_bends(path, plans, cfg, gap, cyclic=False)
     out = []
     for i, (s, k) in enumerate(plans):
-        if i == 0 and k == NodeKind.LEAF:
+        if i == 0 and k == NodeKind.LEAF and s == 0.0:
             node = path.start
-        elif i == len(plans) - 1 and k == NodeKind.LEAF:
+        elif i == len(plans) - 1 and k == NodeKind.LEAF and s == L:
             node = path.end
         else:
             node = path.nearest_node(s)
@@ -295,59 +423,84 @@ def _bend_split(path: BranchPath, s1: float, s2: float, cfg, gap, depth: int) ->
     _, dev = segment_projection(pts, a[None], b[None])
     i = int(np.argmax(dev[:, 0]))
     sm = float(inside[i])
-    if dev[i, 0] <= cfg.bend_deviation * float(path.radius_at(sm)):
+    if dev[i, 0] <= max(cfg.bend_deviation * float(path.radius_at(sm)), cfg.bend_min_deviation):
         return []
     if sm - s1 < gap(s1, sm) or s2 - sm < gap(sm, s2):
         return []
     return (
         _bend_split(path, s1, sm, cfg, gap, depth - 1)
-        + [(sm, NodeKind.JOINT)]
+        + [(sm, _BEND)]
         + _bend_split(path, sm, s2, cfg, gap, depth - 1)
     )
 
 
-def _untangle_junctions(
+def _untangle(
     cut: list[tuple[_Plan, Section]], paths: list[BranchPath], degree: np.ndarray
 ) -> list[tuple[_Plan, Section]]:
-    """Drop junction arm sections whose quads cross another boundary quad of the same junction.
+    """Drop sections whose quads cross a neighbouring quad, one at a time.
 
-    Two boundary quads of one junction that cross each other (both planes cut
-    through the junction body) leave no room for a junction between them; the
-    arm section is dropped so that the next section along its branch (a joint
-    or bend) becomes the boundary.  Only ``JUNCTION_ARM`` sections on branches
-    that keep at least two sections are dropped; repeated until no such
-    crossing is left.
+    Neighbours are consecutive sections along a branch (and around a cycle)
+    and the boundary sections of one junction.  Two crossing quads leave no
+    room for a tube or junction between them — typically planes cutting
+    through a blob-like body, where every plane sees the whole body.  Of each
+    crossing pair the lower-ranked section is the candidate (bend or cycle
+    filler < junction arm < joint; leaves are never dropped, nor joints at a
+    junction), ties going to the larger quad; a branch keeps at least two
+    sections (a cycle three).  The candidate of lowest rank overall is dropped
+    and the crossings are recomputed, until none is left.
     """
     from .intersect import triangle_pairs_intersect
 
+    half = [0.5 * float(np.linalg.norm(sec.quad[2] - sec.quad[0])) for _, sec in cut]
     alive = [True] * len(cut)
+    crossing_cache: dict[tuple[int, int], bool] = {}
+
+    def crosses(x: int, y: int) -> bool:
+        key = (min(x, y), max(x, y))
+        if key not in crossing_cache:
+            crossing_cache[key] = _quads_cross(cut[x][1].quad, cut[y][1].quad, triangle_pairs_intersect)
+        return crossing_cache[key]
+
     while True:
-        ends: dict[int, list[int]] = {}  # junction node -> boundary section indices
         by_branch: dict[int, list[int]] = {}
         for k, (plan, _) in enumerate(cut):
             if alive[k] and plan.branch >= 0:
                 by_branch.setdefault(plan.branch, []).append(k)
+        pairs: list[tuple[int, int, bool]] = []  # (a, b, at a junction)
+        ends: dict[int, list[int]] = {}
         for b, ks in by_branch.items():
             ks.sort(key=lambda k: cut[k][0].s)
             path = paths[b]
-            if degree[path.start] >= 3:
-                ends.setdefault(path.start, []).append(ks[0])
-            if degree[path.end] >= 3:
-                ends.setdefault(path.end, []).append(ks[-1])
-        drop: set[int] = set()
+            cycle = path.closed and degree[path.start] == 2
+            pairs.extend((x, y, False) for x, y in zip(ks[:-1], ks[1:]))
+            if cycle and len(ks) > 3:
+                pairs.append((ks[-1], ks[0], False))
+            if not cycle:
+                if degree[path.start] >= 3:
+                    ends.setdefault(path.start, []).append(ks[0])
+                if degree[path.end] >= 3:
+                    ends.setdefault(path.end, []).append(ks[-1])
         for node in sorted(ends):
             ks = sorted(set(ends[node]))
-            for x in range(len(ks)):
-                for y in range(x + 1, len(ks)):
-                    if _quads_cross(cut[ks[x]][1].quad, cut[ks[y]][1].quad, triangle_pairs_intersect):
-                        for k in (ks[x], ks[y]):
-                            plan = cut[k][0]
-                            if plan.kind == NodeKind.JUNCTION_ARM and len(by_branch[plan.branch]) >= 3:
-                                drop.add(k)
-        if not drop:
+            pairs.extend((ks[x], ks[y], True) for x in range(len(ks)) for y in range(x + 1, len(ks)))
+        best = None
+        for x, y, at_junction in pairs:
+            if not crosses(x, y):
+                continue
+            for k in (x, y):
+                plan = cut[k][0]
+                if plan.kind == NodeKind.LEAF or (at_junction and plan.kind == NodeKind.JOINT):
+                    continue
+                path = paths[plan.branch]
+                keep_min = 3 if (path.closed and degree[path.start] == 2) else 2
+                if len(by_branch[plan.branch]) <= keep_min:
+                    continue
+                key = (_RANK[plan.kind], -half[k], k)
+                if best is None or key < best:
+                    best = key
+        if best is None:
             break
-        for k in drop:
-            alive[k] = False
+        alive[best[2]] = False
     return [c for c, keep in zip(cut, alive) if keep]
 
 
@@ -435,7 +588,7 @@ def _cut(
     if loop is None or len(loop.points) < 3:
         return None
     quad = fit_quad(loop.points, origin, normal, min_half=cfg.min_quad_half)
-    return Section(node=plan.node, kind=plan.kind, origin=origin, normal=normal, quad=quad)
+    return Section(node=plan.node, kind=plan.node_kind, origin=origin, normal=normal, quad=quad)
 
 
 def _isolated_axis(vertices: np.ndarray, origin: np.ndarray, radius: float) -> np.ndarray:

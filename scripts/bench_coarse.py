@@ -34,7 +34,12 @@ from o3dcage.symmetry import detect_plane, symmetrize  # noqa: E402
 
 
 def run_case(name: str, shape, skeleton, joints, gt_joints=None, seed: int = 0) -> dict:
-    """Run the three stages on one input and measure the acceptance facts."""
+    """Run the three stages on one input and measure the acceptance facts.
+
+    Times are CPU seconds of this process (the machine is shared); Open3D is
+    imported beforehand, as the pipeline's earlier stages have done by then.
+    """
+    import open3d  # noqa: F401
     t0 = time.process_time()
     sections = cut_sections(shape, skeleton, joints, SectionsConfig())
     t1 = time.process_time()
@@ -94,35 +99,43 @@ def synthetic_rows(seeds: int) -> list[dict]:
     return rows
 
 
-def mesh_rows(mesh_dir: Path) -> list[dict]:
+def mesh_rows(mesh_dir: Path, tpose_pipeline: bool = True) -> list[dict]:
     try:
         from o3dcage import skeleton as skeleton_stage  # noqa: F401
     except ImportError:
         print("o3dcage.skeleton not available: shared meshes skipped", file=sys.stderr)
         return []
-    from o3dcage.pipeline import resolve_config
-    from o3dcage.shape import load_shape
+    from o3dcage.config import compose, to_object
+    from o3dcage.shape import load_shape, make_shape
 
-    cfg = resolve_config()
+    cfg = to_object(compose())  # the CLI's default configuration
     rows = []
     for path in sorted(p for p in mesh_dir.iterdir() if p.suffix in {".obj", ".off", ".ply", ".stl"}):
         shape = load_shape(path, cfg.input)
         skel, joints = _skeleton_and_joints(shape, cfg)
         rows.append({"family": "mesh", **run_case(path.name, shape, skel, joints, None, cfg.seed)})
+    if tpose_pipeline:
+        from data_synth.character import tpose_character
+
+        synth = tpose_character()
+        shape = make_shape(synth.vertices, synth.faces, cfg.input, name="tpose")
+        skel, joints = _skeleton_and_joints(shape, cfg)
+        gt = shape.normalization.to_unit(np.asarray(synth.joints))
+        rows.append({"family": "tpose_pipeline", **run_case("tpose_000000", shape, skel, joints, gt, cfg.seed)})
     return rows
 
 
 def _skeleton_and_joints(shape, cfg):
-    """Skeleton and joints of a shape through the project's own stages."""
-    from o3dcage import joints as joints_stage
-    from o3dcage import medial, sampling, skeleton
+    """Skeleton and joints of a shape through the project's own stages (as pipeline.py chains them)."""
+    from o3dcage.joints import predict_joints
+    from o3dcage.medial import compute_medial_axis
+    from o3dcage.sampling import sample_surface
+    from o3dcage.skeleton import build_skeleton
 
-    samples = sampling.sample_surface(shape, cfg.sampling, cfg.seed)
-    axis = medial.medial_axis(shape, samples, cfg.medial)
-    skel = skeleton.build_skeleton(axis, cfg.skeleton, cfg.seed)
-    joints = joints_stage.predict_joints(shape, samples, axis, skel, cfg.joints, cfg.seed)
-    if isinstance(joints, tuple):  # (skeleton with split edges, joints)
-        skel, joints = joints
+    samples = sample_surface(shape, cfg.sampling, cfg.seed)
+    medial = compute_medial_axis(shape, samples, cfg.medial)
+    skel = build_skeleton(medial, shape, cfg.skeleton, cfg.seed)
+    joints, skel = predict_joints(shape, skel, medial, cfg.joints, cfg.seed)
     return skel, joints
 
 
@@ -150,10 +163,11 @@ def summarise(rows: list[dict]) -> dict:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seeds", type=int, default=5, help="shapes per synthetic family")
-    ap.add_argument("--meshes", action="store_true", help="also run the shared meshes (needs the skeleton stage)")
+    ap.add_argument("--meshes", action="store_true", help="also run the shared meshes and the T-pose through the skeleton stage")
+    ap.add_argument("--no-synthetic", action="store_true", help="skip the synthetic families")
     ap.add_argument("--mesh-dir", type=Path, default=ROOT.parent / "shared" / "meshes")
     args = ap.parse_args()
-    rows = synthetic_rows(args.seeds)
+    rows = [] if args.no_synthetic else synthetic_rows(args.seeds)
     if args.meshes and args.mesh_dir.is_dir():
         rows += mesh_rows(args.mesh_dir)
     summary = summarise(rows)

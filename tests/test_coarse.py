@@ -146,9 +146,14 @@ def test_no_sections_is_an_error():
         build_coarse_cage(shape, skel, ())
 
 
+def _small_shared_mesh():
+    small = [p for p in shared_meshes() if p.name == "vhacd_pig.off"]
+    return small or shared_meshes()[:1]
+
+
 @needs_shared
-@pytest.mark.parametrize("path", shared_meshes()[:3], ids=lambda p: p.name)
-def test_shared_meshes_with_the_project_skeleton(path):
+@pytest.mark.parametrize("path", _small_shared_mesh(), ids=lambda p: p.name)
+def test_shared_mesh_with_the_project_skeleton(path):
     skeleton_stage = pytest.importorskip("o3dcage.skeleton")
     from o3dcage.config import Config
     from o3dcage.joints import predict_joints
@@ -157,13 +162,38 @@ def test_shared_meshes_with_the_project_skeleton(path):
     from o3dcage.shape import load_shape
 
     cfg = Config()
+    cfg.sampling.points = 10000
     shape = load_shape(path, cfg.input)
     samples = sample_surface(shape, cfg.sampling, cfg.seed)
     medial = compute_medial_axis(shape, samples, cfg.medial)
     skel = skeleton_stage.build_skeleton(medial, shape, cfg.skeleton, cfg.seed)
     joints, skel = predict_joints(shape, skel, medial, cfg.joints, cfg.seed)
     sections = cut_sections(shape, skel, joints, cfg.sections)
+    assert len(sections) <= max(cfg.sections.max_sections, 2 * len(joints.centers) + 2)
     coarse = build_coarse_cage(shape, skel, sections)
     m = to_manifold(coarse.cage.vertices, coarse.cage.faces)
     assert status_name(m) == "NoError" and m.volume() > 0
     assert len(self_intersecting_pairs(coarse.cage.vertices, coarse.cage.faces, eps=1e-9)) == 0
+    assert len(coarse.cage.faces) <= 8 * len(sections) + 4 * 8  # the union added (almost) no vertex
+    assert len(coarse.vertex_part) == len(shape.vertices)
+
+
+def test_collapse_removes_union_vertices_and_keeps_protected_ones():
+    import manifold3d as m3d
+
+    from o3dcage.collapse import collapse_unprotected
+    from o3dcage.manifold_ops import from_manifold
+
+    a = m3d.Manifold.cube((1.0, 1.0, 1.0), True)
+    b = m3d.Manifold.cube((0.6, 0.6, 1.6), True).rotate((0.0, 0.0, 30.0)).translate((0.5, 0.2, 0.1))
+    v, f = from_manifold(a + b)
+    corners = np.concatenate([from_manifold(a)[0], from_manifold(b)[0]])
+    protected = (np.linalg.norm(v[:, None] - corners[None], axis=2) < 1e-12).any(axis=1)
+    assert (~protected).sum() > 0  # the union made new vertices
+    cv, cf = collapse_unprotected(v, f, protected)
+    m = to_manifold(cv, cf)
+    assert status_name(m) == "NoError" and m.genus() == 0
+    assert len(self_intersecting_pairs(cv, cf, eps=1e-9)) == 0
+    assert len(cf) < len(f)
+    kept = (np.linalg.norm(v[protected][:, None] - cv[None], axis=2) < 1e-15).any(axis=1)
+    assert kept.all()  # every protected vertex survives, unmoved

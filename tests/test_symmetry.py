@@ -48,9 +48,17 @@ def section_asymmetry(sections, plane) -> float:
     return worst
 
 
-def cage_asymmetry(vertices, plane) -> float:
-    rv = reflect(vertices, plane)
-    return float(np.linalg.norm(rv[:, None] - vertices[None], axis=2).min(axis=1).max())
+def cage_asymmetry(cage, plane) -> float:
+    """Largest distance of a mirrored cage vertex or face point to the cage surface (and vertex set)."""
+    from o3dcage.tridist import point_triangle_distance
+
+    v, f = np.asarray(cage.vertices), np.asarray(cage.faces)
+    rv = reflect(v, plane)
+    vertex_set = float(np.linalg.norm(rv[:, None] - v[None], axis=2).min(axis=1).max())
+    tri = v[f]
+    probes = np.concatenate([tri.mean(axis=1), (2 * tri[:, 0] + tri[:, 1] + tri[:, 2]) / 4])
+    surface = float(point_triangle_distance(reflect(probes, plane), tri).min(axis=1).max())
+    return max(vertex_set, surface)
 
 
 def test_detects_the_mirror_plane_of_an_exactly_symmetric_shape(mirrored):
@@ -95,8 +103,8 @@ def test_sections_and_coarse_cage_symmetric_with_auto_not_with_off(mirrored, lop
     assert [s.node for s in sym] == [s.node for s in raw] and [s.kind for s in sym] == [s.kind for s in raw]
     cage_off = build_coarse_cage(shape, skel, raw).cage
     cage_on = build_coarse_cage(shape, skel, sym).cage
-    assert cage_asymmetry(cage_off.vertices, plane) > 1e-3
-    assert cage_asymmetry(cage_on.vertices, plane) <= 1e-6
+    assert cage_asymmetry(cage_off, plane) > 1e-3
+    assert cage_asymmetry(cage_on, plane) <= 1e-6
     # symmetrising twice changes nothing
     twice = symmetrize(sym, plane)
     assert max(np.abs(a.quad - b.quad).max() for a, b in zip(sym, twice)) < 1e-12
