@@ -38,6 +38,7 @@ from .anchors import anchor_offsets, face_support, nearest_face_pairs, part_poin
 from .cage_clean import clean_cage, tidy_cage, triangle_heights, weld_close_vertices
 from .cage_solve import face_frames, incident_table, project_feasible, solve_planes, vertex_clusters
 from .config import InflateConfig, InflateMethod, SupportMode, VerifyConfig
+from .decimate import decimate_enclosing
 from .mesh_points import surface_points
 from .errors import StageError
 from .part_union import Piece, coarse_pieces, inflate_piece, support_planes, weld
@@ -173,6 +174,8 @@ def _inflate_eq5(
         if len(faces_o) == 0 and len(selfx) == 0:
             rounds -= 1
             break
+        if _stalled(history, len(cf)):
+            break
         if len(selfx):
             # step control: faces that cross each other give up part of their clearance
             hit = np.unique(selfx)
@@ -195,6 +198,18 @@ def _inflate_eq5(
 def _sorted(pairs: np.ndarray) -> np.ndarray:
     """(k, 2) pairs sorted by face (stable)."""
     return pairs[np.argsort(pairs[:, 0], kind="stable")]
+
+
+def _stalled(history: list[dict[str, int]], faces: int) -> bool:
+    """Stop eq5's repair when it cannot converge: the cage crosses itself in
+    more than a tenth of its faces, or two rounds brought no improvement."""
+    last = history[-1]
+    if last["self_crossings"] > 0.1 * faces:
+        return True
+    if len(history) < 3:
+        return False
+    score = [h["self_crossings"] + h["outside_points"] + h["mesh_edge_hits"] for h in history[-3:]]
+    return score[2] >= score[0]
 
 
 def _planeless_redirect(faces: np.ndarray, planeless: np.ndarray):
@@ -222,13 +237,35 @@ def _inflate_parts(
     coarse: CoarseCage, face_part: np.ndarray, points: np.ndarray, labels: np.ndarray,
     probe: MeshProbe, delta: float, diag: float, cfg: InflateConfig,
 ) -> tuple[Cage, int, dict[str, Any]]:
+    """Parts inflation; when manifold3d's simplification of the weld leaves the
+    union crossing itself, the weld is redone without it."""
+    cage, rounds, stats = _inflate_parts_once(coarse, face_part, points, labels, probe, delta, diag, cfg,
+                                              cfg.weld_simplify * diag)
+    if cfg.weld_simplify > 0 and len(cage_self_crossings(cage.vertices, cage.faces)):
+        cage, rounds, stats = _inflate_parts_once(coarse, face_part, points, labels, probe, delta, diag, cfg, 0.0)
+        stats["weld_simplify"] = 0.0
+    return cage, rounds, stats
+
+
+def _inflate_parts_once(
+    coarse: CoarseCage, face_part: np.ndarray, points: np.ndarray, labels: np.ndarray,
+    probe: MeshProbe, delta: float, diag: float, cfg: InflateConfig, simplify: float,
+) -> tuple[Cage, int, dict[str, Any]]:
     pieces = coarse_pieces(coarse.cage.vertices, coarse.cage.faces, face_part, cfg.piece_angle)
     index = {piece.part: k for k, piece in enumerate(pieces)}
-    # every point supports the piece of the coarse face nearest to it
-    pairs = nearest_face_pairs(coarse.cage.vertices, coarse.cage.faces, points)
-    owner = np.asarray(face_part)[pairs[:, 0]]
+    # every point supports the piece of the coarse face nearest to it (among parts with a piece)
+    with_piece = np.isin(np.asarray(face_part), list(index))
+    sub = np.flatnonzero(with_piece)
+    pairs = nearest_face_pairs(coarse.cage.vertices, np.asarray(coarse.cage.faces)[sub], points)
+    owner = np.asarray(face_part)[sub][pairs[:, 0]]
     support = [points[np.unique(pairs[owner == piece.part, 1])] for piece in pieces]
-    simplify = cfg.weld_simplify * diag
+    if cfg.piece_planes == "points":
+        # the planes of each piece: its own points' hull (facets merged within piece_angle)
+        for piece, pts in zip(pieces, support):
+            planes = support_planes(pts, cfg.piece_angle) if len(pts) >= 4 else None
+            if planes is not None:
+                piece.normals, piece.base, piece.center = planes
+                piece.offsets = piece.base.copy()
     for piece, pts in zip(pieces, support):
         inflate_piece(piece, pts, delta + simplify, cfg.inward)
     v, f, fp = weld(pieces, simplify)
@@ -272,11 +309,28 @@ def _inflate_hull(
     return cage, 0, {"repair_history": [], "planes": int(len(normals))}
 
 
+def _decimate(cage: Cage, shape: Shape, cfg: InflateConfig) -> tuple[Cage, dict[str, Any]]:
+    """Enclosing decimation of a valid cage down to ``cfg.max_faces``
+    (:mod:`o3dcage.decimate`); each collapse adds at most
+    ``cfg.decimate_max_cost`` × the mesh volume.  Face parts follow the
+    nearest face of the input cage."""
+    from scipy.spatial import cKDTree
+
+    diag = shape.bbox_diagonal
+    v, f, facts = decimate_enclosing(
+        cage.vertices, cage.faces, cfg.max_faces, clearance=cfg.tidy_tolerance * diag,
+        max_cost=cfg.decimate_max_cost * abs(shape.volume),
+    )
+    _, nearest = cKDTree(np.asarray(cage.vertices)[np.asarray(cage.faces)].mean(axis=1)).query(v[f].mean(axis=1))
+    return Cage(vertices=v, faces=f, face_part=np.asarray(cage.face_part)[nearest]), facts
+
+
 def inflate_cage(
     shape: Shape, coarse: CoarseCage, cfg: InflateConfig, verify_cfg: VerifyConfig
 ) -> InflationResult:
     """Inflate ``coarse`` around ``shape`` (both in unit space); see module doc."""
     t0 = time.perf_counter()
+    c0 = time.process_time()
     mv = np.asarray(shape.vertices, dtype=np.float64)
     mf = np.asarray(shape.faces, dtype=np.int64)
     diag = float(np.linalg.norm(mv.max(axis=0) - mv.min(axis=0)))
@@ -312,19 +366,37 @@ def inflate_cage(
         run = {InflateMethod.eq5: _inflate_eq5, InflateMethod.parts: _inflate_parts, InflateMethod.hull: _inflate_hull}[
             method
         ]
-        cage, rounds, facts = run(coarse, face_part, points, labels, probe, delta, diag, cfg)
+        try:
+            cage, rounds, facts = run(coarse, face_part, points, labels, probe, delta, diag, cfg)
+        except StageError as exc:  # this method could not build a cage: try the next one
+            stats[method.value] = {"ok": False, "error": exc.message, "time": time.perf_counter() - t1}
+            continue
         t2 = time.perf_counter()
         verification = verify_arrays(mv, mf, cage.vertices, cage.faces, verify_cfg)
         t3 = time.perf_counter()
         facts.update(time=t2 - t1, time_verify=t3 - t2, ok=verification.ok, volume_ratio=verification.volume_ratio,
                      faces=verification.faces)
+        if verification.ok and len(cage.faces) > cfg.max_faces:
+            fewer, dfacts = _decimate(cage, shape, cfg)
+            fewer_v = verify_arrays(mv, mf, fewer.vertices, fewer.faces, verify_cfg)
+            dfacts.update(ok=fewer_v.ok, faces=fewer_v.faces, volume_ratio=fewer_v.volume_ratio,
+                          time=time.perf_counter() - t3)
+            facts["decimate"] = dfacts
+            if fewer_v.ok:
+                cage, verification = fewer, fewer_v
         stats[method.value] = facts
         result = (cage, verification, rounds, method)
         if verification.ok:
             break
+    if result is None:
+        raise StageError(
+            "inflate", "no inflation method produced a cage: "
+            + "; ".join(f"{m}: {stats[m.value].get('error', '?')}" for m in methods),
+        )
     cage, verification, rounds, method = result
     stats["method"] = method.value
     stats["time_total"] = time.perf_counter() - t0
+    stats["cpu_total"] = time.process_time() - c0
     return InflationResult(
         cage=cage, verification=verification, iterations=cfg.iterations, repair_rounds=rounds, stats=stats
     )

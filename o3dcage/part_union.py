@@ -17,7 +17,7 @@ added is enclosed from then on.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -30,7 +30,9 @@ class Piece:
     """One convex piece: half-spaces ``normals @ x <= offsets``.
 
     part: coarse-cage part id; normals: (k, 3) unit; base: (k,) offsets of the
-    coarse piece; offsets: (k,) current offsets; center: (3,) an interior point.
+    coarse piece; offsets: (k,) current offsets; center: (3,) an interior point;
+    corners: (q, 3) the coarse piece's hull vertices; points: (s, 3) the mesh
+    points it must contain; margin: the clearance its planes keep.
     """
 
     part: int
@@ -38,6 +40,9 @@ class Piece:
     base: np.ndarray
     offsets: np.ndarray
     center: np.ndarray
+    corners: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    points: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    margin: float = 0.0
 
 
 def coarse_pieces(
@@ -58,7 +63,8 @@ def coarse_pieces(
         if planes is None:
             continue
         normals, offsets, center = planes
-        pieces.append(Piece(p, normals, offsets, offsets.copy(), center))
+        corners = v[np.unique(f[fp == p])]
+        pieces.append(Piece(p, normals, offsets, offsets.copy(), center, corners))
     return pieces
 
 
@@ -109,25 +115,49 @@ def support_planes(points: np.ndarray, angle_deg: float) -> tuple[np.ndarray, np
 
 
 def piece_manifold(piece: Piece):  # -> m3d.Manifold
-    """The convex polytope of a piece (manifold3d hull of its vertices)."""
-    import manifold3d as m3d
-    from scipy.spatial import HalfspaceIntersection
+    """The convex polytope of a piece: the intersection of its half-spaces.
 
-    from scipy.spatial import QhullError
+    When qhull cannot intersect them (near-degenerate planes), the piece falls
+    back to the hull of its corners and points scaled about its centroid so
+    that every facet plane moves out by at least the piece's margin.
+    """
+    import manifold3d as m3d
+    from scipy.spatial import HalfspaceIntersection, QhullError
 
     halfspaces = np.concatenate([piece.normals, -piece.offsets[:, None]], axis=1)
-    inside = piece.center
-    if np.max(piece.normals @ inside - piece.offsets) >= -1e-9:
-        inside = _chebyshev_center(piece.normals, piece.offsets)
     try:
+        inside = piece.center
+        if np.max(piece.normals @ inside - piece.offsets) >= -1e-9:
+            inside = _chebyshev_center(piece.normals, piece.offsets)
         pts = HalfspaceIntersection(halfspaces, inside).intersections
-    except QhullError:
-        try:
-            pts = HalfspaceIntersection(halfspaces, _chebyshev_center(piece.normals, piece.offsets)).intersections
-        except QhullError as exc:
-            raise StageError("inflate", f"part {piece.part}: no polytope from its planes ({exc.args[0][:60]})") from exc
-    pts = pts[np.all(np.isfinite(pts), axis=1)]
-    return m3d.Manifold.hull_points(np.array(pts, copy=True))
+        pts = pts[np.all(np.isfinite(pts), axis=1)]
+        hull = m3d.Manifold.hull_points(np.array(pts, copy=True))
+        if not hull.is_empty() and hull.volume() > 0:
+            return hull
+    except (QhullError, StageError, ValueError):
+        pass
+    return _scaled_hull(np.concatenate([piece.corners, piece.points]), piece.margin)
+
+
+def _scaled_hull(points: np.ndarray, margin: float):  # -> m3d.Manifold
+    """Hull of ``points`` scaled about its centroid so every facet plane moves
+    out by at least ``margin`` (as the hull baseline does)."""
+    import manifold3d as m3d
+
+    hull = m3d.Manifold.hull_points(np.array(points, dtype=np.float64, copy=True))
+    mesh = hull.to_mesh64()
+    hv = np.asarray(mesh.vert_properties, dtype=np.float64)[:, :3]
+    ht = np.asarray(mesh.tri_verts, dtype=np.int64).reshape(-1, 3)
+    if len(ht) < 4:
+        raise StageError("inflate", "a part's points span no volume")
+    center = hv.mean(axis=0)
+    tri = hv[ht]
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+    h_min = float(np.min(np.einsum("fd,fd->f", tri[:, 0] - center, n)))
+    if h_min <= 0:
+        raise StageError("inflate", "a part's hull has no interior centroid")
+    return m3d.Manifold.hull_points(np.array(center + (1.0 + margin / h_min) * (hv - center), copy=True))
 
 
 def _chebyshev_center(normals: np.ndarray, offsets: np.ndarray) -> np.ndarray:
@@ -145,10 +175,12 @@ def inflate_piece(piece: Piece, points: np.ndarray, delta: float, inward: bool) 
     """Set the piece's offsets to the support of ``points`` (k, 3) plus ``delta``
     (in place).  ``inward=False`` never lowers an offset below the coarse one;
     a piece without points keeps its coarse offsets."""
+    piece.points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    piece.margin = float(delta)
     if len(points) == 0:
         piece.offsets = piece.base.copy()
         return
-    support = np.max(piece.normals @ np.asarray(points).T, axis=1) + delta
+    support = np.max(piece.normals @ piece.points.T, axis=1) + delta
     piece.offsets = support if inward else np.maximum(support, piece.base)
 
 
@@ -158,7 +190,10 @@ def weld(pieces: list[Piece], simplify: float) -> tuple[np.ndarray, np.ndarray, 
 
     solids, part_of = [], {}
     for piece in pieces:
-        solid = piece_manifold(piece).as_original()
+        try:
+            solid = piece_manifold(piece).as_original()
+        except StageError:
+            continue  # a degenerate piece: what it should cover is left to the repair rounds
         part_of[int(solid.original_id())] = piece.part
         solids.append(solid)
     merged = m3d.Manifold.batch_boolean(solids, m3d.OpType.Add)

@@ -14,6 +14,9 @@ min_clearance: 0.0001   # clearance kept when a face gives up Δd to untangle
 point_spacing: 0.01     # surface point spacing on long triangles
 point_budget: 50000     # at most this many extra surface points
 weld_simplify: 0.0005   # parts: simplification of the weld
+piece_planes: points    # parts: planes of a piece from its points' hull (points) or the coarse piece (coarse)
 piece_angle: 10.0       # parts: merge facet normals within this angle (degrees)
 hull_angle: 30.0        # hull: merge facet normals within this angle (degrees)
 tidy_tolerance: 1.0e-6  # degenerate output triangles are welded / flipped away
+max_faces: 160          # verified cages with more faces are decimated (enclosing collapses) to this
+decimate_max_cost: 0.01 # a collapse adds at most this fraction of the mesh volume

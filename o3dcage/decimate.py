@@ -1,0 +1,276 @@
+"""Enclosing decimation: edge collapses that only ever grow the cage.
+
+A progressive-hull style simplification (after Sander et al., "Silhouette
+clipping", 2000): an edge (a, b) collapses into one new vertex v placed on the
+outer side of the plane of every face around a or b.  Each new face then lies
+outside the old surface it replaces, so the volume only grows and the
+simplified cage contains the one it came from — and with it the mesh.
+
+Each round (vectorised):
+
+1. every edge gets a candidate position: starting points (a, b, their
+   midpoint) pushed along the edge's mean normal just far enough to clear all
+   the planes of the edge's star; the cost is the volume the collapse adds
+   (linear in v);
+2. the cheapest collapses whose neighbourhoods do not overlap are applied
+   (link condition checked, so the mesh stays a closed 2-manifold);
+3. a collapse whose new faces flip, degenerate or cross any other face of the
+   cage is undone.
+
+Rounds repeat until the face target is met or nothing can collapse.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .cage_solve import incident_table
+from .intersect import triangle_pairs_intersect
+from .topology import undirected_edges
+
+
+def _normals(v: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    cross = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
+    area2 = np.linalg.norm(cross, axis=1)
+    return cross / np.maximum(area2, 1e-300)[:, None], area2
+
+
+def _candidates(
+    v: np.ndarray, f: np.ndarray, edges: np.ndarray, table: np.ndarray, normals: np.ndarray, clearance: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Position (e, 3) and added volume (e,) of every edge collapse (inf = none)."""
+    a, b = edges[:, 0], edges[:, 1]
+    star = np.concatenate([table[a], table[b]], axis=1)  # (e, 2K) face ids, -1 pad
+    valid = star >= 0
+    sid = np.where(valid, star, 0)
+    n = normals[sid]  # (e, S, 3)
+    d = np.einsum("esd,esd->es", n, v[f[sid, 0]]) + clearance
+    u = np.where(valid[..., None], n, 0.0).sum(axis=1)
+    u /= np.maximum(np.linalg.norm(u, axis=1, keepdims=True), 1e-300)
+    # the volume the collapse adds is linear in v: c . v + const over the new faces
+    # (every star face except the two on the edge, with a / b replaced by v)
+    tri = f[sid]  # (e, S, 3)
+    on_edge = (np.any(tri == a[:, None, None], axis=2) & np.any(tri == b[:, None, None], axis=2)) | ~valid
+    pos = np.argmax((tri == a[:, None, None]) | (tri == b[:, None, None]), axis=2)  # corner of a or b
+    p = v[np.take_along_axis(tri, ((pos + 1) % 3)[..., None], axis=2)[..., 0]]
+    q = v[np.take_along_axis(tri, ((pos + 2) % 3)[..., None], axis=2)[..., 0]]
+    c = np.where(on_edge[..., None], 0.0, np.cross(p, q)).sum(axis=1) / 6.0  # (e, 3)
+    # starting points: the midpoint and the least-squares point of the star's planes
+    # (a quadric-error position); each is pushed along the star's mean normal and along
+    # the two vertex normals until it clears every plane
+    w = np.where(valid, 1.0, 0.0)
+    gram = np.einsum("es,esi,esj->eij", w, n, n) + 1e-9 * np.eye(3)
+    rhs = np.einsum("es,esi,es->ei", w, n, d)
+    lsq = np.linalg.solve(gram, rhs[..., None])[..., 0]
+    mid = 0.5 * (v[a] + v[b])
+    length = np.linalg.norm(v[a] - v[b], axis=1)
+    far = np.linalg.norm(lsq - mid, axis=1) > 4.0 * length
+    lsq[far] = mid[far]
+    starts = [mid, lsq]
+    ua = np.where(valid[:, : table.shape[1], None], n[:, : table.shape[1]], 0.0).sum(axis=1)
+    ub = np.where(valid[:, table.shape[1] :, None], n[:, table.shape[1] :], 0.0).sum(axis=1)
+    dirs = [u] + [x / np.maximum(np.linalg.norm(x, axis=1, keepdims=True), 1e-300) for x in (ua, ub)]
+    best = np.full((len(edges), 3), np.nan)
+    cost = np.full(len(edges), np.inf)
+    for uu in dirs:
+        nu = np.einsum("esd,ed->es", n, uu)  # (e, S)
+        for x0 in starts:
+            slack = d - np.einsum("esd,ed->es", n, x0)  # > 0: violated by that much
+            viol = valid & (slack > 0)
+            blocked = np.any(viol & (nu <= 1e-6), axis=1)
+            need = np.where(viol & (nu > 1e-6), slack / np.where(nu > 1e-6, nu, 1.0), 0.0)
+            t = need.max(axis=1)
+            x = x0 + t[:, None] * uu
+            ok = ~blocked & np.all(~valid | (np.einsum("esd,ed->es", n, x) >= d - 1e-12), axis=1)
+            vol = np.einsum("ed,ed->e", c, x)
+            better = ok & (vol < cost)
+            best[better], cost[better] = x[better], vol[better]
+    # cost relative to the volume of the star before (its c . a + c . b parts are constant per edge,
+    # so ordering by c . v alone is not comparable across edges): subtract the old star volume
+    old = _star_volume(v, f, sid, valid)
+    return best, cost - old
+
+
+def _star_volume(v: np.ndarray, f: np.ndarray, sid: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    """(e,) signed volume (origin cones) of the distinct faces of each star."""
+    tri = v[f[sid]]  # (e, S, 3, 3)
+    vol = np.einsum("esd,esd->es", tri[:, :, 0], np.cross(tri[:, :, 1], tri[:, :, 2])) / 6.0
+    # a face around both a and b appears twice in the star: count it once
+    s = np.where(valid, sid, -1)
+    dup = np.zeros_like(valid)
+    srt = np.sort(s, axis=1)
+    order = np.argsort(s, axis=1, kind="stable")
+    rep = np.zeros_like(valid)
+    rep[:, 1:] = (srt[:, 1:] == srt[:, :-1]) & (srt[:, 1:] >= 0)
+    np.put_along_axis(dup, order, rep, axis=1)
+    return np.where(valid & ~dup, vol, 0.0).sum(axis=1)
+
+
+def decimate_enclosing(
+    vertices: np.ndarray,
+    faces: np.ndarray,
+    target_faces: int,
+    clearance: float = 0.0,
+    max_rounds: int = 60,
+    batch_fraction: float = 0.25,
+    max_cost: float = np.inf,
+) -> tuple[np.ndarray, np.ndarray, dict]:
+    """Collapse edges of a closed, self-intersection-free cage down to about
+    ``target_faces`` while it keeps containing itself (see module doc).
+
+    vertices: (n, 3) float64; faces: (m, 3) int outward.  ``clearance``: extra
+    distance every new vertex keeps outside the old planes; ``max_cost``: no
+    collapse may add more volume than this (so the target may not be met).  Returns
+    (vertices (k, 3), faces (g, 3) int64, facts).
+    """
+    v = np.array(vertices, dtype=np.float64, copy=True)
+    f = np.array(faces, dtype=np.int64, copy=True)
+    scale = float(np.linalg.norm(v.max(axis=0) - v.min(axis=0))) or 1.0
+    eps = 1e-9 * scale
+    rounds = collapses = undone = 0
+    failed: set[tuple[int, int]] = set()  # collapses undone since their neighbourhood last changed
+    n = len(v)  # vertex ids stay valid: a collapse moves a and retires b
+    cache_key = np.zeros(0, dtype=np.int64)
+    cache_pos = np.zeros((0, 3))
+    cache_cost = np.zeros(0)
+    dirty = np.ones(n, dtype=bool)
+    for rounds in range(1, max_rounds + 1):
+        if len(f) <= target_faces:
+            break
+        table = incident_table(f, n)
+        normals, _ = _normals(v, f)
+        edges, _, _ = undirected_edges(f)
+        key = edges[:, 0] * n + edges[:, 1]
+        slot = np.clip(np.searchsorted(cache_key, key), 0, max(len(cache_key) - 1, 0))
+        known = (len(cache_key) > 0) & ~dirty[edges[:, 0]] & ~dirty[edges[:, 1]]
+        if len(cache_key):
+            known &= cache_key[slot] == key
+        pos = np.empty((len(edges), 3))
+        cost = np.empty(len(edges))
+        if np.any(known):
+            pos[known], cost[known] = cache_pos[slot[known]], cache_cost[slot[known]]
+        fresh = ~known
+        if np.any(fresh):
+            pos[fresh], cost[fresh] = _candidates(v, f, edges[fresh], table, normals, clearance)
+        cache_key, cache_pos, cache_cost = key, pos.copy(), cost.copy()  # edges come sorted by key
+        if failed:
+            fkey = np.array([a * n + b for a, b in failed], dtype=np.int64)
+            cost = np.where(np.isin(key, fkey), np.inf, cost)
+        order = np.argsort(cost, kind="stable")
+        order = order[np.isfinite(cost[order]) & (cost[order] <= max_cost)]
+        want = max(1, min(int(batch_fraction * len(f) / 2), (len(f) - target_faces + 1) // 2))
+        chosen = _independent(order, edges, f, table, want)
+        if not chosen:
+            break
+        f_new, v_new, changed = _apply(f, v, edges[chosen], pos[chosen], table)
+        bad = _bad_collapses(v_new, f_new, changed, normals, eps)
+        if np.any(bad):
+            keep = [c for c, b in zip(chosen, bad) if not b]
+            undone += int(np.sum(bad))
+            failed.update((int(edges[c, 0]), int(edges[c, 1])) for c, b in zip(chosen, bad) if b)
+            if not keep:
+                continue
+            f_new, v_new, _ = _apply(f, v, edges[keep], pos[keep], table)
+            chosen = keep
+        collapses += len(chosen)
+        star = np.concatenate([table[edges[chosen, 0]].ravel(), table[edges[chosen, 1]].ravel()])
+        ring = np.unique(f[star[star >= 0]])
+        dirty = np.zeros(n, dtype=bool)
+        dirty[ring] = True
+        failed = {(a, b) for a, b in failed if not dirty[a] and not dirty[b]}
+        f, v = f_new, v_new
+    used = np.unique(f)
+    remap = np.full(len(v), -1, dtype=np.int64)
+    remap[used] = np.arange(len(used))
+    return v[used], remap[f], {"rounds": rounds, "collapses": collapses, "undone": undone}
+
+
+def _independent(order: np.ndarray, edges: np.ndarray, f: np.ndarray, table: np.ndarray, want: int) -> list[int]:
+    """Greedy set of cheapest collapses whose stars share no face, each passing
+    the link condition (a and b share exactly the two opposite vertices).
+
+    Stars are disjoint when no endpoint of one collapse lies in the closed
+    one-ring of another's endpoints."""
+    in_ring = np.zeros(len(table), dtype=bool)  # closed rings of the chosen collapses
+    endpoint = np.zeros(len(table), dtype=bool)  # endpoints of the chosen collapses
+    chosen: list[int] = []
+    for e in order.tolist():  # edges of a cage: hundreds to a few thousand
+        a, b = edges[e]
+        if in_ring[a] or in_ring[b]:
+            continue
+        fa = table[a][table[a] >= 0]
+        fb = table[b][table[b] >= 0]
+        ring_a = set(f[fa].ravel().tolist()) - {a}
+        ring_b = set(f[fb].ravel().tolist()) - {b}
+        if len((ring_a & ring_b) - {a, b}) != 2 or len(ring_a | ring_b) < 5:
+            continue
+        ring = list(ring_a | ring_b | {a, b})
+        if np.any(endpoint[ring]):
+            continue
+        in_ring[ring] = True
+        endpoint[a] = endpoint[b] = True
+        chosen.append(e)
+        if len(chosen) >= want:
+            break
+    return chosen
+
+
+def _apply(
+    f: np.ndarray, v: np.ndarray, edges: np.ndarray, pos: np.ndarray, table: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
+    """Collapse every edge (b into a, a moved to pos); returns new faces, new
+    vertices and, per collapse, (new face index, old face index) of its faces."""
+    v2 = v.copy()
+    v2[edges[:, 0]] = pos
+    mapping = np.arange(len(v))
+    mapping[edges[:, 1]] = edges[:, 0]
+    g = mapping[f]
+    alive = (g[:, 0] != g[:, 1]) & (g[:, 1] != g[:, 2]) & (g[:, 2] != g[:, 0])
+    new_index = np.cumsum(alive) - 1
+    changed = []
+    for (a, b) in edges.tolist():  # the chosen collapses of one round
+        star = np.unique(np.concatenate([table[a], table[b]]))
+        star = star[star >= 0]
+        star = star[alive[star]]
+        changed.append(np.stack([new_index[star], star], axis=1))
+    return g[alive], v2, changed
+
+
+def _bad_collapses(
+    v: np.ndarray, f: np.ndarray, changed: list[np.ndarray], normals_old: np.ndarray, eps: float
+) -> np.ndarray:
+    """(k,) True where a collapse's new faces degenerate, turn over against the
+    faces they replace, or cross any other face (touching is not crossing)."""
+    n_new, area2 = _normals(v, f)
+    bad = np.zeros(len(changed), dtype=bool)
+    pairs = np.concatenate(changed) if changed else np.zeros((0, 2), dtype=np.int64)
+    ids, old_ids = pairs[:, 0], pairs[:, 1]
+    owner = np.repeat(np.arange(len(changed)), [len(c) for c in changed])
+    np.logical_or.at(bad, owner, area2[ids] <= eps * eps)
+    # a face keeps its slot: it must not turn over against the face it replaces
+    np.logical_or.at(bad, owner, np.einsum("kd,kd->k", n_new[ids], normals_old[old_ids]) <= 0.0)
+    if len(ids) == 0:
+        return bad
+    # crossings of the new faces with any face: box pairs by a sweep on x, then the SAT
+    tri = v[f]
+    face_owner = np.full(len(f), -1, dtype=np.int64)
+    face_owner[ids] = owner
+    ci, cj = _box_pairs(tri, eps, face_owner >= 0)
+    if len(ci):
+        hit = triangle_pairs_intersect(tri[ci], tri[cj], eps)
+        for side in (face_owner[ci[hit]], face_owner[cj[hit]]):
+            np.logical_or.at(bad, side[side >= 0], True)
+    return bad
+
+
+def _box_pairs(tri: np.ndarray, eps: float, marked: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Face pairs (i, j), i != j, with overlapping boxes and at least one marked face."""
+    lo = tri.min(axis=1) - eps
+    hi = tri.max(axis=1) + eps
+    order = np.argsort(lo[:, 0], kind="stable")
+    lo_s, hi_s, mk = lo[order], hi[order], marked[order]
+    ends = np.searchsorted(lo_s[:, 0], hi_s[:, 0], side="right")
+    counts = np.maximum(ends - np.arange(len(tri)) - 1, 0)
+    i = np.repeat(np.arange(len(tri)), counts)
+    j = i + 1 + np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
+    keep = (mk[i] | mk[j]) & np.all((lo_s[i] <= hi_s[j]) & (lo_s[j] <= hi_s[i]), axis=1)
+    return order[i[keep]], order[j[keep]]
