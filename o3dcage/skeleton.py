@@ -30,14 +30,14 @@ Method, per connected component of the surface:
    (a) cycles beyond the surface's genus are contracted, shortest first
    (level sets that split and rejoin around a saddle leave small loops that
    are not handles); (b) two branch nodes joined by a path shorter than the sum
-   of their radii are merged (one junction spread over several bands), and a
-   branch node moves to the largest medial ball centred inside its own ball
-   (the core of the junction, where the piece centroid leans toward the
-   arms); (c) leaf
+   of their radii are merged (one junction spread over several bands); (c) leaf
    branches whose spheres stick out of the ball of the node they hang from by
    less than ``cfg.prune_ratio`` times their own thickness are removed (bumps,
    tessellation noise, the root cap inside a torus), whatever their length;
-   (d) a component left as a single node keeps it.
+   (d) a component left as a single node keeps it.  Once this is stable,
+   every branch node moves to the largest medial ball overlapping its own
+   ball (the core of the junction: a piece centroid leans toward the arms
+   that split last) and (a)-(c) run again.
 5. **Section radii.**  Cleaning uses the inscribed radii (distance from the
    node to the surface).  The final radius of a node is the
    ``cfg.radius_quantile`` quantile of the distances to the surface samples
@@ -299,33 +299,41 @@ def _inside(shape: Shape, x: np.ndarray) -> np.ndarray:
 
 # ---------------------------------------------------------------- cleaning
 def _clean(sk: Skeleton, genus: int, cfg: SkeletonConfig, medial: MedialAxis) -> Skeleton:
-    centres = np.asarray(medial.centers)
-    tree = cKDTree(centres)
-    for _ in range(cfg.max_clean_rounds):
-        before = (len(sk.nodes), len(sk.edges))
-        sk = _collapse_cycles(sk, genus)
-        sk = _merge_branch_nodes(sk)
-        sk = _centre_junctions(sk, centres, np.asarray(medial.radii), tree)
-        sk = _prune_leaves(sk, cfg.prune_ratio)
-        if (len(sk.nodes), len(sk.edges)) == before:
-            break
+    """Cycle collapse, junction merging and leaf pruning until stable; junctions are
+    centred once in between, then merging and pruning run again."""
+    centres, radii = np.asarray(medial.centers), np.asarray(medial.radii)
+    for centre in (False, True):
+        if centre:
+            sk = _centre_junctions(sk, centres, radii)
+        for _ in range(cfg.max_clean_rounds):
+            before = (len(sk.nodes), len(sk.edges))
+            sk = _collapse_cycles(sk, genus)
+            sk = _merge_branch_nodes(sk)
+            sk = _prune_leaves(sk, cfg.prune_ratio)
+            if (len(sk.nodes), len(sk.edges)) == before:
+                break
     return sk
 
 
-def _centre_junctions(sk: Skeleton, centres: np.ndarray, radii: np.ndarray, tree: cKDTree) -> Skeleton:
-    """Move every branch node to the largest medial ball centred inside its own ball.
+def _centre_junctions(sk: Skeleton, centres: np.ndarray, radii: np.ndarray) -> Skeleton:
+    """Move every branch node to the largest medial ball that overlaps its own ball.
 
-    A junction piece's centroid leans toward its arms; the largest ball of the
-    junction is its core, the point the arms and the pruning test refer to.
+    A junction piece's centroid leans toward the arms that split last; the
+    largest ball of the junction is its core, the point the arms and the
+    pruning test refer to.
     """
     branch = sk.branch_nodes
     if len(branch) == 0:
         return sk
     nodes = np.array(sk.nodes, copy=True)
     node_r = np.array(sk.radii, copy=True)
-    for i, near in zip(branch.tolist(), tree.query_ball_point(sk.nodes[branch], sk.radii[branch])):
-        if near:
-            near = np.asarray(near)
+    reach = sk.radii[branch] + float(radii.max())
+    for i, near in zip(branch.tolist(), cKDTree(centres).query_ball_point(sk.nodes[branch], reach)):
+        if not near:
+            continue
+        near = np.asarray(near)
+        near = near[np.linalg.norm(centres[near] - sk.nodes[i], axis=1) < sk.radii[i] + radii[near]]
+        if len(near):
             best = near[int(np.argmax(radii[near]))]
             if radii[best] > node_r[i]:
                 nodes[i], node_r[i] = centres[best], radii[best]

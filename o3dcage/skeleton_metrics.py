@@ -15,29 +15,43 @@ from scipy.spatial import cKDTree
 from .records import Shape, Skeleton
 
 
-def sphere_union_boundary(nodes: np.ndarray, radii: np.ndarray, n_points: int, seed: int) -> np.ndarray:
-    """(k, 3) points on the boundary of the union of spheres (nodes (q, 3), radii (q,))."""
+def sphere_union_boundary(
+    nodes: np.ndarray, radii: np.ndarray, n_points: int, seed: int, max_batches: int = 40
+) -> np.ndarray:
+    """(k, 3) points uniform on the boundary of the union of spheres, k <= n_points.
+
+    nodes: (q, 3) float64; radii: (q,) float64.  Batches of points uniform on
+    every sphere (counts proportional to sphere area) are drawn and the points
+    inside another sphere dropped, until ``n_points`` remain (or
+    ``max_batches`` batches): overlapping spheres of a skeleton chain expose
+    only a small band each, so one batch would leave the union sparsely sampled.
+    """
     rng = np.random.default_rng(seed)
+    nodes = np.asarray(nodes, dtype=np.float64)
+    radii = np.asarray(radii, dtype=np.float64)
     area = radii**2
-    # oversample: many sphere points are inside neighbouring spheres
     per = np.maximum(1, np.round(4 * n_points * area / area.sum())).astype(np.int64)
     owner = np.repeat(np.arange(len(nodes)), per)
-    d = rng.normal(size=(len(owner), 3))
-    d /= np.linalg.norm(d, axis=1, keepdims=True)
-    pts = nodes[owner] + radii[owner, None] * d
     tree = cKDTree(nodes)
-    k = min(32, len(nodes))
-    keep = np.ones(len(pts), dtype=bool)
-    for start in range(0, len(pts), 50000):
-        chunk = pts[start : start + 50000]
-        dist, idx = tree.query(chunk, k=k)
-        dist, idx = dist.reshape(len(chunk), k), idx.reshape(len(chunk), k)
-        inside = (dist < radii[idx] * (1 - 1e-9)) & (idx != owner[start : start + 50000, None])
-        keep[start : start + 50000] = ~inside.any(axis=1)
-    pts = pts[keep]
-    if len(pts) > n_points:
-        pts = pts[rng.choice(len(pts), n_points, replace=False)]
-    return pts
+    k = min(16, len(nodes))
+    kept: list[np.ndarray] = []
+    total = 0
+    for _ in range(max_batches):
+        d = rng.normal(size=(len(owner), 3))
+        d /= np.linalg.norm(d, axis=1, keepdims=True)
+        pts = nodes[owner] + radii[owner, None] * d
+        dist, idx = tree.query(pts, k=k)
+        dist, idx = dist.reshape(len(pts), k), idx.reshape(len(pts), k)
+        inside = (dist < radii[idx] * (1 - 1e-9)) & (idx != owner[:, None])
+        batch = pts[~inside.any(axis=1)]
+        kept.append(batch)
+        total += len(batch)
+        if total >= n_points:
+            break
+    out = np.concatenate(kept) if kept else np.zeros((0, 3))
+    if len(out) > n_points:
+        out = out[rng.choice(len(out), n_points, replace=False)]
+    return out
 
 
 def surface_points(shape: Shape, n_points: int, seed: int) -> np.ndarray:
