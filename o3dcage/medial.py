@@ -150,16 +150,29 @@ def _shrink_tree(
     seed_contact = np.full(n_leaves, -1, dtype=np.int64)
     seed_contact[leaf_of[seed_pos]] = contact[tree.order[seed_pos]]
     base = (leaf_of[rest_pos] // group) * group
-    r_start = radius[rest].copy()
-    c_start = np.full(len(rest), -1, dtype=np.int64)
-    for offset in range(group):
-        cand = seed_contact[np.minimum(base + offset, n_leaves - 1)]
-        has = cand >= 0
-        rq = np.full(len(rest), np.inf)
-        rq[has] = shrink_radius_to(origin[rest[has]], inward[rest[has]], points[cand[has]])
-        better = rq < r_start
-        r_start[better] = rq[better]
-        c_start[better] = cand[better]
+    cands = seed_contact[np.minimum(base[:, None] + np.arange(group)[None, :], n_leaves - 1)]  # (m, group)
+
+    def candidate_bound(origins: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Smallest r_q over the candidate contacts, and which one (-1 if none)."""
+        best_r = np.full(len(rest), np.inf)
+        best_c = np.full(len(rest), -1, dtype=np.int64)
+        for j in range(group):
+            cand = cands[:, j]
+            has = cand >= 0
+            rq = np.full(len(rest), np.inf)
+            rq[has] = shrink_radius_to(origins[has], inward[rest[has]], points[cand[has]])
+            better = rq < best_r
+            best_r[better], best_c[better] = rq[better], cand[better]
+        return best_r, best_c
+
+    # ε from the neighbours' estimate of the final radius rather than from r0
+    estimate, _ = candidate_bound(points[rest])
+    eps[rest] = cfg.tolerance * np.minimum(r0[rest], estimate)
+    origin[rest] = points[rest] + eps[rest, None] * inward[rest]
+    r_start, c_start = candidate_bound(origin[rest])
+    use_ray = r0[rest] - eps[rest] <= r_start
+    r_start = np.where(use_ray, r0[rest] - eps[rest], r_start)
+    c_start = np.where(use_ray, -1, c_start)
     r, c, work = tree.shrink(origin[rest], inward[rest], r_start, c_start, 0.0, cfg.workers)
     radius[rest], contact[rest] = r, c
     pairs += work
@@ -224,12 +237,22 @@ def _shrink_kdtree(
     return radius, contact, converged, queries
 
 
-def shrink_balls(shape: Shape, samples: Samples, cfg: MedialConfig) -> ShrinkResult:
-    """Embree start + shrinking for every sample (``cfg.method``), before denoising."""
+def shrink_balls(
+    shape: Shape, samples: Samples, cfg: MedialConfig, subset: np.ndarray | None = None
+) -> ShrinkResult:
+    """Embree start + shrinking for every sample (``cfg.method``), before denoising.
+
+    subset: optional (s,) int sample indices to compute balls for (the others
+    get none, but all samples still bound the balls) — for benchmarks.
+    """
     points = np.asarray(samples.points, dtype=np.float64)
     normals = np.asarray(samples.normals, dtype=np.float64)
     r0, valid, hit_points = initial_balls(shape, samples, cfg.ray_offset)
     valid &= r0 > cfg.min_radius
+    if subset is not None:
+        chosen = np.zeros(len(points), dtype=bool)
+        chosen[np.asarray(subset, dtype=np.int64)] = True
+        valid &= chosen
     r0 = np.where(valid, r0, np.nan)
     if cfg.method == MedialMethod.tree:
         radius, contact, work = _shrink_tree(points, normals, r0, valid, cfg)

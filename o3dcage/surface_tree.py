@@ -82,13 +82,14 @@ class SurfaceTree:
     leaf_size: target samples per leaf.
     """
 
-    def __init__(self, points: np.ndarray, normals: np.ndarray, leaf_size: int = 8) -> None:
+    def __init__(self, points: np.ndarray, normals: np.ndarray, leaf_size: int = 8, slab_levels: int = 2) -> None:
         pts = np.asarray(points, dtype=np.float64)
         nrm = np.asarray(normals, dtype=np.float64)
         n = len(pts)
         if n == 0:
             raise ValueError("SurfaceTree needs at least one point")
         self.n = n
+        self.slab_levels = slab_levels
         self.levels = max(0, int(np.ceil(np.log2(max(n / max(leaf_size, 1), 1.0)))))
         order = np.arange(n)
         for level in range(self.levels):
@@ -98,7 +99,11 @@ class SurfaceTree:
             extent = np.maximum.reduceat(sub, starts[:-1], axis=0) - np.minimum.reduceat(sub, starts[:-1], axis=0)
             axis = np.argmax(extent, axis=1)
             key = sub[np.arange(n), axis[seg]]
-            order = order[np.lexsort((key, seg))]
+            # one float key per sample: node index + position along the node's axis in [0, 1)
+            lo = np.minimum.reduceat(key, starts[:-1])
+            span = np.maximum.reduceat(key, starts[:-1]) - lo
+            frac = (key - lo[seg]) / np.maximum(span[seg], 1e-300) * 0.999
+            order = order[np.argsort(seg + frac, kind="stable")]
         #: tree position -> original sample index
         self.order = order
         self.points = pts[order]
@@ -108,9 +113,10 @@ class SurfaceTree:
         #: (levels + 1, 3) how many nodes of each level use slab / sphere / tube bounds
         self.model_counts = np.zeros((self.levels + 1, 3), dtype=np.int64)
         for level in range(self.levels + 1):
-            # leaves and their parents hold a handful of samples: a slab is tight enough
-            rows, model = self._fit_level(level, shells=level < self.levels - 1)
-            self._rows.append(rows.astype(np.float32))
+            # the deepest levels hold a few dozen samples at most: a slab is tight enough
+            rows, model = self._fit_level(level, shells=level < self.levels - self.slab_levels)
+            # column layout: one contiguous float32 array per parameter, gathered per kind
+            self._rows.append(np.ascontiguousarray(rows.T, dtype=np.float32))
             self._model.append(model.astype(np.int8))
             self.model_counts[level] = np.bincount(model, minlength=3)
         del self._normals
@@ -229,42 +235,50 @@ class SurfaceTree:
         return rows[model, np.arange(k)], model
 
     # ------------------------------------------------------------------ query
-    @staticmethod
-    def _bound2(model: np.ndarray, rows: np.ndarray, c: np.ndarray) -> np.ndarray:
-        """Squared lower bound of the distance from ``c`` (f, 3) to each node's samples."""
-        out = np.empty(len(rows), dtype=rows.dtype)
+    def _bound2(self, level: int, fn: np.ndarray, cx: np.ndarray, cy: np.ndarray, cz: np.ndarray) -> np.ndarray:
+        """Squared lower bound of the distance from each query point to its node's samples.
+
+        fn: (f,) node ids of ``level``; cx, cy, cz: (f,) float32 query coordinates.
+        """
+        cols = self._rows[level]
+        model = self._model[level][fn]
+        out = np.empty(len(fn), dtype=np.float32)
         for kind in (SLAB, SPHERE, TUBE):
             sel = np.flatnonzero(model == kind)
             if len(sel) == 0:
                 continue
-            r = rows[sel]
-            d = c[sel] - r[:, 0:3]
-            a = d[:, 0] * r[:, 3] + d[:, 1] * r[:, 4] + d[:, 2] * r[:, 5]
+            nid = fn[sel]
+            g = lambda j: cols[j][nid]  # noqa: E731 - one 1-D gather per parameter
+            dx, dy, dz = cx[sel] - g(0), cy[sel] - g(1), cz[sel] - g(2)
+            ux, uy, uz = g(3), g(4), g(5)
+            a = dx * ux + dy * uy + dz * uz
             if kind == SLAB:
-                pv = d - a[:, None] * r[:, 3:6]
-                radial = np.maximum(np.sqrt(pv[:, 0] ** 2 + pv[:, 1] ** 2 + pv[:, 2] ** 2) - r[:, 7], 0.0)
-                axial = np.maximum(np.abs(a) - r[:, 6], 0.0)
+                px, py, pz = dx - a * ux, dy - a * uy, dz - a * uz
+                radial = np.maximum(np.sqrt(px * px + py * py + pz * pz) - g(7), 0.0)
+                axial = np.maximum(np.abs(a) - g(6), 0.0)
                 out[sel] = axial * axial + radial * radial
             elif kind == SPHERE:
-                delta = np.sqrt(d[:, 0] ** 2 + d[:, 1] ** 2 + d[:, 2] ** 2)
+                delta = np.sqrt(dx * dx + dy * dy + dz * dz)
+                cos_a, sin_a = g(8), g(9)
                 cos_t = np.where(delta > 0, a / np.maximum(delta, 1e-30), 1.0)
                 sin_t = np.sqrt(np.maximum(1.0 - cos_t * cos_t, 0.0))
-                inside = cos_t >= r[:, 8]
-                reach = np.where(inside, delta, delta * (cos_t * r[:, 8] + sin_t * r[:, 9]))
-                side = np.where(inside, 0.0, np.maximum(sin_t * r[:, 8] - cos_t * r[:, 9], 0.0))
-                rho = np.clip(reach, r[:, 6], r[:, 7])
+                inside = cos_t >= cos_a
+                reach = np.where(inside, delta, delta * (cos_t * cos_a + sin_t * sin_a))
+                side = np.where(inside, 0.0, np.maximum(sin_t * cos_a - cos_t * sin_a, 0.0))
+                rho = np.clip(reach, g(6), g(7))
                 out[sel] = (rho - reach) ** 2 + (delta * side) ** 2
             else:
-                pv = d - a[:, None] * r[:, 3:6]
-                rc = np.sqrt(pv[:, 0] ** 2 + pv[:, 1] ** 2 + pv[:, 2] ** 2)
-                cu = pv[:, 0] * r[:, 12] + pv[:, 1] * r[:, 13] + pv[:, 2] * r[:, 14]
+                px, py, pz = dx - a * ux, dy - a * uy, dz - a * uz
+                rc = np.sqrt(px * px + py * py + pz * pz)
+                cu = px * g(12) + py * g(13) + pz * g(14)
+                cos_b, sin_b = g(10), g(11)
                 cos_t = np.where(rc > 0, cu / np.maximum(rc, 1e-30), 1.0)
                 sin_t = np.sqrt(np.maximum(1.0 - cos_t * cos_t, 0.0))
-                inside = cos_t >= r[:, 10]
-                reach = np.where(inside, rc, rc * (cos_t * r[:, 10] + sin_t * r[:, 11]))
-                side = np.where(inside, 0.0, np.maximum(sin_t * r[:, 10] - cos_t * r[:, 11], 0.0))
-                rho = np.clip(reach, r[:, 6], r[:, 7])
-                ez = np.maximum(np.maximum(r[:, 8] - a, a - r[:, 9]), 0.0)
+                inside = cos_t >= cos_b
+                reach = np.where(inside, rc, rc * (cos_t * cos_b + sin_t * sin_b))
+                side = np.where(inside, 0.0, np.maximum(sin_t * cos_b - cos_t * sin_b, 0.0))
+                rho = np.clip(reach, g(6), g(7))
+                ez = np.maximum(np.maximum(g(8) - a, a - g(9)), 0.0)
                 out[sel] = (rho - reach) ** 2 + (rc * side) ** 2 + ez * ez
         return out
 
@@ -317,18 +331,19 @@ class SurfaceTree:
         mc = len(p)
         p32 = p.astype(np.float32)
         in32 = inward.astype(np.float32)
-        fq = np.arange(mc, dtype=np.int64)
-        fn = np.zeros(mc, dtype=np.int64)
+        fq = np.arange(mc, dtype=np.int32)
+        fn = np.zeros(mc, dtype=np.int32)
+        two = np.array([0, 1], dtype=np.int32)
         pairs = 0
         for level in range(self.levels + 1):
             if level > 0:
                 fq = np.repeat(fq, 2)
-                fn = (fn[:, None] * 2 + np.array([0, 1])).ravel()
+                fn = (fn[:, None] * 2 + two).ravel()
             shrunk = (best * (1.0 - tolerance)).astype(np.float32)
             centre = p32 + shrunk[:, None] * in32
             # conservative against float32 round-off: keep what is within 1e-6 (+1e-6 relative)
             reach = shrunk * np.float32(1.0 + 1e-6) + np.float32(1e-6)
-            bound2 = self._bound2(self._model[level][fn], self._rows[level][fn], centre[fq])
+            bound2 = self._bound2(level, fn, centre[fq, 0], centre[fq, 1], centre[fq, 2])
             pairs += len(fq)
             keep = bound2 < (reach * reach)[fq]
             fq, fn = fq[keep], fn[keep]
