@@ -40,7 +40,11 @@ coplanar triangles, drops slivers) unless that creates crossings.  Should the
 union still not be a closed manifold free of crossing triangles, the whole
 cage is rebuilt from the paper's plain convex hulls (glued the same way), and
 if that fails too, from the first solids each scaled by a hair (1e-6, then
-1e-5 relative) to break exact coincidences between non-neighbouring parts.  Each final triangle takes the part
+1e-5 relative) to break exact coincidences between non-neighbouring parts.
+Finally the vertices the union created along intersection curves are removed
+by corner-preserving half-edge collapses (:mod:`o3dcage.collapse`): the cage's
+vertices are then (almost) only the section-quad corners, about ``8 × sections``
+triangles for a genus-0 cage, whatever the overlaps between parts were.  Each final triangle takes the part
 whose surface it lies on (nearest part triangle; on a leaf quad the flat cap).
 
 Mesh parts (``vertex_part``): every section's contour loop (the one around

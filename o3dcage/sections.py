@@ -43,6 +43,15 @@ branch between two junctions whose tube would be shorter than
 junctions are thick) carries no sections, and :mod:`o3dcage.coarse` merges the
 two junctions into one.
 
+Coarseness.  A leaf branch shorter than ``min_leaf_length`` (unit space)
+without a joint is absorbed by its junction (fingers of a full-body scan);
+a junction left with two branches is passed through (no arm sections).  Then,
+while more than ``max_sections`` sections are planned, the bend sections are
+given up and the shortest joint-free leaf branches, then the shortest
+joint-free branches between junctions, are absorbed.  Joints are always kept.
+A genus-0 coarse cage has about ``8 × sections - 4`` triangles, so the budget
+of 20 keeps it near the reference paper's ~156 faces.
+
 The cross-section of a plane is the contour loop of the plane–mesh
 intersection that surrounds the section's origin (:func:`slicing.loop_around`);
 its quad is the SVD-aligned bounding rectangle of the loop points

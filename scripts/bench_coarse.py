@@ -108,7 +108,13 @@ def mesh_rows(mesh_dir: Path, tpose_pipeline: bool = True) -> list[dict]:
     from o3dcage.config import compose, to_object
     from o3dcage.shape import load_shape, make_shape
 
-    cfg = to_object(compose())  # the CLI's default configuration
+    try:
+        cfg = to_object(compose())  # the CLI's default configuration
+    except Exception as exc:  # a config group being edited elsewhere: fall back to the schema defaults
+        from o3dcage.config import Config
+
+        print(f"config composition failed ({exc}); using the schema defaults", file=sys.stderr)
+        cfg = Config()
     rows = []
     for path in sorted(p for p in mesh_dir.iterdir() if p.suffix in {".obj", ".off", ".ply", ".stl"}):
         shape = load_shape(path, cfg.input)
