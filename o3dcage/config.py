@@ -61,6 +61,8 @@ class InflateMethod(str, enum.Enum):
 
     #: the paper's Eq. 3-5 on the coarse cage's faces, with repair rounds
     eq5 = "eq5"
+    #: as ``parts``, with parts whose hull strays from their points split (tighter)
+    split = "split"
     #: every convex part pushed out to its mesh part, re-welded by a union
     parts = "parts"
     #: one coarse convex hull around the whole mesh (the last resort)
@@ -74,6 +76,15 @@ class MedialMethod(str, enum.Enum):
     tree = "tree"
     #: Ma et al.'s nearest-neighbour iteration with scipy's cKDTree (slow on spheres)
     kdtree = "kdtree"
+
+
+class PiecePlanes(str, enum.Enum):
+    """Where the planes of a convex piece come from (inflate.piece_planes, parts method)."""
+
+    #: the hull of the coarse piece
+    coarse = "coarse"
+    #: the hull of the mesh points the piece must hold
+    points = "points"
 
 
 class MeshFormat(str, enum.Enum):
@@ -262,7 +273,7 @@ class InflateConfig:
     support: SupportMode = SupportMode.nearest
     #: methods tried in order until one verifies
     methods: list[InflateMethod] = field(
-        default_factory=lambda: [InflateMethod.eq5, InflateMethod.parts, InflateMethod.hull]
+        default_factory=lambda: [InflateMethod.eq5, InflateMethod.split, InflateMethod.parts, InflateMethod.hull]
     )
     #: simplify the coarse cage within this fraction of the diagonal first (0 = off)
     coarse_simplify: float = 0.003
@@ -277,8 +288,12 @@ class InflateConfig:
     point_budget: int = 50000
     #: parts: manifold3d simplification tolerance of the weld, fraction of the diagonal
     weld_simplify: float = 0.0005
-    #: parts: the planes of a piece come from the coarse piece ("coarse") or its points' hull ("points")
-    piece_planes: str = "points"
+    #: parts: the planes of a piece come from its points' hull or the coarse piece
+    piece_planes: PiecePlanes = PiecePlanes.points
+    #: split: a piece whose hull has a facet farther than this fraction of the diagonal
+    #: from its points is cut in two (recursively, up to split_depth cuts)
+    split_concavity: float = 0.03
+    split_depth: int = 2
     #: parts: facet normals of a piece within this angle (degrees) merge into one plane
     piece_angle: float = 10.0
     #: hull: facet normals within this angle (degrees) merge into one plane

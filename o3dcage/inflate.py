@@ -37,11 +37,11 @@ import numpy as np
 from .anchors import anchor_offsets, face_support, nearest_face_pairs, part_points, resolve_face_parts
 from .cage_clean import clean_cage, tidy_cage, triangle_heights, weld_close_vertices
 from .cage_solve import face_frames, incident_table, project_feasible, solve_planes, vertex_clusters
-from .config import InflateConfig, InflateMethod, SupportMode, VerifyConfig
+from .config import InflateConfig, InflateMethod, PiecePlanes, SupportMode, VerifyConfig
 from .decimate import decimate_enclosing
 from .mesh_points import surface_points
 from .errors import StageError
-from .part_union import Piece, coarse_pieces, inflate_piece, support_planes, weld
+from .part_union import Piece, coarse_pieces, inflate_piece, split_concave, support_planes, weld
 from .records import Cage, CoarseCage, Shape, Verification
 from .untangle import MeshProbe, cage_self_crossings
 from .verify import verify_arrays
@@ -208,7 +208,7 @@ def _stalled(history: list[dict[str, int]], faces: int) -> bool:
         return True
     if len(history) < 3:
         return False
-    score = [h["self_crossings"] + h["outside_points"] + h["mesh_edge_hits"] for h in history[-3:]]
+    score = [h["self_crossings"] + h["outside_points"] + h["mesh_edge_hits"] + h["cavity_points"] for h in history[-3:]]
     return score[2] >= score[0]
 
 
@@ -239,17 +239,32 @@ def _inflate_parts(
 ) -> tuple[Cage, int, dict[str, Any]]:
     """Parts inflation; when manifold3d's simplification of the weld leaves the
     union crossing itself, the weld is redone without it."""
-    cage, rounds, stats = _inflate_parts_once(coarse, face_part, points, labels, probe, delta, diag, cfg,
-                                              cfg.weld_simplify * diag)
+    return _parts(coarse, face_part, points, labels, probe, delta, diag, cfg, split_depth=0)
+
+
+def _inflate_split(
+    coarse: CoarseCage, face_part: np.ndarray, points: np.ndarray, labels: np.ndarray,
+    probe: MeshProbe, delta: float, diag: float, cfg: InflateConfig,
+) -> tuple[Cage, int, dict[str, Any]]:
+    """Parts inflation with concave pieces split (``cfg.split_depth`` cuts)."""
+    return _parts(coarse, face_part, points, labels, probe, delta, diag, cfg, split_depth=cfg.split_depth)
+
+
+def _parts(
+    coarse: CoarseCage, face_part: np.ndarray, points: np.ndarray, labels: np.ndarray,
+    probe: MeshProbe, delta: float, diag: float, cfg: InflateConfig, split_depth: int,
+) -> tuple[Cage, int, dict[str, Any]]:
+    args = (coarse, face_part, points, labels, probe, delta, diag, cfg)
+    cage, rounds, stats = _inflate_parts_once(*args, cfg.weld_simplify * diag, split_depth)
     if cfg.weld_simplify > 0 and len(cage_self_crossings(cage.vertices, cage.faces)):
-        cage, rounds, stats = _inflate_parts_once(coarse, face_part, points, labels, probe, delta, diag, cfg, 0.0)
+        cage, rounds, stats = _inflate_parts_once(*args, 0.0, split_depth)
         stats["weld_simplify"] = 0.0
     return cage, rounds, stats
 
 
 def _inflate_parts_once(
     coarse: CoarseCage, face_part: np.ndarray, points: np.ndarray, labels: np.ndarray,
-    probe: MeshProbe, delta: float, diag: float, cfg: InflateConfig, simplify: float,
+    probe: MeshProbe, delta: float, diag: float, cfg: InflateConfig, simplify: float, split_depth: int,
 ) -> tuple[Cage, int, dict[str, Any]]:
     pieces = coarse_pieces(coarse.cage.vertices, coarse.cage.faces, face_part, cfg.piece_angle)
     index = {piece.part: k for k, piece in enumerate(pieces)}
@@ -259,8 +274,9 @@ def _inflate_parts_once(
     pairs = nearest_face_pairs(coarse.cage.vertices, np.asarray(coarse.cage.faces)[sub], points)
     owner = np.asarray(face_part)[sub][pairs[:, 0]]
     support = [points[np.unique(pairs[owner == piece.part, 1])] for piece in pieces]
-    if cfg.piece_planes == "points":
-        # the planes of each piece: its own points' hull (facets merged within piece_angle)
+    if cfg.piece_planes is PiecePlanes.points:
+        # the planes of each piece: the hull of its own points, facets merged within piece_angle
+        # (a cavity this may leave inside is found by the probe's interior points)
         for piece, pts in zip(pieces, support):
             planes = support_planes(pts, cfg.piece_angle) if len(pts) >= 4 else None
             if planes is not None:
@@ -268,7 +284,12 @@ def _inflate_parts_once(
                 piece.offsets = piece.base.copy()
     for piece, pts in zip(pieces, support):
         inflate_piece(piece, pts, delta + simplify, cfg.inward)
-    v, f, fp = weld(pieces, simplify)
+    if split_depth > 0 and cfg.piece_planes is PiecePlanes.points:
+        pieces = split_concave(pieces, cfg.split_concavity * diag, split_depth, cfg.piece_angle)
+        for piece in pieces:
+            inflate_piece(piece, piece.points, delta + simplify, cfg.inward)
+    support = [piece.points for piece in pieces]
+    v, f, fp, fk = weld(pieces, simplify)
     history, rounds = [], 0
     for rounds in range(1, cfg.repair_budget + 1):
         faces_o, pts_o, facts = probe.offenders(v, f)
@@ -276,18 +297,15 @@ def _inflate_parts_once(
         if len(faces_o) == 0:
             rounds -= 1
             break
-        owner = fp[faces_o]
+        owner = fk[faces_o]
         touched = []
-        for part in np.unique(owner).tolist():  # parts are few
-            k = index.get(int(part))
-            if k is None:
-                continue
-            support[k] = np.concatenate([support[k], pts_o[owner == part]])
+        for k in np.unique(owner[owner >= 0]).tolist():  # pieces: tens
+            support[k] = np.concatenate([support[k], pts_o[owner == k]])
             inflate_piece(pieces[k], support[k], delta + simplify, cfg.inward)
             touched.append(k)
         if not touched:
             break
-        v, f, fp = weld(pieces, simplify)
+        v, f, fp, fk = weld(pieces, simplify)
     stats = {"repair_history": history, "pieces": len(pieces)}
     return tidy_cage(Cage(vertices=v, faces=f, face_part=fp), cfg.tidy_tolerance * diag), rounds, stats
 
@@ -304,7 +322,7 @@ def _inflate_hull(
     normals, offsets, center = planes
     piece = Piece(-1, normals, offsets, offsets.copy(), center)
     inflate_piece(piece, points, delta, inward=False)
-    v, f, _ = weld([piece], 0.0)
+    v, f, _, _ = weld([piece], 0.0)
     cage = tidy_cage(Cage.unlabelled(v, f), cfg.tidy_tolerance * diag)
     return cage, 0, {"repair_history": [], "planes": int(len(normals))}
 
@@ -349,7 +367,7 @@ def inflate_cage(
     face_part = resolve_face_parts(
         coarse.cage.face_part, centroids, mv, vpart, [np.zeros((c, 3)) for c in counts]
     )
-    probe = MeshProbe(mv, mf, points)
+    probe = MeshProbe(mv, mf, points, interior=coarse.cage.vertices)
     stats: dict[str, Any] = {
         "coarse_faces_in": int(len(cage_in.faces)),
         "coarse_faces": int(len(coarse.cage.faces)),
@@ -363,9 +381,12 @@ def inflate_cage(
     result = None
     for method in methods:
         t1 = time.perf_counter()
-        run = {InflateMethod.eq5: _inflate_eq5, InflateMethod.parts: _inflate_parts, InflateMethod.hull: _inflate_hull}[
-            method
-        ]
+        run = {
+            InflateMethod.eq5: _inflate_eq5,
+            InflateMethod.split: _inflate_split,
+            InflateMethod.parts: _inflate_parts,
+            InflateMethod.hull: _inflate_hull,
+        }[method]
         try:
             cage, rounds, facts = run(coarse, face_part, points, labels, probe, delta, diag, cfg)
         except StageError as exc:  # this method could not build a cage: try the next one

@@ -184,18 +184,21 @@ def inflate_piece(piece: Piece, points: np.ndarray, delta: float, inward: bool) 
     piece.offsets = support if inward else np.maximum(support, piece.base)
 
 
-def weld(pieces: list[Piece], simplify: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Union of the pieces: ((c, 3) vertices, (f, 3) int32 faces, (f,) int32 part)."""
+def weld(pieces: list[Piece], simplify: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Union of the pieces: ((c, 3) vertices, (f, 3) int32 faces, (f,) int32
+    part, (f,) int64 index of the piece each face came from; -1 if unknown)."""
     import manifold3d as m3d
 
-    solids, part_of = [], {}
-    for piece in pieces:
+    solids, piece_of = [], {}
+    for k, piece in enumerate(pieces):
         try:
             solid = piece_manifold(piece).as_original()
         except StageError:
             continue  # a degenerate piece: what it should cover is left to the repair rounds
-        part_of[int(solid.original_id())] = piece.part
+        piece_of[int(solid.original_id())] = k
         solids.append(solid)
+    if not solids:
+        raise StageError("inflate", "no inflated part is a solid")
     merged = m3d.Manifold.batch_boolean(solids, m3d.OpType.Add)
     if simplify > 0:
         merged = merged.simplify(simplify)
@@ -206,8 +209,66 @@ def weld(pieces: list[Piece], simplify: float) -> tuple[np.ndarray, np.ndarray, 
     f = np.asarray(mesh.tri_verts, dtype=np.int64).reshape(-1, 3).astype(np.int32)
     run_ids = np.asarray(mesh.run_original_id, dtype=np.int64)
     run_start = np.asarray(mesh.run_index, dtype=np.int64) // 3
-    run_part = np.array([part_of.get(int(i), -1) for i in run_ids], dtype=np.int32)
-    fp = np.repeat(run_part, np.diff(run_start)).astype(np.int32)
-    if len(fp) != len(f):
-        fp = np.full(len(f), -1, dtype=np.int32)
-    return v, f, fp
+    run_piece = np.array([piece_of.get(int(i), -1) for i in run_ids], dtype=np.int64)
+    fk = np.repeat(run_piece, np.diff(run_start))
+    if len(fk) != len(f):
+        fk = np.full(len(f), -1, dtype=np.int64)
+    parts = np.array([p.part for p in pieces] + [-1], dtype=np.int32)
+    return v, f, parts[fk], fk
+
+
+def split_concave(pieces: list[Piece], threshold: float, depth: int, angle_deg: float) -> list[Piece]:
+    """Split every piece whose points are badly served by one convex hull.
+
+    A piece's *concavity* is the largest distance from a hull facet's centroid
+    to the nearest of its points (a hull spanning a bend or a curl has facets
+    far from the surface).  A piece above ``threshold`` is cut in two by the
+    plane through its points' centroid normal to their principal axis, and
+    each half is tested again, down to ``depth`` cuts.  Deterministic.
+    """
+    out: list[Piece] = []
+    stack = [(piece, 0) for piece in pieces]
+    while stack:  # pieces: tens, splits bounded by 2**depth each
+        piece, level = stack.pop(0)
+        pts = piece.points
+        if level >= depth or len(pts) < 16 or _concavity(pts) <= threshold:
+            out.append(piece)
+            continue
+        center = pts.mean(axis=0)
+        _, _, vt = np.linalg.svd(pts - center, full_matrices=False)
+        axis = vt[0]
+        height = (pts - center) @ axis
+        side = height > 0
+        # each half also holds the other half's points near the cut, flattened onto the
+        # cut plane, so the two halves meet along the cross-section there
+        flat = pts - height[:, None] * axis[None, :]
+        near = np.abs(height) <= threshold
+        halves = []
+        for mask in (side, ~side):
+            own = np.concatenate([pts[mask], flat[~mask & near]])
+            planes = support_planes(own, angle_deg) if mask.sum() >= 4 else None
+            if planes is None:
+                halves = []
+                break
+            normals, offsets, c = planes
+            halves.append(Piece(piece.part, normals, offsets, offsets.copy(), c, np.zeros((0, 3)), own))
+        if len(halves) != 2:
+            out.append(piece)
+            continue
+        stack.extend((h, level + 1) for h in halves)
+    return out
+
+
+def _concavity(points: np.ndarray) -> float:
+    """Largest distance from a facet centroid of the points' hull to the nearest point."""
+    import manifold3d as m3d
+    from scipy.spatial import cKDTree
+
+    hull = m3d.Manifold.hull_points(np.array(points, dtype=np.float64, copy=True))
+    mesh = hull.to_mesh64()
+    hv = np.asarray(mesh.vert_properties, dtype=np.float64)[:, :3]
+    ht = np.asarray(mesh.tri_verts, dtype=np.int64).reshape(-1, 3)
+    if len(ht) == 0:
+        return 0.0
+    distance, _ = cKDTree(points).query(hv[ht].mean(axis=1))
+    return float(distance.max())

@@ -14,7 +14,9 @@ repairs a failure.
   the edge.
 - Surface points outside the cage (ray parity, majority of 3 rays) go to the
   faces of the cage feature nearest to them
-  (:func:`o3dcage.anchors.nearest_face_pairs`), which keeps the update local.
+  (:func:`o3dcage.anchors.nearest_face_pairs`), which keeps the update local;
+  so do ``interior`` points (inside the mesh, e.g. coarse-cage vertices) that
+  the cage leaves out — a cavity, which no surface test can see.
 
 :func:`cage_self_crossings` lists the pairs of cage faces that cross
 (:mod:`o3dcage.intersect`; touching is not crossing).
@@ -80,12 +82,26 @@ class MeshProbe:
     points: (k, 3) surface points tested for being outside (default: vertices).
     """
 
-    def __init__(self, vertices: np.ndarray, faces: np.ndarray, points: np.ndarray | None = None) -> None:
+    def __init__(
+        self, vertices: np.ndarray, faces: np.ndarray, points: np.ndarray | None = None,
+        interior: np.ndarray | None = None,
+    ) -> None:
         self.vertices = np.asarray(vertices, dtype=np.float64)
         self.faces = np.asarray(faces, dtype=np.int64)
         self.points = self.vertices if points is None else np.asarray(points, dtype=np.float64)
         self.edges, _, _ = undirected_edges(self.faces)
         self.scene = ray_scene(self.vertices, self.faces)
+        self.interior = np.zeros((0, 3)) if interior is None else self.inside_mesh(interior)
+
+    def inside_mesh(self, points: np.ndarray) -> np.ndarray:
+        """The rows of ``points`` (k, 3) strictly inside the mesh (ray parity, 3 rays)."""
+        import open3d as o3d
+
+        p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        if len(p) == 0:
+            return p
+        inside = self.scene.compute_occupancy(o3d.core.Tensor(np.array(p, dtype=np.float32)), nsamples=3).numpy()
+        return p[inside > 0.5]
 
     def offenders(
         self, cage_vertices: np.ndarray, cage_faces: np.ndarray
@@ -124,10 +140,23 @@ class MeshProbe:
             faces.append(pairs[:, 0])
             points.append(self.points[outside][pairs[:, 1]])
 
+        # points inside the mesh outside the cage: a cavity of the cage
+        cavity = np.zeros(0, dtype=np.int64)
+        if len(self.interior):
+            occ = cage_scene.compute_occupancy(
+                o3d.core.Tensor(np.array(self.interior, dtype=np.float32)), nsamples=3
+            ).numpy()
+            cavity = np.flatnonzero(occ < 0.5)
+            if len(cavity):
+                pairs = nearest_face_pairs(cv, cf, self.interior[cavity])
+                faces.append(pairs[:, 0])
+                points.append(self.interior[cavity][pairs[:, 1]])
+
         facts = {
             "mesh_edge_hits": int(len(seg)),
             "cage_edge_hits": int(len(seg2)),
             "outside_points": int(len(outside)),
+            "cavity_points": int(len(cavity)),
         }
         return np.concatenate(faces).astype(np.int64), np.concatenate(points).reshape(-1, 3), facts
 

@@ -220,7 +220,7 @@ def test_delta_sweep_tightens_while_enclosing(blob):
     assert all(a > b for a, b in zip(ratios, ratios[1:])), ratios
 
 
-@pytest.mark.parametrize("method", [InflateMethod.eq5, InflateMethod.parts, InflateMethod.hull])
+@pytest.mark.parametrize("method", list(InflateMethod))
 def test_every_method_on_a_two_part_shape(dumbbell, method):
     labels = (dumbbell.vertices[:, 0] > 0).astype(np.int32)
     coarse = part_boxes_coarse(dumbbell, labels, minor_shrink=0.6, major_grow=1.0)
@@ -239,9 +239,9 @@ def test_articulated_character_is_enclosed(character):
     coarse = part_boxes_coarse(shape, labels, minor_shrink=0.6, major_grow=1.2, simplify=0.001)
     result = inflate_cage(shape, coarse, InflateConfig(), VerifyConfig())
     _check(shape, result)
-    assert result.stats["method"] in ("eq5", "parts", "hull")
+    assert result.stats["method"] in ("eq5", "split", "parts", "hull")
     for method in result.stats:
-        if method in ("eq5", "parts", "hull"):
+        if method in ("eq5", "split", "parts", "hull"):
             assert "ok" in result.stats[method] and "time" in result.stats[method]
 
 
@@ -255,6 +255,22 @@ def test_failure_is_reported_not_hidden(dumbbell):
     assert result.verification.ok == again.ok
     assert result.stats["eq5"]["ok"] == result.verification.ok
     assert result.stats["method"] == "eq5"
+
+
+def test_decimation_keeps_the_cage_enclosing(dumbbell):
+    from o3dcage.decimate import decimate_enclosing
+    from o3dcage.manifold_ops import to_manifold
+
+    labels = (dumbbell.vertices[:, 0] > 0).astype(np.int32)
+    coarse = part_boxes_coarse(dumbbell, labels, minor_shrink=0.6, major_grow=1.0)
+    cfg = InflateConfig(methods=[InflateMethod.parts], max_faces=100000)
+    fine = inflate_cage(dumbbell, coarse, cfg, VerifyConfig()).cage
+    v, f, facts = decimate_enclosing(fine.vertices, fine.faces, 60)
+    assert len(f) < len(fine.faces) and facts["collapses"] > 0
+    # the decimated cage contains the one it came from, and it is a valid cage
+    assert (to_manifold(fine.vertices, fine.faces) - to_manifold(v, f)).volume() <= 1e-9
+    check = verify_arrays(dumbbell.vertices, dumbbell.faces, v, f, VerifyConfig())
+    assert check.ok
 
 
 def test_deterministic(blob):

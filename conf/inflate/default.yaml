@@ -7,7 +7,7 @@ plane_weight: 100.0     # weight of the soft plane rows in the least squares
 inward: false           # faces starting outside their part may move in (paper: no)
 update_normals: true    # each pass takes the faces' current normals
 support: nearest        # part (paper's M') | nearest | nearest_part
-methods: [eq5, parts, hull]   # tried in order until one verifies
+methods: [eq5, split, parts, hull]   # tried in order until one verifies
 coarse_simplify: 0.003  # simplify the coarse cage first (fraction of the diagonal; 0 = off)
 tie_tolerance: 0.001    # weld closer vertices; thinner faces get no plane
 min_clearance: 0.0001   # clearance kept when a face gives up Δd to untangle
@@ -16,6 +16,8 @@ point_budget: 50000     # at most this many extra surface points
 weld_simplify: 0.0005   # parts: simplification of the weld
 piece_planes: points    # parts: planes of a piece from its points' hull (points) or the coarse piece (coarse)
 piece_angle: 10.0       # parts: merge facet normals within this angle (degrees)
+split_concavity: 0.03   # split: split a piece whose hull strays this far (fraction of the diagonal) from its points
+split_depth: 2          # split: at most this many recursive cuts
 hull_angle: 30.0        # hull: merge facet normals within this angle (degrees)
 tidy_tolerance: 1.0e-6  # degenerate output triangles are welded / flipped away
 max_faces: 160          # verified cages with more faces are decimated (enclosing collapses) to this
