@@ -1,30 +1,45 @@
 """Cage inflation: anchors (Eq. 3–4), vertex solve (Eq. 5), iterations, repair.
 
 :func:`inflate_cage` takes the coarse cage (built inside / on the mesh) and
-pushes it out until it encloses the mesh.  Two methods, tried in order:
+pushes it out until it encloses the mesh.  The coarse cage is first cleaned
+(manifold3d simplification within ``cfg.coarse_simplify``, near-coincident
+vertices welded: the slivers of a welded union otherwise fold in the solve).
+Then the methods of ``cfg.methods`` are tried in order:
 
 **eq5** — the paper's Sec. 3.6 on the coarse cage's own faces:
 
 1. every face gets its anchor plane from the farthest mesh point of its part
    along its normal (:mod:`o3dcage.anchors`; ``cfg.support`` picks the
-   paper's whole part or the points nearest to the face);
+   paper's whole part M' or the points nearest to the face);
 2. all vertices move at once to the sparse least-squares solution of Eq. 5
-   (``cfg.iterations`` reweighted passes), then to the exact one-sided
-   projection onto their planes (:mod:`o3dcage.cage_solve`): every face ends
-   on the outer side of its anchor plane;
+   (``cfg.iterations`` passes, each on the faces' current normals), then to
+   the exact one-sided projection onto their planes
+   (:mod:`o3dcage.cage_solve`): every face ends on the outer side of its
+   anchor plane;
 3. repair rounds (≤ ``cfg.repair_budget``): :class:`o3dcage.untangle.MeshProbe`
    finds every place where the mesh still crosses or lies outside the cage and
    gives those points to the faces involved (targeted anchor updates over all
-   mesh points, local by construction); the solve runs again.
+   mesh points, local by construction); faces that cross each other give up
+   half their clearance (step control); the solve runs again.  A repair that
+   stalls stops early.
 
-**parts** — the fallback when eq5 does not verify (:mod:`o3dcage.part_union`):
-each convex piece of the coarse cage is pushed out to its mesh part and the
-pieces are re-welded with a manifold3d union, which is watertight and free of
-self-intersections by construction; the same probe repairs what it misses.
+**split / parts** — when eq5 does not verify (:mod:`o3dcage.part_union`):
+every convex piece of the coarse cage becomes the hull of the mesh points
+nearest to it (``split``: pieces whose hull strays far from their points are
+cut in two first), pushed out by Δd, and the pieces are re-welded with a
+manifold3d union — watertight and free of self-intersections by construction;
+the same probe repairs what the union misses (seams, cavities).
 
-The result is verified with :func:`o3dcage.verify.verify_arrays`; the first
-method whose cage verifies is returned, else the last cage with its failing
-facts (``verification.ok`` False) — the pipeline reports it, never silently.
+**hull** — the last resort: one coarse convex hull (facets merged within
+``cfg.hull_angle``), pushed out by Δd.
+
+Every candidate is verified with :func:`o3dcage.verify.verify_arrays`; a
+verified cage with more than ``cfg.max_faces`` faces is then decimated by
+enclosing edge collapses (:mod:`o3dcage.decimate`) and verified again.  The
+first method whose cage verifies is returned, else the last cage with its
+failing facts (``verification.ok`` False) — the pipeline reports it, never
+silently.  ``stats`` holds, per method tried, ``ok``, ``volume_ratio``,
+``faces``, ``time``, the repair history and the decimation facts.
 """
 from __future__ import annotations
 
