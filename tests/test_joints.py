@@ -237,13 +237,33 @@ def test_network_outputs_convex_combinations(tmp_path):
     rng = np.random.default_rng(1)
     xyz = rng.uniform(-0.5, 0.5, size=(1, 256, 3)).astype(np.float32)
     rad = rng.uniform(0.01, 0.05, size=(1, 256)).astype(np.float32)
+    pts, feats, rot = pn.network_inputs(xyz[0], rad[0], net.cfg)
+    assert feats.shape == (256, pn.LOCAL_FEATURES)
+    np.testing.assert_allclose(rot.T @ rot, np.eye(3), atol=1e-12)
+    assert np.linalg.det(rot) == pytest.approx(1.0)
     with torch.no_grad():
-        out = net(torch.from_numpy(xyz), torch.from_numpy(rad))
+        out = net(torch.from_numpy(pts)[None], torch.from_numpy(rad), None, torch.from_numpy(feats)[None])
     assert out.centers.shape == (1, 64, 3) and out.logits.shape == (1, 64)
     # a convex combination of neighbours within head_radius of the candidate
     dist = (out.centers - out.seeds).norm(dim=-1)
     assert float(dist.max()) <= net.cfg.head_radius + 1e-5
     assert float(out.radii.min()) >= 0.01 - 1e-6 and float(out.radii.max()) <= 0.05 + 1e-6
+
+
+def test_canonical_frame_undoes_rotations():
+    rng = np.random.default_rng(4)
+    # an anisotropic, skewed cloud: a long arm with a blob at one end
+    pts = np.vstack([np.column_stack([np.linspace(0, 1, 300), 0.004 * rng.normal(size=300), 0.001 * rng.normal(size=300)]),
+                     rng.normal(scale=0.05, size=(100, 3))])
+    base = pts @ pn.canonical_rotation(pts)
+    from o3dcage.joints.training import random_rotations
+
+    for rot in random_rotations(rng, 3):
+        moved = pts @ rot.T
+        np.testing.assert_allclose(moved @ pn.canonical_rotation(moved), base, atol=1e-9)
+    feats = pn.local_features(pts, np.full(len(pts), 0.1), 16)
+    np.testing.assert_allclose(pn.local_features(moved, np.full(len(pts), 0.1), 16), feats, atol=1e-5)
+    assert feats[:300, 0].mean() > 0.5  # the arm is linear
 
 
 def test_weights_roundtrip_missing_and_corrupt(tmp_path):

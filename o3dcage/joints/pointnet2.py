@@ -3,7 +3,9 @@ r"""PointNet++ joint regressor on medial balls (pure PyTorch, CPU).
 Input
     The shape's medial balls, resampled deterministically to a fixed count
     ``N`` (:func:`resample_medial`): centres ``p_i`` (N, 3) and radii ``r_i`` (N,),
-    unit-sphere space.
+    unit-sphere space, rotated into their principal-axis frame
+    (:func:`canonical_rotation`; predictions are rotated back), with three
+    rotation-invariant local features per ball (:func:`local_features`).
 
 Encoder (PointNet++, Qi et al. 2017, single-scale grouping)
     Three set-abstraction levels — farthest point sampling (:func:`farthest_point_sample`),
@@ -97,6 +99,12 @@ class ModelConfig:
     head_radius: float = 0.1
     head_nsample: int = 16
     head_mlp: list[int] = field(default_factory=lambda: [64, 32])
+    #: rotate the input into its principal-axis frame (:func:`canonical_rotation`)
+    canonical: bool = True
+    #: neighbours of the rotation-invariant local features (:func:`local_features`); 0 = none
+    local_features: int = 16
+    #: local features at this many scales: k, 2k, 4k, ... neighbours
+    feature_scales: int = 1
 
 
 @dataclass
@@ -245,7 +253,7 @@ class JointNet(nn.Module):
         super().__init__()
         self.cfg = cfg
         sa = []
-        channels = 1  # the radius is the input feature
+        channels = 1 + feature_channels(cfg)  # radius (+ local features)
         for npoint, radius, nsample, mlp in zip(cfg.sa_npoint, cfg.sa_radius, cfg.sa_nsample, cfg.sa_mlp):
             sa.append(SetAbstraction(npoint, radius, nsample, channels, mlp))
             channels = mlp[-1]
@@ -266,13 +274,26 @@ class JointNet(nn.Module):
         self.exist_mlp = SharedMLP([feat] + cfg.head_mlp)
         self.exist_out = nn.Linear(cfg.head_mlp[-1], 1)
 
-    def forward(self, xyz: torch.Tensor, radii: torch.Tensor, fps: list[torch.Tensor] | None = None) -> Output:
-        """xyz (B, N, 3), radii (B, N) -> :class:`Output`.
+    def forward(
+        self,
+        xyz: torch.Tensor,
+        radii: torch.Tensor,
+        fps: list[torch.Tensor] | None = None,
+        features: torch.Tensor | None = None,
+    ) -> Output:
+        """xyz (B, N, 3), radii (B, N) [, features (B, N, F)] -> :class:`Output`.
 
         ``fps`` may hold the three levels' FPS indices (from :func:`fps_levels`);
         they depend only on the points, not on rotations, so training precomputes them.
+        ``features`` are the local features when the config asks for them.
         """
-        feats0 = radii.unsqueeze(-1)
+        rad0 = radii.unsqueeze(-1)
+        if self.cfg.local_features:
+            if features is None:
+                raise ValueError("this network needs the local features (see network_inputs)")
+            feats0 = torch.cat([rad0, features], dim=-1)
+        else:
+            feats0 = rad0
         f = fps or [None, None, None]
         l1_xyz, l1_f, _ = self.sa[0](xyz, feats0, f[0])
         l2_xyz, l2_f, _ = self.sa[1](l1_xyz, l1_f, f[1])
@@ -284,7 +305,7 @@ class JointNet(nn.Module):
         cfg = self.cfg
         idx, valid = ball_query(cfg.head_radius, cfg.head_nsample, xyz, l1_xyz)
         nb_xyz = gather(xyz, idx)  # (B, S, K, 3)
-        nb_r = gather(feats0, idx)  # (B, S, K, 1)
+        nb_r = gather(rad0, idx)  # (B, S, K, 1)
         rel = (nb_xyz - l1_xyz.unsqueeze(2)) / cfg.head_radius
         h = self.weight_point(torch.cat([rel, nb_r], dim=-1)) + self.weight_feat(f1).unsqueeze(2)
         h = torch.relu(self.weight_norm(h.reshape(-1, h.shape[-1])).reshape(h.shape))
@@ -298,6 +319,77 @@ class JointNet(nn.Module):
 
 
 # ----------------------------------------------------------------------------- input / output
+#: number of channels of :func:`local_features`
+LOCAL_FEATURES = 3
+
+
+def canonical_rotation(xyz: np.ndarray) -> np.ndarray:
+    """(3, 3) float64 rotation ``R`` whose columns are the principal axes of ``xyz`` (N, 3).
+
+    Axes by decreasing variance; each of the first two points towards the
+    positive third moment of the projections (skewness), the third completes
+    a right-handed frame.  ``xyz @ R`` is the point set in that frame.
+    """
+    x = np.asarray(xyz, dtype=np.float64)
+    c = x - x.mean(axis=0)
+    _, vecs = np.linalg.eigh(c.T @ c)
+    axes = vecs[:, ::-1].copy()
+    for k in range(2):
+        skew = float(np.sum((c @ axes[:, k]) ** 3))
+        if skew < 0:
+            axes[:, k] = -axes[:, k]
+    axes[:, 2] = np.cross(axes[:, 0], axes[:, 1])
+    return axes
+
+
+def local_features(xyz: np.ndarray, radii: np.ndarray, k: int) -> np.ndarray:
+    """Rotation-invariant per-point features from the ``k`` nearest balls.
+
+    (N, 3), (N,) -> (N, 3) float32: linearity ``(l1 - l2) / l1`` and planarity
+    ``(l2 - l3) / l1`` of the neighbourhood covariance eigenvalues ``l1 >= l2 >= l3``,
+    and the relative radius ``r / mean(neighbour r) - 1``.
+    """
+    from scipy.spatial import cKDTree
+
+    x = np.asarray(xyz, dtype=np.float64)
+    r = np.asarray(radii, dtype=np.float64)
+    k = max(2, min(k, len(x)))
+    _, nb = cKDTree(x).query(x, k=k)
+    pts = x[nb]  # (N, k, 3)
+    c = pts - pts.mean(axis=1, keepdims=True)
+    cov = np.einsum("nki,nkj->nij", c, c) / k
+    lam = np.linalg.eigvalsh(cov)[:, ::-1]  # descending
+    l1 = np.maximum(lam[:, 0], 1e-18)
+    lin = (lam[:, 0] - lam[:, 1]) / l1
+    plan = (lam[:, 1] - lam[:, 2]) / l1
+    rel = r / np.maximum(r[nb].mean(axis=1), 1e-12) - 1.0
+    return np.column_stack([lin, plan, rel]).astype(np.float32)
+
+
+def feature_channels(cfg: ModelConfig) -> int:
+    """Number of local-feature channels the network takes."""
+    return LOCAL_FEATURES * cfg.feature_scales if cfg.local_features else 0
+
+
+def multiscale_features(xyz: np.ndarray, radii: np.ndarray, cfg: ModelConfig) -> np.ndarray | None:
+    """:func:`local_features` at ``cfg.feature_scales`` scales, concatenated: (N, 3 * scales) or None."""
+    if not cfg.local_features:
+        return None
+    return np.concatenate(
+        [local_features(xyz, radii, cfg.local_features * 2**k) for k in range(cfg.feature_scales)], axis=1
+    )
+
+
+def network_inputs(
+    xyz: np.ndarray, radii: np.ndarray, cfg: ModelConfig
+) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
+    """Resampled balls -> (points in the network frame (N, 3) float32, features (N, F) float32
+    or None, rotation R (3, 3) float64 with network = input @ R)."""
+    rot = canonical_rotation(xyz) if cfg.canonical else np.eye(3)
+    pts = (np.asarray(xyz, np.float64) @ rot).astype(np.float32)
+    return pts, multiscale_features(pts, radii, cfg), rot
+
+
 def even_subsample(points: np.ndarray, count: int, rng: np.random.Generator) -> np.ndarray:
     """``count`` indices of spatially even points (p >= count), vectorised.
 
@@ -501,12 +593,17 @@ def run_model(
     model: LoadedModel, centers: np.ndarray, radii: np.ndarray, seed: int
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """All candidates of one shape: ((S, 3) centres, (S,) radii, (S,) scores), float64."""
-    xyz, r = resample_medial(centers, radii, model.net.cfg.points, model.net.cfg.pool, seed)
-    fps = fps_levels_numpy(xyz, model.net.cfg)
+    cfg = model.net.cfg
+    xyz, r = resample_medial(centers, radii, cfg.points, cfg.pool, seed)
+    pts, feats, rot = network_inputs(xyz, r, cfg)
+    fps = fps_levels_numpy(pts, cfg)
     with torch.no_grad():
-        out = model.net(torch.from_numpy(xyz)[None], torch.from_numpy(r)[None], fps)
+        out = model.net(
+            torch.from_numpy(pts)[None], torch.from_numpy(r)[None], fps,
+            None if feats is None else torch.from_numpy(feats)[None],
+        )
     return (
-        out.centers[0].double().numpy(),
+        out.centers[0].double().numpy() @ rot.T,
         out.radii[0].double().numpy(),
         torch.sigmoid(out.logits[0]).double().numpy(),
     )

@@ -20,7 +20,16 @@ from scipy.spatial import cKDTree
 
 from .data import Example
 from .metrics import match_joints, summarize
-from .pointnet2 import JointNet, LossConfig, ModelConfig, fps_levels, nms, resample_many
+from .pointnet2 import (
+    JointNet,
+    LossConfig,
+    ModelConfig,
+    feature_channels,
+    fps_levels,
+    network_inputs,
+    nms,
+    resample_many,
+)
 
 
 @dataclass
@@ -31,15 +40,19 @@ class OptimConfig:
     weight_decay: float = 1e-5
     #: resampled variants per training shape (different FPS starts)
     variants: int = 2
-    #: random rotation of every training batch element
+    #: rotation augmentation of every training batch element (uniform when the model
+    #: is not canonical; else an axis-pair flip and a small rotation)
     rotate: bool = True
+    flips: bool = True
+    augment_deg: float = 20.0
 
 
 @dataclass
 class Prepared:
     """Fixed-size tensors of a list of examples (V variants each).
 
-    xyz (n, V, N, 3), radii (n, V, N), fps: 3 tensors (n, V, S_l);
+    xyz (n, V, N, 3) in the network frame, radii (n, V, N), features (n, V, N, F) or None,
+    fps: 3 tensors (n, V, S_l);
     joints / joint_radii / surf_nb: per-example lists; surface (n, s, 3).
     """
 
@@ -47,6 +60,9 @@ class Prepared:
     families: list[str]
     xyz: torch.Tensor
     radii: torch.Tensor
+    features: torch.Tensor | None
+    #: (n, V, 3, 3) float64: network frame = input frame @ R
+    rotations: np.ndarray
     fps: list[torch.Tensor]
     surface: torch.Tensor
     joints: list[np.ndarray]
@@ -66,6 +82,14 @@ def prepare(examples: Sequence[Example], model: ModelConfig, loss: LossConfig, v
         [ex.medial_radii for ex in examples for _ in range(variants)],
         model.points, model.pool, seeds,
     )
+    rots = np.zeros((n * variants, 3, 3))
+    nfeat = feature_channels(model)
+    feats = np.zeros((n * variants, model.points, nfeat), np.float32)
+    for k in range(n * variants):
+        pts, f, rots[k] = network_inputs(xyz[k], rad[k], model)
+        xyz[k] = pts
+        if f is not None:
+            feats[k] = f
     xyz = xyz.reshape(n, variants, model.points, 3)
     rad = rad.reshape(n, variants, model.points)
     for i, ex in enumerate(examples):
@@ -90,6 +114,8 @@ def prepare(examples: Sequence[Example], model: ModelConfig, loss: LossConfig, v
         families=[e.family for e in examples],
         xyz=xyz_t,
         radii=torch.from_numpy(rad),
+        features=torch.from_numpy(feats.reshape(n, variants, model.points, nfeat)) if nfeat else None,
+        rotations=rots.reshape(n, variants, 3, 3),
         fps=fps,
         surface=torch.from_numpy(surface),
         joints=[np.asarray(e.joints, np.float64) for e in examples],
@@ -111,6 +137,35 @@ def random_rotations(rng: np.random.Generator, n: int) -> np.ndarray:
         ],
         axis=1,
     )
+
+
+def small_rotations(rng: np.random.Generator, n: int, max_deg: float) -> np.ndarray:
+    """(n, 3, 3) rotations about uniformly random axes by angles uniform in [0, max_deg]."""
+    axis = rng.normal(size=(n, 3))
+    axis /= np.linalg.norm(axis, axis=1, keepdims=True)
+    ang = np.deg2rad(rng.uniform(0.0, max_deg, size=n))
+    k = np.zeros((n, 3, 3))
+    k[:, 0, 1], k[:, 0, 2], k[:, 1, 2] = -axis[:, 2], axis[:, 1], -axis[:, 0]
+    k = k - k.transpose(0, 2, 1)
+    s, c = np.sin(ang)[:, None, None], np.cos(ang)[:, None, None]
+    return np.eye(3)[None] + s * k + (1 - c) * (k @ k)
+
+
+#: the proper rotations that flip two principal axes (the frame's sign ambiguity)
+_FLIPS = np.array([np.diag(d) for d in ([1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1])], dtype=np.float64)
+
+
+def augment_rotations(
+    rng: np.random.Generator, n: int, canonical: bool, optim: "OptimConfig"
+) -> np.ndarray | None:
+    """Training rotations of a batch: in the canonical frame a random axis-pair flip
+    times a small rotation (up to ``optim.augment_deg``); otherwise uniformly random."""
+    if not optim.rotate:
+        return None
+    if not canonical:
+        return random_rotations(rng, n)
+    flips = _FLIPS[rng.integers(len(_FLIPS), size=n)] if optim.flips else np.repeat(np.eye(3)[None], n, 0)
+    return flips @ small_rotations(rng, n, optim.augment_deg)
 
 
 def match(
@@ -227,15 +282,18 @@ def train(
             xyz = data.xyz[sel_t, var_t]
             radii = data.radii[sel_t, var_t]
             fps = [f[sel_t, var_t] for f in data.fps]
-            surface = data.surface[sel_t]
-            joints = [data.joints[k] for k in sel]
-            if optim.rotate:
-                rot = random_rotations(rng, len(sel))
+            feats = None if data.features is None else data.features[sel_t, var_t]
+            frame = data.rotations[sel, var]  # (b, 3, 3): network = input @ R
+            frame_t = torch.from_numpy(frame).float()
+            surface = data.surface[sel_t] @ frame_t
+            joints = [data.joints[k] @ f for k, f in zip(sel, frame)]
+            rot = augment_rotations(rng, len(sel), model_cfg.canonical, optim)
+            if rot is not None:
                 rot_t = torch.from_numpy(rot).float()
                 xyz = xyz @ rot_t.transpose(1, 2)
                 surface = surface @ rot_t.transpose(1, 2)
                 joints = [j @ r.T for j, r in zip(joints, rot)]
-            out = net(xyz, radii, fps)
+            out = net(xyz, radii, fps, feats)
             loss, parts = batch_loss(
                 out.seeds, out.centers, out.radii, out.logits, surface, joints,
                 [data.joint_radii[k] for k in sel], [data.surf_nb[k] for k in sel], loss_cfg,
@@ -259,13 +317,16 @@ def train(
 
 @torch.no_grad()
 def candidate_outputs(net: JointNet, data: Prepared, batch: int = 16) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """All candidates of variant 0 of every example: (n, S, 3), (n, S), (n, S) scores."""
+    """All candidates of variant 0 of every example, centres in the input frame:
+    (n, S, 3), (n, S), (n, S) scores."""
     net.eval()
     cs, rs, ss = [], [], []
     for s in range(0, data.xyz.shape[0], batch):
         sl = slice(s, s + batch)
-        out = net(data.xyz[sl, 0], data.radii[sl, 0], [f[sl, 0] for f in data.fps])
-        cs.append(out.centers.double().numpy())
+        feats = None if data.features is None else data.features[sl, 0]
+        out = net(data.xyz[sl, 0], data.radii[sl, 0], [f[sl, 0] for f in data.fps], feats)
+        # back to the input frame: input = network @ R^T
+        cs.append(np.einsum("bsj,bij->bsi", out.centers.double().numpy(), data.rotations[sl, 0]))
         rs.append(out.radii.double().numpy())
         ss.append(torch.sigmoid(out.logits).double().numpy())
     return np.concatenate(cs), np.concatenate(rs), np.concatenate(ss)

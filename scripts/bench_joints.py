@@ -1,0 +1,64 @@
+"""Benchmark pointnet2 joint inference per shape (CPU), against the radius rule's cost.
+
+    nice .venv/bin/python scripts/bench_joints.py [--shapes 21] [--threads 1] [--weights PATH]
+
+Shapes are held-out examples (``--cache``/heldout, as written by
+scripts/eval_joints.py), round-robin over the families.  Timed per shape:
+``load`` (reading the weights file), ``infer`` (resampling, local features,
+FPS, network, NMS — what ``predict_joints(joints=pointnet2)`` adds to a run
+besides snapping) and ``total`` = load + infer (a run loads the weights once).
+Prints JSON and a markdown table.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+FAMILIES = ("humanoid", "hand", "quadruped", "octopus", "chair", "table", "airplane")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--cache", default="/tmp/o3dcage_joints")
+    ap.add_argument("--seed0", type=int, default=1_000_000)
+    ap.add_argument("--shapes", type=int, default=21)
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--weights", default=None)
+    args = ap.parse_args(argv)
+
+    import torch
+
+    from o3dcage.joints.data import example_name, load_example
+    from o3dcage.joints.pointnet2 import load_weights, predict_from_model
+
+    torch.set_num_threads(args.threads)
+    rows = []
+    model = load_weights(args.weights)
+    predict_from_model(model, np.random.default_rng(0).normal(size=(2000, 3)) * 0.3, np.full(2000, 0.05))  # warm-up
+    for i in range(args.shapes):
+        fam = FAMILIES[i % len(FAMILIES)]
+        path = Path(args.cache) / "heldout" / f"{example_name(fam, args.seed0 + i // len(FAMILIES))}.npz"
+        ex = load_example(path)
+        t0 = time.perf_counter()
+        model = load_weights(args.weights)
+        t1 = time.perf_counter()
+        pred = predict_from_model(model, ex.medial_centers, ex.medial_radii, seed=0)
+        t2 = time.perf_counter()
+        rows.append({"name": ex.name, "balls": len(ex.medial_radii), "joints": len(pred.centers),
+                     "load": t1 - t0, "infer": t2 - t1, "total": t2 - t0})
+    table = {k: {"median": float(np.median([r[k] for r in rows])), "max": float(np.max([r[k] for r in rows]))}
+             for k in ("load", "infer", "total")}
+    print(json.dumps({"threads": args.threads, "shapes": len(rows), "seconds": table}, indent=2))
+    print("\n| step | median s | max s |\n|---|---|---|")
+    for k, v in table.items():
+        print(f"| {k} | {v['median']:.3f} | {v['max']:.3f} |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
