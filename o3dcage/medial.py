@@ -173,7 +173,7 @@ def _shrink_tree(
     use_ray = r0[rest] - eps[rest] <= r_start
     r_start = np.where(use_ray, r0[rest] - eps[rest], r_start)
     c_start = np.where(use_ray, -1, c_start)
-    r, c, work = tree.shrink(origin[rest], inward[rest], r_start, c_start, 0.0, cfg.workers)
+    r, c, work = tree.shrink(origin[rest], inward[rest], r_start, c_start, 0.0, cfg.workers, probe=False)
     radius[rest], contact[rest] = r, c
     pairs += work
     radius += eps
@@ -193,7 +193,7 @@ def _shrink_tree(
             rq = np.full(len(redo), np.inf)
             rq[has] = shrink_radius_to(origin[redo[has]], inward[redo[has]], points[contact[redo[has]]])
             start = np.minimum(start, rq)
-        r, c, work = tree.shrink(origin[redo], inward[redo], start, contact[redo], 0.0, cfg.workers)
+        r, c, work = tree.shrink(origin[redo], inward[redo], start, contact[redo], 0.0, cfg.workers, probe=False)
         radius[redo], contact[redo] = r + eps[redo], c
         pairs += work
     return radius, contact, pairs

@@ -148,8 +148,8 @@ def _mapper(distance: np.ndarray, edges: np.ndarray, width: float) -> tuple[np.n
     out = np.full(2 * n, -1, dtype=np.int64)
     out[exists] = piece.ravel()
     both = np.flatnonzero(band >= 1)
-    pair = np.sort(np.stack([out[2 * both], out[2 * both + 1]], axis=1), axis=1)
-    pair = np.unique(pair[pair[:, 0] != pair[:, 1]], axis=0)
+    pair = np.stack([out[2 * both], out[2 * both + 1]], axis=1)
+    pair = _unique_pairs(pair[pair[:, 0] != pair[:, 1]], max(len(used), 1))
     return out, len(used), pair
 
 
@@ -171,12 +171,19 @@ def _surface_graph(
         & (d < cfg.link_factor * spacing)
         & (np.einsum("ij,ij->i", normals[rows], normals[cols]) > -0.5)
     )
-    e = np.sort(np.stack([rows[ok], cols[ok]], axis=1), axis=1)
-    e = np.unique(e, axis=0)
+    e = _unique_pairs(np.stack([rows[ok], cols[ok]], axis=1), n)
     e = _join_pieces(points, comp, e)
     w = np.linalg.norm(points[e[:, 0]] - points[e[:, 1]], axis=1) + 1e-12
     graph = coo_matrix((w, (e[:, 0], e[:, 1])), shape=(n, n)).tocsr()
     return graph, e
+
+
+def _unique_pairs(pairs: np.ndarray, n: int) -> np.ndarray:
+    """(e, 2) int64 unique undirected pairs (i < j) of ``pairs`` (k, 2) over n items."""
+    lo = np.minimum(pairs[:, 0], pairs[:, 1]).astype(np.int64)
+    hi = np.maximum(pairs[:, 0], pairs[:, 1]).astype(np.int64)
+    code = np.unique(lo * n + hi)
+    return np.stack([code // n, code % n], axis=1)
 
 
 def _join_pieces(points: np.ndarray, comp: np.ndarray, e: np.ndarray) -> np.ndarray:
@@ -203,8 +210,7 @@ def _join_pieces(points: np.ndarray, comp: np.ndarray, e: np.ndarray) -> np.ndar
                 added.append((int(others[best]), int(inside[j[best]])))
         if not added:
             return e
-        extra = np.sort(np.array(added, dtype=np.int64), axis=1)
-        e = np.unique(np.vstack([e, extra]), axis=0)
+        e = _unique_pairs(np.vstack([e, np.array(added, dtype=np.int64)]), n)
     return e
 
 
@@ -233,6 +239,10 @@ def _genus(faces: np.ndarray) -> int:
 
 
 # ---------------------------------------------------------------- placement
+#: medial balls used to place nodes (an even subset of them beyond this)
+_MAX_PLACEMENT_BALLS = 8000
+
+
 def _place_nodes(
     points: np.ndarray,
     piece: np.ndarray,
@@ -253,6 +263,11 @@ def _place_nodes(
     """
     centres = np.asarray(medial.centers)
     radii = np.asarray(medial.radii)
+    if len(centres) > _MAX_PLACEMENT_BALLS:
+        # an even stride keeps the medial axis' shape; queries to a dense axis
+        # (a long cylinder's) are slow and gain nothing
+        keep = np.linspace(0, len(centres) - 1, _MAX_PLACEMENT_BALLS).astype(np.int64)
+        centres, radii = centres[keep], radii[keep]
     _, ball = cKDTree(centres).query(points)
     count = np.maximum(np.bincount(piece, minlength=n_pieces).astype(np.float64), 1.0)[:, None]
 

@@ -291,6 +291,7 @@ class SurfaceTree:
         tolerance: float = 0.0,
         workers: int = 1,
         chunk: int = 4096,
+        probe: bool = True,
     ) -> tuple[np.ndarray, np.ndarray, int]:
         """Shrinking-ball radius of every query, capped by its starting radius.
 
@@ -298,7 +299,9 @@ class SurfaceTree:
         radius: (m,) float64 upper bounds to start from (e.g. half the inward
         ray's hit distance); contact: (m,) int64 original sample index that
         realises ``radius`` (-1 if none); tolerance: relative τ (see module doc);
-        workers: threads over query chunks.
+        workers: threads over query chunks; probe: offer every visited node's
+        middle sample as a candidate (tightens a loose start; a tight start
+        does better without).
         Returns ((m,) radius, (m,) int64 original index of the limiting
         sample or the given contact, pairs visited).
         """
@@ -311,7 +314,7 @@ class SurfaceTree:
 
         def run(span: tuple[int, int]) -> int:
             s, e = span
-            return self._shrink_chunk(p[s:e], inward[s:e], best[s:e], where[s:e], tolerance)
+            return self._shrink_chunk(p[s:e], inward[s:e], best[s:e], where[s:e], tolerance, probe)
 
         if workers != 1 and len(bounds) > 1:
             n_threads = len(bounds) if workers < 0 else min(workers, len(bounds))
@@ -325,7 +328,7 @@ class SurfaceTree:
         return best, out, pairs
 
     def _shrink_chunk(
-        self, p: np.ndarray, inward: np.ndarray, best: np.ndarray, where: np.ndarray, tolerance: float
+        self, p: np.ndarray, inward: np.ndarray, best: np.ndarray, where: np.ndarray, tolerance: float, probe: bool
     ) -> int:
         """Traverse the tree for one chunk of queries, updating ``best``/``where`` in place."""
         mc = len(p)
@@ -351,6 +354,8 @@ class SurfaceTree:
                 break
             starts = self.level_starts(level)
             if level < self.levels:
+                if not probe:
+                    continue
                 cand = (starts[fn] + starts[fn + 1]) // 2
                 qi = fq
             else:
