@@ -222,7 +222,7 @@ class SectionsConfig:
     #: coarsen (drop bends, absorb the shortest joint-free leaf branches, then the
     #: shortest joint-free branches between junctions) until at most this many
     #: sections are planned; joints are always kept (0 = no budget)
-    max_sections: int = 20
+    max_sections: int = 24
     #: the skeleton direction at a section is averaged over +- this multiple of the radius
     tangent_window: float = 1.0
     #: when no contour loop surrounds the node, accept the nearest one within this multiple of the radius

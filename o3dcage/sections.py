@@ -49,8 +49,10 @@ a junction left with two branches is passed through (no arm sections).  Then,
 while more than ``max_sections`` sections are planned, the bend sections are
 given up and the shortest joint-free leaf branches, then the shortest
 joint-free branches between junctions, are absorbed.  Joints are always kept.
-A genus-0 coarse cage has about ``8 × sections - 4`` triangles, so the budget
-of 20 keeps it near the reference paper's ~156 faces.
+A genus-0 coarse cage has about ``8 × sections - 4`` triangles, so the default
+budget of 24 keeps it near the reference paper's ~156 faces (measured on the
+shared meshes: 127 on average; 20 gives 118 but leaves more skeleton branches
+inside junctions, no budget 171).
 
 The cross-section of a plane is the contour loop of the plane–mesh
 intersection that surrounds the section's origin (:func:`slicing.loop_around`);

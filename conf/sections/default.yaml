@@ -7,7 +7,7 @@ min_tube_length: 2.0
 min_leaf_length: 0.1
 bend_deviation: 1.0
 bend_min_deviation: 0.05
-max_sections: 20
+max_sections: 24
 tangent_window: 1.0
 max_loop_distance: 2.0
 min_quad_half: 0.002
