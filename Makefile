@@ -28,7 +28,7 @@ test: $(STAMP)
 	$(PY) -m pytest -q
 
 bench: $(STAMP)
-	$(VENV)/bin/o3dcage-bench out=$(BENCH_DIR)
+	$(VENV)/bin/o3dcage-bench out=$(BENCH_DIR) jobs=2
 
 clean:
 	rm -rf $(VENV) $(DEMO_DIR) $(BENCH_DIR) build dist *.egg-info

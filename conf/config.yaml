@@ -8,7 +8,7 @@ defaults:
   - joints: radius
   - sections: default
   - symmetry: auto
-  - cage: hull
+  - cage: mat
   - inflate: default
   - verify: default
   - output: default

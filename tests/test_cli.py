@@ -87,3 +87,31 @@ def test_verify_cli_exit_codes(tmp_path):
     assert rep["verification"]["outside_volume"] > 0
     r = run_verify(f"mesh={tmp_path / 'nope.obj'}", f"cage={big}", f"output.dir={tmp_path / 'v3'}", cwd=tmp_path)
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_cli_default_mat_pipeline_with_debug_outputs(tmp_path):
+    """The default run (cage=mat) on the built-in character: verified, coarse, every stage reported."""
+    out = tmp_path / "mat"
+    r = run(f"output.dir={out}", "output.debug=true", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    report = json.loads((out / "report.json").read_text())
+    assert report["status"] == "ok" and report["cage"]["method"] == "mat"
+    ver = report["verification"]
+    assert ver["watertight"] and ver["enclosing"] and not ver["self_intersecting"]
+    assert ver["volume_ratio"] < report_hull_ratio(tmp_path)  # tighter than the offset hull
+    assert report["skeleton"]["leaf_nodes"] >= 5 and report["joints"]["count"] >= 1
+    assert report["sections"]["count"] >= 5 and report["coarse_cage"]["faces"] > 0
+    assert set(report["timings"]) >= {"sampling", "medial", "skeleton", "joints", "sections", "coarse", "inflate"}
+    for name in ("medial.npz", "skeleton.npz", "skeleton.ply", "joints.npz", "sections.ply", "coarse_cage.obj"):
+        assert (out / name).stat().st_size > 0, name
+    import numpy as np
+
+    sk = np.load(out / "skeleton.npz")
+    assert sk["edges"].max() < len(sk["nodes"]) and len(sk["radii"]) == len(sk["nodes"])
+
+
+def report_hull_ratio(tmp_path: Path) -> float:
+    out = tmp_path / "hull"
+    r = run("cage=hull", f"output.dir={out}", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    return json.loads((out / "report.json").read_text())["verification"]["volume_ratio"]
