@@ -29,11 +29,16 @@ ball to pass through the sample nearest to its centre.
    search runs in two passes: first for one seed sample per leaf, then for
    the others starting from the seeds' contacts nearby (any sample ``q``
    gives the upper bound ``r_q``; a neighbour's contact gives a nearly tight
-   one), which prunes most of the tree from the start.
+   one), which prunes most of the tree from the start.  Measured with 50k
+   samples: 10 visited (query, node) pairs per sample on a sphere, about 130
+   on a capsule, 140-170 on animal meshes; the cKDTree alternative below is
+   9-40 times slower on the same samples (scripts/bench_medial.py).
 
    **Depth tolerance.**  A sample only blocks a ball when it lies deeper
-   inside than ``ε = cfg.tolerance · r0`` (recomputed from the final radius
-   for balls that shrink far below ``r0``).  Without it, faceted curved meshes
+   inside than ``ε = cfg.tolerance · r`` with ``r`` an estimate of the ball's
+   radius (``r0`` for the seeds, the neighbours' bound for the others; balls
+   that still end far below their estimate are searched again with ``ε``
+   from their final radius).  Without it, faceted curved meshes
    give the exact but useless answer of the *polyhedral* medial axis: a
    sample next to a slightly convex edge is limited by a neighbour on the
    next facet lying only ~1e-4 inside its ball.  The balls tangent at ``p``
@@ -117,13 +122,13 @@ def _shrink_tree(
     """Two-pass exact search from the offset points; returns (radius, contact (-1 = ray bound), pairs).
 
     A sample only counts as inside a ball when it is deeper than
-    ``ε = cfg.tolerance · r0``; the balls tangent at ``p`` that exclude every
+    ``ε = cfg.tolerance · r`` (``r`` the estimated radius); the balls tangent at ``p`` that exclude every
     sample deeper than ε are exactly the balls tangent at ``p' = p - ε n`` that
     exclude every sample, plus ε — so the search runs exactly from ``p'``.
     Balls that end far below ``r0`` are searched again with ``ε`` from their
     own radius, so that ε stays within a factor 2 of ``cfg.tolerance · r``.
     """
-    tree = SurfaceTree(points, normals, leaf_size=cfg.leaf_size)
+    tree = SurfaceTree(points, normals, leaf_size=cfg.leaf_size, workers=cfg.workers)
     eps = np.where(valid, cfg.tolerance * np.nan_to_num(r0), 0.0)
     inward = -normals
     origin = points + eps[:, None] * inward

@@ -40,6 +40,7 @@ tests); with ``τ > 0`` it is within a factor ``1 / (1 - τ)`` of exact.
 """
 from __future__ import annotations
 
+import os
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -62,6 +63,11 @@ def _unit(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return v / np.maximum(length, 1e-300)[:, None], length
 
 
+def _threads(workers: int) -> int:
+    """Thread count for ``workers`` (-1 or 0 = all cores)."""
+    return max(1, os.cpu_count() or 1) if workers <= 0 else workers
+
+
 def shrink_radius_to(p: np.ndarray, inward: np.ndarray, q: np.ndarray) -> np.ndarray:
     """Radius of the ball tangent at ``p`` (centre on ``p + r inward``) through ``q``.
 
@@ -79,10 +85,18 @@ class SurfaceTree:
     """Bounded kd-tree over surface samples; see the module docstring.
 
     points: (n, 3) float64; normals: (n, 3) float64 unit outward normals;
-    leaf_size: target samples per leaf.
+    leaf_size: target samples per leaf; slab_levels: the deepest levels that
+    use slab bounds only; workers: threads fitting the levels (-1 = all cores).
     """
 
-    def __init__(self, points: np.ndarray, normals: np.ndarray, leaf_size: int = 8, slab_levels: int = 2) -> None:
+    def __init__(
+        self,
+        points: np.ndarray,
+        normals: np.ndarray,
+        leaf_size: int = 8,
+        slab_levels: int = 2,
+        workers: int = 1,
+    ) -> None:
         pts = np.asarray(points, dtype=np.float64)
         nrm = np.asarray(normals, dtype=np.float64)
         n = len(pts)
@@ -112,9 +126,18 @@ class SurfaceTree:
         self._model: list[np.ndarray] = []
         #: (levels + 1, 3) how many nodes of each level use slab / sphere / tube bounds
         self.model_counts = np.zeros((self.levels + 1, 3), dtype=np.int64)
-        for level in range(self.levels + 1):
+
+        def fit(level: int) -> tuple[np.ndarray, np.ndarray]:
             # the deepest levels hold a few dozen samples at most: a slab is tight enough
-            rows, model = self._fit_level(level, shells=level < self.levels - self.slab_levels)
+            return self._fit_level(level, shells=level < self.levels - self.slab_levels)
+
+        levels = list(range(self.levels + 1))
+        if workers != 1:
+            with ThreadPoolExecutor(max_workers=_threads(workers)) as pool:
+                fitted = list(pool.map(fit, levels))
+        else:
+            fitted = [fit(level) for level in levels]
+        for level, (rows, model) in zip(levels, fitted):
             # column layout: one contiguous float32 array per parameter, gathered per kind
             self._rows.append(np.ascontiguousarray(rows.T, dtype=np.float32))
             self._model.append(model.astype(np.int8))
@@ -317,7 +340,7 @@ class SurfaceTree:
             return self._shrink_chunk(p[s:e], inward[s:e], best[s:e], where[s:e], tolerance, probe)
 
         if workers != 1 and len(bounds) > 1:
-            n_threads = len(bounds) if workers < 0 else min(workers, len(bounds))
+            n_threads = min(_threads(workers), len(bounds))
             with ThreadPoolExecutor(max_workers=n_threads) as pool:
                 pairs = sum(pool.map(run, bounds))
         else:
