@@ -23,9 +23,8 @@ Where the planes go, per skeleton branch (a path between leaf / branch nodes):
   end of the search: the next joint or mid-branch) — the first plane whose contour is the
   branch's own rather than a slice of the junction body; it never walks
   past a joint.  A joint inside the junction ball or within ``min_spacing``
-  of the arm plane replaces the arm section (the joint nearest to the arm
-  plane becomes the junction boundary, deeper ones are represented by the
-  junction);
+  of the arm plane replaces the arm section (the joint nearest to the
+  junction becomes its boundary; the others stay joints along the branch);
 - **bends**: where a branch leaves the straight line between two neighbouring
   sections by more than ``bend_deviation × radius`` a section is added at the
   farthest point (Douglas–Peucker), so curved limbs without predicted joints
@@ -34,8 +33,7 @@ Where the planes go, per skeleton branch (a path between leaf / branch nodes):
 Sections whose quads cross a neighbour's quad (the next one along the
 branch, or another boundary quad of the same junction) are dropped one at a
 time, lowest rank first: bends, then junction arms (the next section along the
-branch becomes the junction boundary), then joints along a branch; leaves
-and the joints bounding a junction are kept.  Sections closer than ``min_spacing × radius`` merge (leaf and junction
+branch becomes the junction boundary); leaves and joints are always kept.  Sections closer than ``min_spacing × radius`` merge (leaf and junction
 sections win over joints, joints over bends).  A branch too short for its
 end sections is absorbed by its junction (no sections on it); in particular a
 branch between two junctions whose tube would be shorter than
@@ -326,13 +324,14 @@ def _plan_branch(
         return [_Plan(path.index, 0.5 * L, NodeKind.LEAF, path.nearest_node(0.5 * L))]
 
     # joints inside a junction ball (or within its spacing of the arm plane):
-    # the one nearest the arm plane becomes the junction boundary; otherwise the
-    # arm walks out of the junction body, but never past the next joint
+    # the one nearest the junction becomes its boundary (the others stay as
+    # joints along the branch); otherwise the arm walks out of the junction
+    # body, but never past the next joint
     if t0 == "junction":
         arm_gap = cfg.min_spacing * float(radii[path.start])
         zone = [j for j in joint_s if j < ends[0][0] + arm_gap]
         if zone:
-            ends[0] = [max(zone), NodeKind.JOINT, True]
+            ends[0] = [min(zone), NodeKind.JOINT, True]
         elif arm_fit is not None:
             limit = L - gap(L, L) if t1 == "leaf" else 0.5 * L
             ends[0][0] = arm_fit(path, ends[0][0], 1, min([limit] + [j - gap(j, j) for j in joint_s]))
@@ -340,7 +339,7 @@ def _plan_branch(
         arm_gap = cfg.min_spacing * float(radii[path.end])
         zone = [j for j in joint_s if j > ends[1][0] - arm_gap and not (ends[0][2] and j <= ends[0][0])]
         if zone:
-            ends[1] = [min(zone), NodeKind.JOINT, True]
+            ends[1] = [max(zone), NodeKind.JOINT, True]
         elif arm_fit is not None:
             limit = gap(0.0, 0.0) if t0 == "leaf" else 0.5 * L
             ends[1][0] = arm_fit(path, ends[1][0], -1, max([limit] + [j + gap(j, j) for j in joint_s]))
@@ -357,6 +356,15 @@ def _plan_branch(
                 got = L - ends[1][0]
             if got < 0.5 * wanted:
                 return []
+    # a joint within one gap of an arm section (just beyond where the walk stopped) replaces it
+    if ends[0][1] == NodeKind.JUNCTION_ARM:
+        near = [j for j in joint_s if abs(j - ends[0][0]) < gap(j, ends[0][0])]
+        if near:
+            ends[0] = [near[0], NodeKind.JOINT, True]
+    if ends[1][1] == NodeKind.JUNCTION_ARM:
+        near = [j for j in joint_s if abs(j - ends[1][0]) < gap(j, ends[1][0]) and not (ends[0][2] and j <= ends[0][0])]
+        if near:
+            ends[1] = [near[-1], NodeKind.JOINT, True]
     lo = ends[0][0] if ends[0][0] is not None else -np.inf
     hi = ends[1][0] if ends[1][0] is not None else np.inf
     if t0 == "junction" and t1 == "junction":
@@ -455,8 +463,8 @@ def _untangle(
     room for a tube or junction between them — typically planes cutting
     through a blob-like body, where every plane sees the whole body.  Of each
     crossing pair the lower-ranked section is the candidate (bend or cycle
-    filler < junction arm < joint; leaves are never dropped, nor joints at a
-    junction), ties going to the larger quad; a branch keeps at least two
+    filler < junction arm; leaves and joints are never dropped), ties going
+    to the larger quad; a branch keeps at least two
     sections (a cycle three).  The candidate of lowest rank overall is dropped
     and the crossings are recomputed, until none is left.
     """
@@ -500,7 +508,7 @@ def _untangle(
                 continue
             for k in (x, y):
                 plan = cut[k][0]
-                if plan.kind == NodeKind.LEAF or (at_junction and plan.kind == NodeKind.JOINT):
+                if plan.kind in (NodeKind.LEAF, NodeKind.JOINT):
                     continue
                 path = paths[plan.branch]
                 keep_min = 3 if (path.closed and degree[path.start] == 2) else 2
