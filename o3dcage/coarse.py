@@ -166,6 +166,10 @@ def _assemble(
     union = solids[0] if len(solids) == 1 else m3d.Manifold.batch_boolean(solids, m3d.OpType.Add)
     if status_name(union) != "NoError" or union.is_empty() or union.volume() <= 0:
         return None
+    shells = union.decompose()
+    if len(shells) > 1 and any(sh.volume() < 0 for sh in shells):
+        # parts that close around an empty pocket leave an inner, inverted shell: fill it
+        union = m3d.Manifold.compose([sh for sh in shells if sh.volume() > 0])
     vertices, faces = from_manifold(union)
     if merge_tolerance > 0:
         merged = union.as_original().simplify(merge_tolerance)
