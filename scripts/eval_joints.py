@@ -20,7 +20,9 @@ error of the matches, and CD-Con / HD-Con of the joint-sphere unions
 (resampling + network + NMS; weights loaded once) is reported too.
 
 Writes ``<out>/eval_joints.json``, ``<out>/eval_joints.md`` and per-shape
-results ``<out>/shapes.jsonl`` (reused on a rerun with the same weights);
+results ``<out>/shapes.jsonl`` (reused on a rerun with the same weights) and
+the skeletons ``<out>/skeletons/*.npz`` (built once; ``--skeletons-only`` builds
+them ahead of the weights);
 with ``--renders DIR`` one PNG per mesh of DIR (skeleton + both joint sets).
 """
 from __future__ import annotations
@@ -58,20 +60,33 @@ def _pair(c: np.ndarray, r: np.ndarray) -> dict[str, list]:
     return {"centers": np.asarray(c).tolist(), "radii": np.asarray(r).tolist()}
 
 
-def evaluate_shape(args: tuple[str, str, float]) -> dict[str, Any]:
-    """Predict and score one cached example (runs in a worker)."""
-    path, tag, tolerance = args
+def cached_skeleton(example: Any, medial: Any, shape: Any, folder: Path) -> tuple[Any, float]:
+    """The example's skeleton from ``folder`` (built and saved when missing) and its build time."""
+    from o3dcage.config import SkeletonConfig
+    from o3dcage.records import Skeleton
+    from o3dcage.skeleton import build_skeleton
+
+    path = folder / f"{example.name}.npz"
+    if path.exists():
+        with np.load(path) as z:
+            return Skeleton(nodes=z["nodes"], radii=z["radii"], edges=z["edges"]), float(z["seconds"])
+    t0 = time.perf_counter()
+    sk = build_skeleton(medial, shape, SkeletonConfig(), 0)
+    seconds = time.perf_counter() - t0
+    folder.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp.npz")
+    np.savez(tmp, nodes=sk.nodes, radii=sk.radii, edges=sk.edges, seconds=seconds)
+    os.replace(tmp, path)
+    return sk, seconds
+
+
+def shape_inputs(path: str) -> tuple[Any, Any, Any]:
+    """(example, medial axis record, unit-space Shape) of one cached example."""
     from data_synth.dataset import unit_shape
     from data_synth.families import make_shape
 
-    from o3dcage.config import JointsConfig, JointsMethod, SkeletonConfig
-    from o3dcage.joints import predict_joints
     from o3dcage.joints.data import load_example
-    from o3dcage.joints.metrics import match_joints, sphere_cd_hd
-    from o3dcage.joints.pointnet2 import predict_from_model
-    from o3dcage.joints.snap import snap_to_skeleton
     from o3dcage.records import MedialAxis
-    from o3dcage.skeleton import build_skeleton
 
     ex = load_example(path)
     medial = MedialAxis(
@@ -79,14 +94,32 @@ def evaluate_shape(args: tuple[str, str, float]) -> dict[str, Any]:
         radii=ex.medial_radii.astype(np.float64),
         contacts=np.zeros((len(ex.medial_radii), 2), np.int32),
     )
+    synth = make_shape(ex.family, ex.seed)
+    return ex, medial, unit_shape(synth, synth.normalization())
+
+
+def skeleton_only(args: tuple[str, str]) -> str:
+    """Worker: build and cache one example's skeleton."""
+    path, folder = args
+    ex, medial, shape = shape_inputs(path)
+    cached_skeleton(ex, medial, shape, Path(folder))
+    return ex.name
+
+
+def evaluate_shape(args: tuple[str, str, float, str]) -> dict[str, Any]:
+    """Predict and score one cached example (runs in a worker)."""
+    path, tag, tolerance, skeleton_dir = args
+    from o3dcage.config import JointsConfig, JointsMethod
+    from o3dcage.joints import predict_joints
+    from o3dcage.joints.metrics import match_joints, sphere_cd_hd
+    from o3dcage.joints.pointnet2 import predict_from_model
+    from o3dcage.joints.snap import snap_to_skeleton
+
+    ex, medial, shape = shape_inputs(path)
     t0 = time.perf_counter()
     pred = predict_from_model(_MODEL, medial.centers, medial.radii, seed=0)
     t_pn = time.perf_counter() - t0
-    synth = make_shape(ex.family, ex.seed)
-    shape = unit_shape(synth, synth.normalization())
-    t0 = time.perf_counter()
-    skeleton = build_skeleton(medial, shape, SkeletonConfig(), 0)
-    t_sk = time.perf_counter() - t0
+    skeleton, t_sk = cached_skeleton(ex, medial, shape, Path(skeleton_dir))
     jcfg = JointsConfig(method=JointsMethod.radius)
     snapped = snap_to_skeleton(skeleton, pred.centers, pred.radii, jcfg.merge_distance)
     radius_joints, _ = predict_joints(shape, skeleton, medial, jcfg, 0)
@@ -209,6 +242,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--renders", default=None, help="render skeleton + joints of every mesh in this directory")
     ap.add_argument("--render-points", type=int, default=20000)
     ap.add_argument("--no-generate", action="store_true")
+    ap.add_argument("--skeletons-only", action="store_true", help="only build and cache the skeletons")
     args = ap.parse_args(argv)
 
     import torch
@@ -223,13 +257,25 @@ def main(argv: list[str] | None = None) -> int:
     seeds = range(args.seed0, args.seed0 + args.per_family)
     if not args.no_generate:
         build_examples(args.families, seeds, heldout, workers=args.workers)
+    skeleton_dir = out / "skeletons"
+    if args.skeletons_only:
+        from tqdm import tqdm
+
+        paths = [
+            (str(heldout / f"{example_name(f, s)}.npz"), str(skeleton_dir))
+            for s in seeds for f in args.families if (heldout / f"{example_name(f, s)}.npz").exists()
+        ]
+        paths = [p for p in paths if not (skeleton_dir / f"{Path(p[0]).stem}.npz").exists()]
+        for _ in tqdm(map(skeleton_only, paths), total=len(paths), desc="skeletons", unit="shape"):
+            pass
+        return 0
     weights_path = Path(args.weights) if args.weights else DEFAULT_WEIGHTS
     t0 = time.perf_counter()
     load_weights(args.weights)
     t_load = time.perf_counter() - t0
     tag = sha256(weights_path)[:16]
     jobs = [
-        (str(heldout / f"{example_name(f, s)}.npz"), tag, args.tolerance)
+        (str(heldout / f"{example_name(f, s)}.npz"), tag, args.tolerance, str(skeleton_dir))
         for s in seeds for f in args.families if (heldout / f"{example_name(f, s)}.npz").exists()
     ]
     store = out / "shapes.jsonl"

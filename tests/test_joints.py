@@ -332,3 +332,34 @@ def test_match_and_sphere_metrics():
     assert cd < 1e-9 and hd < 1e-9
     cd, hd = sphere_cd_hd(truth + [0.05, 0, 0], np.full(3, 0.1), truth, np.full(3, 0.1))
     assert 0.0 < cd <= 0.05 + 1e-9 and hd == pytest.approx(0.05, abs=0.01)
+
+
+# ----------------------------------------------------------------------------- shipped weights
+@pytest.mark.skipif(not pn.DEFAULT_WEIGHTS.is_file(), reason="shipped weights not trained yet")
+def test_shipped_weights_find_joints_of_synthetic_shapes():
+    """The shipped model on two held-out procedural shapes: most joints found within 0.05."""
+    import json
+
+    from data_synth.dataset import unit_shape
+    from data_synth.families import make_shape
+
+    from o3dcage.config import MedialConfig, SamplingConfig
+    from o3dcage.medial import compute_medial_axis
+    from o3dcage.sampling import sample_surface
+
+    card = json.loads(pn.DEFAULT_WEIGHTS.with_suffix(".json").read_text())
+    assert card["sha256"] == pn.sha256(pn.DEFAULT_WEIGHTS)
+    assert pn.DEFAULT_WEIGHTS.stat().st_size <= 10 * 1024 * 1024
+    model = pn.load_weights(None)
+    counts = []
+    for family, seed in (("humanoid", 2_000_001), ("quadruped", 2_000_002)):
+        synth = make_shape(family, seed)
+        shape = unit_shape(synth, synth.normalization())
+        samples = sample_surface(shape, SamplingConfig(points=10000, oversample=2), seed)
+        medial = compute_medial_axis(shape, samples, MedialConfig())
+        pred = pn.predict_from_model(model, medial.centers, medial.radii, seed=0)
+        truth = synth.normalization().to_unit(synth.joints)
+        counts.append(match_joints(pred.centers, truth, 0.05))
+        # predicted joints lie inside the shape's bounding sphere and have positive radii
+        assert np.all(np.linalg.norm(pred.centers, axis=1) < 1.0) and np.all(pred.radii > 0)
+    assert summarize(counts)["f1"] >= 0.5

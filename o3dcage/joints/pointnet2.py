@@ -109,18 +109,18 @@ class ModelConfig:
 
 @dataclass
 class LossConfig:
-    w_joint: float = 5.0
+    w_joint: float = 10.0
     w_exist: float = 1.0
     w_sp: float = 2.0
     #: each ground-truth joint is matched to up to this many candidates
-    replicas: int = 6
+    replicas: int = 3
     #: matched pairs farther apart than this (unit space) are dropped
-    gate: float = 0.08
+    gate: float = 0.06
     #: surface samples per ground-truth joint in the first sphere-point term
     surface_neighbors: int = 8
     #: existence target: exp(-d^2 / 2 sigma^2) of the seed's distance d to the nearest
     #: joint when > 0; 0 = 1 for matched candidates, 0 otherwise
-    exist_sigma: float = 0.025
+    exist_sigma: float = 0.0
 
 
 # ----------------------------------------------------------------------------- PointNet++ ops
@@ -589,24 +589,56 @@ def load_weights(path: str | Path | None = None) -> LoadedModel:
 
 
 # ----------------------------------------------------------------------------- inference
-def run_model(
-    model: LoadedModel, centers: np.ndarray, radii: np.ndarray, seed: int
+#: the proper rotations flipping two axes of the principal frame (its sign ambiguity)
+FLIPS = np.array([np.diag(d) for d in ([1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1])], dtype=np.float64)
+
+
+def forward_averaged(
+    net: JointNet,
+    pts: torch.Tensor,
+    radii: torch.Tensor,
+    fps: list[torch.Tensor],
+    feats: torch.Tensor | None,
+    flips: bool,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """All candidates of one shape: ((S, 3) centres, (S,) radii, (S,) scores), float64."""
+    """Candidates of a batch in the network frame, optionally averaged over the 4 axis-pair flips.
+
+    pts (B, N, 3), radii (B, N), fps levels (B, S_l), feats (B, N, F) or None ->
+    ((B, S, 3) centres, (B, S) radii, (B, S) scores) float64.  Flips change neither
+    the FPS choice nor the rotation-invariant features, so candidate ``j`` of every
+    flipped copy is the same seed; centres are flipped back and averaged.
+    """
+    mats = FLIPS if flips else FLIPS[:1]
+    k, b = len(mats), pts.shape[0]
+    m = torch.from_numpy(mats).to(pts.dtype)  # (k, 3, 3), symmetric and self-inverse
+    x = torch.einsum("bni,kij->kbnj", pts, m).reshape(k * b, *pts.shape[1:])
+    rep = [f.repeat(k, 1) for f in fps]
+    with torch.no_grad():
+        out = net(x, radii.repeat(k, 1), rep, None if feats is None else feats.repeat(k, 1, 1))
+    c = out.centers.double().reshape(k, b, -1, 3)
+    c = torch.einsum("kbsi,kij->kbsj", c, torch.from_numpy(mats))
+    r = out.radii.double().reshape(k, b, -1)
+    sc = torch.sigmoid(out.logits.double()).reshape(k, b, -1)
+    return c.mean(0).numpy(), r.mean(0).numpy(), sc.mean(0).numpy()
+
+
+def run_model(
+    model: LoadedModel, centers: np.ndarray, radii: np.ndarray, seed: int, flips: bool | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """All candidates of one shape: ((S, 3) centres, (S,) radii, (S,) scores), float64.
+
+    ``flips`` (None = the weights' inference default) averages over the 4 axis-pair flips.
+    """
     cfg = model.net.cfg
+    use_flips = bool(model.inference.get("flips", False) if flips is None else flips) and cfg.canonical
     xyz, r = resample_medial(centers, radii, cfg.points, cfg.pool, seed)
     pts, feats, rot = network_inputs(xyz, r, cfg)
     fps = fps_levels_numpy(pts, cfg)
-    with torch.no_grad():
-        out = model.net(
-            torch.from_numpy(pts)[None], torch.from_numpy(r)[None], fps,
-            None if feats is None else torch.from_numpy(feats)[None],
-        )
-    return (
-        out.centers[0].double().numpy() @ rot.T,
-        out.radii[0].double().numpy(),
-        torch.sigmoid(out.logits[0]).double().numpy(),
+    c, rad, sc = forward_averaged(
+        model.net, torch.from_numpy(pts)[None], torch.from_numpy(r)[None], fps,
+        None if feats is None else torch.from_numpy(feats)[None], use_flips,
     )
+    return c[0] @ rot.T, rad[0], sc[0]
 
 
 def predict_from_model(

@@ -25,6 +25,7 @@ from .pointnet2 import (
     LossConfig,
     ModelConfig,
     feature_channels,
+    forward_averaged,
     fps_levels,
     network_inputs,
     nms,
@@ -34,7 +35,7 @@ from .pointnet2 import (
 
 @dataclass
 class OptimConfig:
-    epochs: int = 12
+    epochs: int = 20
     batch_size: int = 8
     lr: float = 2e-3
     weight_decay: float = 1e-5
@@ -316,19 +317,21 @@ def train(
 
 
 @torch.no_grad()
-def candidate_outputs(net: JointNet, data: Prepared, batch: int = 16) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def candidate_outputs(
+    net: JointNet, data: Prepared, batch: int = 16, flips: bool = False
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """All candidates of variant 0 of every example, centres in the input frame:
-    (n, S, 3), (n, S), (n, S) scores."""
+    (n, S, 3), (n, S), (n, S) scores (optionally averaged over the 4 axis-pair flips)."""
     net.eval()
     cs, rs, ss = [], [], []
     for s in range(0, data.xyz.shape[0], batch):
         sl = slice(s, s + batch)
         feats = None if data.features is None else data.features[sl, 0]
-        out = net(data.xyz[sl, 0], data.radii[sl, 0], [f[sl, 0] for f in data.fps], feats)
+        c, r, sc = forward_averaged(net, data.xyz[sl, 0], data.radii[sl, 0], [f[sl, 0] for f in data.fps], feats, flips)
         # back to the input frame: input = network @ R^T
-        cs.append(np.einsum("bsj,bij->bsi", out.centers.double().numpy(), data.rotations[sl, 0]))
-        rs.append(out.radii.double().numpy())
-        ss.append(torch.sigmoid(out.logits).double().numpy())
+        cs.append(np.einsum("bsj,bij->bsi", c, data.rotations[sl, 0]))
+        rs.append(r)
+        ss.append(sc)
     return np.concatenate(cs), np.concatenate(rs), np.concatenate(ss)
 
 
@@ -389,7 +392,7 @@ class SelectConfig:
     """Grids searched on the validation shapes for the inference defaults."""
 
     thresholds: list[float] = field(default_factory=lambda: [0.2, 0.3, 0.4, 0.5, 0.6, 0.7])
-    nms_distances: list[float] = field(default_factory=lambda: [0.04, 0.06, 0.08, 0.1])
+    nms_distances: list[float] = field(default_factory=lambda: [0.06, 0.08, 0.1, 0.12])
 
 
 @dataclass
@@ -469,20 +472,26 @@ def run_training(cfg: TrainJointsConfig, log: Callable[[str], None] = print) -> 
     t_prep = time.perf_counter()
     net, history = train(train_data, cfg.model, cfg.loss, cfg.optim, cfg.seed, log)
     t_train = time.perf_counter()
-    c, _, s = candidate_outputs(net, val_data)
     grid: dict[str, float] = {}
-    best = (-1.0, 0.0, 0.0)
-    for dist in cfg.select.nms_distances:
-        for thr in cfg.select.thresholds:
-            f1 = evaluate_candidates(c, s, val_data.joints, val_data.families, thr, dist)["all"]["f1"]
-            grid[f"{thr:g}@{dist:g}"] = f1
-            if f1 > best[0] + 1e-12:
-                best = (f1, float(thr), float(dist))
-    _, threshold, nms_distance = best
+    best = (-1.0, 0.0, 0.0, False)
+    outputs = {}
+    for flips in ([False, True] if cfg.model.canonical else [False]):
+        c, _, s = outputs[flips] = candidate_outputs(net, val_data, flips=flips)
+        for dist in cfg.select.nms_distances:
+            for thr in cfg.select.thresholds:
+                f1 = evaluate_candidates(c, s, val_data.joints, val_data.families, thr, dist)["all"]["f1"]
+                grid[f"{thr:g}@{dist:g}{'+flips' if flips else ''}"] = f1
+                if f1 > best[0] + 1e-12:
+                    best = (f1, float(thr), float(dist), flips)
+    _, threshold, nms_distance, flips = best
+    c, _, s = outputs[flips]
     validation = evaluate_candidates(c, s, val_data.joints, val_data.families, threshold, nms_distance)
-    log(f"validation F1@0.05 {validation['all']['f1']:.3f} at threshold {threshold:g}, nms {nms_distance:g}")
+    log(
+        f"validation F1@0.05 {validation['all']['f1']:.3f} at threshold {threshold:g}, nms {nms_distance:g}, "
+        f"flips {flips}"
+    )
     out = Path(cfg.out) if cfg.out else DEFAULT_WEIGHTS
-    inference = {"threshold": threshold, "nms_distance": nms_distance}
+    inference = {"threshold": threshold, "nms_distance": nms_distance, "flips": flips}
     save_weights(net, out, inference)
     card = {
         "file": out.name,
