@@ -30,6 +30,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .distance_scene import distance_scene
+
 
 def part_points(vertices: np.ndarray, vertex_part: np.ndarray, n_parts: int) -> list[np.ndarray]:
     """Support points of each part: the convex-hull vertices of its mesh vertices.
@@ -166,10 +168,7 @@ def nearest_face_pairs(
     ids = np.arange(len(pts)) if point_ids is None else np.asarray(point_ids, dtype=np.int64)
     if len(pts) == 0 or len(cf) == 0:
         return np.zeros((0, 2), dtype=np.int64)
-    scene = o3d.t.geometry.RaycastingScene()
-    scene.add_triangles(
-        o3d.core.Tensor(np.array(cv, dtype=np.float32)), o3d.core.Tensor(np.array(cf, dtype=np.uint32))
-    )
+    scene = distance_scene(cv, cf)
     res = scene.compute_closest_points(o3d.core.Tensor(np.array(pts, dtype=np.float32)))
     tri = res["primitive_ids"].numpy().astype(np.int64)
     uv = res["primitive_uvs"].numpy().astype(np.float64)

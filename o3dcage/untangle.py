@@ -26,20 +26,9 @@ from __future__ import annotations
 import numpy as np
 
 from .anchors import nearest_face_pairs
+from .distance_scene import distance_scene
 from .intersect import self_intersecting_pairs
 from .topology import undirected_edges
-
-
-def ray_scene(vertices: np.ndarray, faces: np.ndarray):  # -> o3d.t.geometry.RaycastingScene
-    """Open3D ray scene of a triangle mesh (float32 copy)."""
-    import open3d as o3d
-
-    scene = o3d.t.geometry.RaycastingScene()
-    scene.add_triangles(
-        o3d.core.Tensor(np.array(vertices, dtype=np.float32, copy=True)),
-        o3d.core.Tensor(np.array(faces, dtype=np.uint32, copy=True)),
-    )
-    return scene
 
 
 def segment_hits(scene, starts: np.ndarray, ends: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -90,7 +79,7 @@ class MeshProbe:
         self.faces = np.asarray(faces, dtype=np.int64)
         self.points = self.vertices if points is None else np.asarray(points, dtype=np.float64)
         self.edges, _, _ = undirected_edges(self.faces)
-        self.scene = ray_scene(self.vertices, self.faces)
+        self.scene = distance_scene(self.vertices, self.faces)
         self.interior = np.zeros((0, 3)) if interior is None else self.inside_mesh(interior)
 
     def inside_mesh(self, points: np.ndarray) -> np.ndarray:
@@ -111,7 +100,7 @@ class MeshProbe:
 
         cv = np.asarray(cage_vertices, dtype=np.float64)
         cf = np.asarray(cage_faces, dtype=np.int64)
-        cage_scene = ray_scene(cv, cf)
+        cage_scene = distance_scene(cv, cf)
         faces, points = [], []
 
         # mesh edges through cage faces: the crossing point, to the crossed face

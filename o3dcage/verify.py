@@ -22,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from .config import VerifyConfig
+from .distance_scene import distance_scene
 from .intersect import self_intersecting_pairs
 from .manifold_ops import status_name, to_manifold
 from .records import Verification, mesh_volume
@@ -105,17 +106,6 @@ def verify_arrays(
     )
 
 
-def _scene(vertices: np.ndarray, faces: np.ndarray):  # -> o3d.t.geometry.RaycastingScene
-    import open3d as o3d
-
-    scene = o3d.t.geometry.RaycastingScene()
-    scene.add_triangles(
-        o3d.core.Tensor(np.array(vertices, dtype=np.float32, copy=True)),
-        o3d.core.Tensor(np.array(faces, dtype=np.uint32, copy=True)),
-    )
-    return scene
-
-
 def _outside_distance(
     points: np.ndarray, cage_vertices: np.ndarray, cage_faces: np.ndarray
 ) -> tuple[float, float]:
@@ -125,7 +115,7 @@ def _outside_distance(
         return float("inf"), 0.0
     import open3d as o3d
 
-    scene = _scene(cage_vertices, cage_faces)
+    scene = distance_scene(cage_vertices, cage_faces)
     query = o3d.core.Tensor(np.array(points, dtype=np.float32, copy=True))
     distance = scene.compute_distance(query).numpy().astype(np.float64)
     inside = scene.compute_occupancy(query, nsamples=5).numpy() > 0.5
@@ -138,7 +128,7 @@ def _min_distance(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray) -
     """Smallest distance of ``points`` (n, 3) to the triangle surface (vertices, faces)."""
     import open3d as o3d
 
-    scene = _scene(vertices, faces)
+    scene = distance_scene(vertices, faces)
     query = o3d.core.Tensor(np.array(points, dtype=np.float32, copy=True))
     return float(scene.compute_distance(query).numpy().min())
 
