@@ -51,7 +51,7 @@ Mesh parts (``vertex_part``): every section's contour loop (the one around
 its origin, as in :mod:`o3dcage.sections`) cuts the mesh edges it crosses;
 the connected pieces of the remaining surface are matched to the parts that
 border the same sections on the same sides.  Pieces that touch no cut, and
-parts that kept no cage face, fall back to the nearest part surface.
+parts that kept no cage face, fall back to the nearest part surface (sampled).
 """
 from __future__ import annotations
 
@@ -648,7 +648,31 @@ def _vertex_parts(
     vertex_part = np.where(matched[comp], best[comp], -1)
     loose = np.flatnonzero(vertex_part < 0)
     if len(loose):
-        dist = _surface_distance(v[loose], surfaces)
-        dist[:, dead] = np.inf
-        vertex_part[loose] = np.argmin(dist, axis=1)
+        vertex_part[loose] = _nearest_surface_sample(v[loose], surfaces, dead)
     return vertex_part.astype(np.int64)
+
+
+def _nearest_surface_sample(points: np.ndarray, surfaces: list[np.ndarray], dead: np.ndarray) -> np.ndarray:
+    """(k,) part owning the surface sample nearest to each point (live parts only).
+
+    Each part surface is sampled at its triangles' corners, edge midpoints and
+    centroids (plus a finer barycentric grid): a kd-tree query instead of exact
+    distances to every triangle, which matters when whole mesh components
+    (e.g. separate pieces no section cuts) fall back here.
+    """
+    from scipy.spatial import cKDTree
+
+    bary = np.array([[1, 0, 0], [0, 1, 0], [0, 0, 1], [0.5, 0.5, 0], [0, 0.5, 0.5], [0.5, 0, 0.5],
+                     [1 / 3, 1 / 3, 1 / 3], [2 / 3, 1 / 6, 1 / 6], [1 / 6, 2 / 3, 1 / 6], [1 / 6, 1 / 6, 2 / 3]])
+    pts, owner = [], []
+    for pid, tri in enumerate(surfaces):
+        if len(tri) == 0 or dead[pid]:
+            continue
+        samples = np.einsum("bk,tkd->tbd", bary, tri).reshape(-1, 3)
+        pts.append(samples)
+        owner.append(np.full(len(samples), pid))
+    if not pts:
+        return np.zeros(len(points), dtype=np.int64)
+    tree = cKDTree(np.concatenate(pts))
+    _, idx = tree.query(points)
+    return np.concatenate(owner)[idx]

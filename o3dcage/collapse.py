@@ -41,9 +41,10 @@ def collapse_unprotected(
     scale = float(np.linalg.norm(v.max(axis=0) - v.min(axis=0))) if len(v) else 1.0
     eps = 1e-9 * scale
     version = np.zeros(len(v), dtype=np.int64)
-    heap: list[tuple[float, int, int, int]] = []
+    heap: list[tuple[float, int, int, tuple[tuple[float, int], ...]]] = []
 
     def push(i: int) -> None:
+        """Queue vertex i with its collapse targets, cheapest first."""
         fan = f[alive & (f == i).any(axis=1)]
         ring = np.unique(fan)
         targets = ring[ring != i]
@@ -54,30 +55,29 @@ def collapse_unprotected(
             owner.append(np.full(int(keep.sum()), k))
         if not tri:
             return
-        tri_all = np.concatenate(tri)
-        owner_all = np.concatenate(owner)
-        d = point_triangle_distance(v[i][None], v[tri_all])[0]
+        d = point_triangle_distance(v[i][None], v[np.concatenate(tri)])[0]
         cost = np.full(len(targets), np.inf)
-        np.minimum.at(cost, owner_all, d)
-        for k, t in enumerate(targets.tolist()):
-            if np.isfinite(cost[k]) and cost[k] <= max_cost:
-                heapq.heappush(heap, (float(cost[k]), i, t, int(version[i])))
+        np.minimum.at(cost, np.concatenate(owner), d)
+        order = [(float(cost[k]), int(targets[k])) for k in np.argsort(cost, kind="stable") if cost[k] <= max_cost]
+        if order:
+            heapq.heappush(heap, (order[0][0], i, int(version[i]), tuple(order)))
 
     for i in np.unique(f).tolist():
         if not prot[i]:
             push(i)
     while heap:
-        cost, i, t, ver = heapq.heappop(heap)
-        if ver != version[i] or not (alive & (f == i).any(axis=1)).any():
-            continue  # stale entry, or the vertex is gone
-        if not _valid_collapse(v, f, alive, i, t, eps):
-            continue
+        _, i, ver, order = heapq.heappop(heap)
+        if ver != version[i]:
+            continue  # stale: the neighbourhood changed since it was queued
+        target = next((t for _, t in order if _valid_collapse(v, f, alive, i, t, eps)), None)
+        if target is None:
+            continue  # stays until a neighbour's collapse re-queues it
         around = np.flatnonzero(alive & (f == i).any(axis=1))
         ring = np.unique(f[around])
-        both = around[(f[around] == t).any(axis=1)]
+        both = around[(f[around] == target).any(axis=1)]
         alive[both] = False
-        moved = around[~(f[around] == t).any(axis=1)]
-        f[moved] = np.where(f[moved] == i, t, f[moved])
+        moved = around[~(f[around] == target).any(axis=1)]
+        f[moved] = np.where(f[moved] == i, target, f[moved])
         for k in ring.tolist():
             version[k] += 1
         for k in ring.tolist():
