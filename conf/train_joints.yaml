@@ -11,7 +11,7 @@ train_seeds: [0, 270]
 val_seeds: [270, 300]
 threads: 1
 optim:
-  epochs: 20
+  epochs: 26
   batch_size: 8
 
 hydra:

@@ -11,7 +11,11 @@ training seeds 0..299), turned into examples exactly like the training data
 * ``pointnet2_raw``  — the network's joints (threshold + NMS from the weights);
 * ``pointnet2``      — the same, merged and snapped onto the skeleton
   (``o3dcage.skeleton.build_skeleton``), i.e. what ``predict_joints`` returns;
-* ``radius``         — the paper's radius-change rule on that skeleton.
+* ``radius``         — the paper's radius-change rule on that skeleton;
+* ``pointnet2@skel`` / ``radius@skel`` — the same two scored against the
+  ground-truth joints projected onto the skeleton (many labels, e.g. a chair's
+  leg-seat joints or a quadruped's hips, lie farther than the tolerance from any
+  skeleton, which bounds what on-skeleton joints can score against the raw labels).
 
 Metrics: precision / recall / F1 of joints matched one-to-one to the ground
 truth within ``--tolerance`` (0.05, unit-sphere space), mean localisation
@@ -41,7 +45,7 @@ from typing import Any
 import numpy as np
 
 FAMILIES = ("humanoid", "hand", "quadruped", "octopus", "chair", "table", "airplane")
-METHODS = ("pointnet2", "pointnet2_raw", "radius")
+METHODS = ("pointnet2", "pointnet2_raw", "radius", "pointnet2@skel", "radius@skel")
 
 _MODEL: Any = None
 
@@ -113,7 +117,7 @@ def evaluate_shape(args: tuple[str, str, float, str]) -> dict[str, Any]:
     from o3dcage.joints import predict_joints
     from o3dcage.joints.metrics import match_joints, sphere_cd_hd
     from o3dcage.joints.pointnet2 import predict_from_model
-    from o3dcage.joints.snap import snap_to_skeleton
+    from o3dcage.joints.snap import closest_on_edges, snap_to_skeleton
 
     ex, medial, shape = shape_inputs(path)
     t0 = time.perf_counter()
@@ -132,9 +136,21 @@ def evaluate_shape(args: tuple[str, str, float, str]) -> dict[str, Any]:
         "name": ex.name, "family": ex.family, "seed": ex.seed, "tag": tag, "truth": len(ex.joints),
         "seconds": {"pointnet2": t_pn, "skeleton": t_sk}, "skeleton_nodes": int(len(skeleton.nodes)),
     }
+    # the ground truth projected onto the skeleton: the best any on-skeleton joint can do
+    truth = ex.joints.astype(np.float64)
+    if len(skeleton.edges) and len(truth):
+        edge, t, _ = closest_on_edges(truth, np.asarray(skeleton.nodes), np.asarray(skeleton.edges, np.int64))
+        a = np.asarray(skeleton.nodes)[np.asarray(skeleton.edges)[edge, 0]]
+        b = np.asarray(skeleton.nodes)[np.asarray(skeleton.edges)[edge, 1]]
+        truth_skel = a + t[:, None] * (b - a)
+    else:
+        truth_skel = truth
+    sets["pointnet2@skel"] = sets["pointnet2"]
+    sets["radius@skel"] = sets["radius"]
     for method, (c, r) in sets.items():
-        m = match_joints(c, ex.joints, tolerance)
-        cd, hd = sphere_cd_hd(c, r, ex.joints, ex.joint_radii)
+        g = truth_skel if method.endswith("@skel") else truth
+        m = match_joints(c, g, tolerance)
+        cd, hd = sphere_cd_hd(c, r, g, ex.joint_radii)
         result[method] = {"tp": m.tp, "predicted": m.predicted, "error_sum": m.error_sum, "cd": cd, "hd": hd}
     return result
 
@@ -215,12 +231,17 @@ def render_meshes(mesh_dir: Path, out: Path, weights: str | None, points: int) -
             c = np.asarray(joints.centers)
             if len(c):
                 ax.scatter(c[:, 0], c[:, 1], c[:, 2], s=40, c=colour, depthshade=False)
-            ax.set_title(f"{path.stem}: {title} ({len(c)} joints)")
+            ax.set_title(f"{path.stem}: {title} ({len(c)} joints)", fontsize=10)
+            mid = 0.5 * (pts.max(axis=0) + pts.min(axis=0))
+            half = 0.5 * float((pts.max(axis=0) - pts.min(axis=0)).max())
             ax.set_box_aspect((1, 1, 1))
-            ax.set_xlim(-1, 1), ax.set_ylim(-1, 1), ax.set_zlim(-1, 1)
+            ax.set_xlim(mid[0] - half, mid[0] + half)
+            ax.set_ylim(mid[1] - half, mid[1] + half)
+            ax.set_zlim(mid[2] - half, mid[2] + half)
+            ax.view_init(elev=20, azim=-70)
             ax.set_axis_off()
         png = out / f"{path.stem}_joints.png"
-        fig.tight_layout()
+        fig.subplots_adjust(left=0, right=1, bottom=0, top=0.93, wspace=0)
         fig.savefig(png, dpi=90)
         plt.close(fig)
         written.append(str(png))

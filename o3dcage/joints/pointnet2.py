@@ -24,9 +24,11 @@ Head (Point2Skeleton-style convex combinations)
         c_j = sum_k w_jk p_jk,      rho_j = sum_k w_jk r_jk.
 
     A second MLP of ``f_j`` gives the existence logit ``e_j``; the score is
-    ``sigmoid(e_j)``.  Inference keeps candidates with score >= ``threshold``
-    and merges each group within ``nms_distance`` of a higher-scoring one into
-    one joint (score-weighted :func:`nms`).
+    ``sigmoid(e_j)``.  Inference (:func:`run_model`) may average each
+    candidate over the 4 axis-pair flips of the principal frame and pool the
+    candidates of several resamplings of the balls; it keeps candidates with
+    score >= ``threshold`` and merges each group within ``nms_distance`` of a
+    higher-scoring one into one joint (score-weighted :func:`nms`).
 
 Loss (per shape; the batch loss is the mean over shapes)
     Let ``g_1..g_J`` be the ground-truth joints with radii ``q_1..q_J`` and
@@ -622,23 +624,41 @@ def forward_averaged(
     return c.mean(0).numpy(), r.mean(0).numpy(), sc.mean(0).numpy()
 
 
-def run_model(
-    model: LoadedModel, centers: np.ndarray, radii: np.ndarray, seed: int, flips: bool | None = None
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """All candidates of one shape: ((S, 3) centres, (S,) radii, (S,) scores), float64.
+#: seed offset between the resamplings of an ensemble
+RESAMPLE_STRIDE = 104729
 
-    ``flips`` (None = the weights' inference default) averages over the 4 axis-pair flips.
+
+def run_model(
+    model: LoadedModel,
+    centers: np.ndarray,
+    radii: np.ndarray,
+    seed: int,
+    flips: bool | None = None,
+    resamples: int | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """All candidates of one shape: ((S', 3) centres, (S',) radii, (S',) scores), float64.
+
+    ``flips`` averages each candidate over the 4 axis-pair flips; ``resamples``
+    runs the network on that many resamplings of the balls (seeds ``seed + k *
+    RESAMPLE_STRIDE``) and returns the candidates of all of them (S' = resamples
+    x S), which the NMS then merges.  None = the weights' inference defaults.
     """
     cfg = model.net.cfg
     use_flips = bool(model.inference.get("flips", False) if flips is None else flips) and cfg.canonical
-    xyz, r = resample_medial(centers, radii, cfg.points, cfg.pool, seed)
-    pts, feats, rot = network_inputs(xyz, r, cfg)
-    fps = fps_levels_numpy(pts, cfg)
+    n_res = max(1, int(model.inference.get("resamples", 1) if resamples is None else resamples))
+    pts_l, r_l, f_l, rot_l, fps_l = [], [], [], [], []
+    for k in range(n_res):
+        xyz, r = resample_medial(centers, radii, cfg.points, cfg.pool, seed + k * RESAMPLE_STRIDE)
+        pts, feats, rot = network_inputs(xyz, r, cfg)
+        pts_l.append(pts), r_l.append(r), f_l.append(feats), rot_l.append(rot)
+        fps_l.append(fps_levels_numpy(pts, cfg))
+    fps = [torch.cat([f[lvl] for f in fps_l]) for lvl in range(len(fps_l[0]))]
     c, rad, sc = forward_averaged(
-        model.net, torch.from_numpy(pts)[None], torch.from_numpy(r)[None], fps,
-        None if feats is None else torch.from_numpy(feats)[None], use_flips,
+        model.net, torch.from_numpy(np.stack(pts_l)), torch.from_numpy(np.stack(r_l)), fps,
+        None if f_l[0] is None else torch.from_numpy(np.stack(f_l)), use_flips,
     )
-    return c[0] @ rot.T, rad[0], sc[0]
+    c = np.concatenate([c[k] @ rot_l[k].T for k in range(n_res)])
+    return c, rad.reshape(-1), sc.reshape(-1)
 
 
 def predict_from_model(

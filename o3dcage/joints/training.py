@@ -35,7 +35,7 @@ from .pointnet2 import (
 
 @dataclass
 class OptimConfig:
-    epochs: int = 20
+    epochs: int = 26
     batch_size: int = 8
     lr: float = 2e-3
     weight_decay: float = 1e-5
@@ -318,18 +318,19 @@ def train(
 
 @torch.no_grad()
 def candidate_outputs(
-    net: JointNet, data: Prepared, batch: int = 16, flips: bool = False
+    net: JointNet, data: Prepared, batch: int = 16, flips: bool = False, variant: int = 0
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """All candidates of variant 0 of every example, centres in the input frame:
+    """All candidates of one variant of every example, centres in the input frame:
     (n, S, 3), (n, S), (n, S) scores (optionally averaged over the 4 axis-pair flips)."""
     net.eval()
+    v = variant
     cs, rs, ss = [], [], []
     for s in range(0, data.xyz.shape[0], batch):
         sl = slice(s, s + batch)
-        feats = None if data.features is None else data.features[sl, 0]
-        c, r, sc = forward_averaged(net, data.xyz[sl, 0], data.radii[sl, 0], [f[sl, 0] for f in data.fps], feats, flips)
+        feats = None if data.features is None else data.features[sl, v]
+        c, r, sc = forward_averaged(net, data.xyz[sl, v], data.radii[sl, v], [f[sl, v] for f in data.fps], feats, flips)
         # back to the input frame: input = network @ R^T
-        cs.append(np.einsum("bsj,bij->bsi", c, data.rotations[sl, 0]))
+        cs.append(np.einsum("bsj,bij->bsi", c, data.rotations[sl, v]))
         rs.append(r)
         ss.append(sc)
     return np.concatenate(cs), np.concatenate(rs), np.concatenate(ss)
@@ -366,6 +367,39 @@ def choose_threshold(
     return best, f1
 
 
+def select_inference(
+    net: JointNet, val: Prepared, select: "SelectConfig", canonical: bool
+) -> tuple[dict[str, Any], dict[str, Any], dict[str, float]]:
+    """Choose flips / resamples / threshold / NMS distance by validation F1@0.05.
+
+    ``val`` must hold at least ``max(select.resamples)`` variants; an ensemble of
+    k resamplings pools the candidates of variants 0..k-1.  Returns (inference
+    dict, validation metrics of the choice, {setting: F1}).  Ties keep the
+    earlier (cheaper) setting.
+    """
+    grid: dict[str, float] = {}
+    best: tuple[float, dict[str, Any]] = (-1.0, {})
+    chosen: tuple[np.ndarray, np.ndarray] | None = None
+    for flips in ([False, True] if canonical else [False]):
+        per_variant = [candidate_outputs(net, val, flips=flips, variant=v) for v in range(max(select.resamples))]
+        for k in select.resamples:
+            c = np.concatenate([per_variant[v][0] for v in range(k)], axis=1)
+            s = np.concatenate([per_variant[v][2] for v in range(k)], axis=1)
+            for dist in select.nms_distances:
+                for thr in select.thresholds:
+                    f1 = evaluate_candidates(c, s, val.joints, val.families, thr, dist)["all"]["f1"]
+                    grid[f"t{thr:g}_nms{dist:g}_x{k}{'_flips' if flips else ''}"] = f1
+                    if f1 > best[0] + 1e-12:
+                        best = (f1, {"threshold": float(thr), "nms_distance": float(dist), "flips": flips, "resamples": k})
+                        chosen = (c, s)
+    inference = best[1]
+    assert chosen is not None
+    validation = evaluate_candidates(
+        chosen[0], chosen[1], val.joints, val.families, inference["threshold"], inference["nms_distance"]
+    )
+    return inference, validation, grid
+
+
 @dataclass
 class TrainResult:
     net: JointNet
@@ -391,7 +425,9 @@ class ExampleConfig:
 class SelectConfig:
     """Grids searched on the validation shapes for the inference defaults."""
 
-    thresholds: list[float] = field(default_factory=lambda: [0.2, 0.3, 0.4, 0.5, 0.6, 0.7])
+    thresholds: list[float] = field(default_factory=lambda: [0.3, 0.35, 0.4, 0.45, 0.5, 0.6])
+    #: ensembles of this many resamplings are tried (each also with the 4 flips averaged)
+    resamples: list[int] = field(default_factory=lambda: [1, 3])
     nms_distances: list[float] = field(default_factory=lambda: [0.06, 0.08, 0.1, 0.12])
 
 
@@ -468,30 +504,13 @@ def run_training(cfg: TrainJointsConfig, log: Callable[[str], None] = print) -> 
         raise ValueError(f"no examples in {cache} for the seed ranges (run with generate=true)")
     log(f"{len(train_ex)} training and {len(val_ex)} validation shapes from {cache}")
     train_data = prepare(train_ex, cfg.model, cfg.loss, cfg.optim.variants, cfg.seed)
-    val_data = prepare(val_ex, cfg.model, cfg.loss, 1, cfg.seed + 1)
+    val_data = prepare(val_ex, cfg.model, cfg.loss, max(cfg.select.resamples), cfg.seed + 1)
     t_prep = time.perf_counter()
     net, history = train(train_data, cfg.model, cfg.loss, cfg.optim, cfg.seed, log)
     t_train = time.perf_counter()
-    grid: dict[str, float] = {}
-    best = (-1.0, 0.0, 0.0, False)
-    outputs = {}
-    for flips in ([False, True] if cfg.model.canonical else [False]):
-        c, _, s = outputs[flips] = candidate_outputs(net, val_data, flips=flips)
-        for dist in cfg.select.nms_distances:
-            for thr in cfg.select.thresholds:
-                f1 = evaluate_candidates(c, s, val_data.joints, val_data.families, thr, dist)["all"]["f1"]
-                grid[f"{thr:g}@{dist:g}{'+flips' if flips else ''}"] = f1
-                if f1 > best[0] + 1e-12:
-                    best = (f1, float(thr), float(dist), flips)
-    _, threshold, nms_distance, flips = best
-    c, _, s = outputs[flips]
-    validation = evaluate_candidates(c, s, val_data.joints, val_data.families, threshold, nms_distance)
-    log(
-        f"validation F1@0.05 {validation['all']['f1']:.3f} at threshold {threshold:g}, nms {nms_distance:g}, "
-        f"flips {flips}"
-    )
+    inference, validation, grid = select_inference(net, val_data, cfg.select, cfg.model.canonical)
+    log(f"validation F1@0.05 {validation['all']['f1']:.3f} with {inference}")
     out = Path(cfg.out) if cfg.out else DEFAULT_WEIGHTS
-    inference = {"threshold": threshold, "nms_distance": nms_distance, "flips": flips}
     save_weights(net, out, inference)
     card = {
         "file": out.name,
