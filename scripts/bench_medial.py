@@ -88,7 +88,7 @@ def inputs(meshes_dir: Path) -> list[tuple[str, str, object]]:
 
 
 def run_case(kind: str, name: str, shape, args: argparse.Namespace) -> dict:
-    samples = sample_surface(shape, SamplingConfig(points=args.points), args.seed)
+    samples = sample_surface(shape, SamplingConfig(points=args.points, oversample=args.oversample), args.seed)
     cfg = MedialConfig(workers=args.workers)
     compute_medial_axis(shape, samples, cfg) if args.warmup else None
     with Clock() as t_med:
@@ -175,6 +175,7 @@ def markdown(rows: list[dict], summary: dict) -> str:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--points", type=int, default=50000)
+    parser.add_argument("--oversample", type=int, default=SamplingConfig().oversample)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--workers", type=int, default=MedialConfig().workers)
     parser.add_argument("--alt-subset", type=int, default=2000, help="samples given to the alternative method")
@@ -191,7 +192,7 @@ def main(argv: list[str] | None = None) -> int:
         rows.append(row)
         print(json.dumps(row), file=sys.stderr, flush=True)
     summary = summarise(rows)
-    result = {"rows": rows, "summary": summary, "points": args.points, "workers": args.workers}
+    result = {"rows": rows, "summary": summary, "points": args.points, "oversample": args.oversample, "workers": args.workers}
     print(json.dumps(result, indent=1))
     print(markdown(rows, summary))
     if args.out:
