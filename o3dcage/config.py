@@ -181,8 +181,13 @@ class JointsConfig:
     threshold: Optional[float] = None
     #: pointnet2: candidates this close (unit space) to a stronger one merge into it; null = from the weights
     nms_distance: Optional[float] = None
-    #: joints closer than this (unit space) merge; a joint this close to a skeleton node takes the node
+    #: joints closer than this (unit space) merge; a projected joint this close to a skeleton node takes the node
     merge_distance: float = 0.03
+    #: a joint at most this far (unit space) from the skeleton keeps its position: the skeleton
+    #: bends through it (0 = project every joint onto the skeleton)
+    pull_distance: float = 0.3
+    #: ... when the bent edges stay inside the shape, or outside by less than this (unit space)
+    pull_tolerance: float = 0.02
     #: radius heuristic: relative radius change that marks a joint
     radius_change: float = 0.25
     #: radius heuristic: window half-width, multiple of the branch's median radius

@@ -9,8 +9,10 @@ training seeds 0..299), turned into examples exactly like the training data
 (``o3dcage.joints.data``; cached under ``--cache``/heldout).  Per shape:
 
 * ``pointnet2_raw``  — the network's joints (threshold + NMS from the weights);
-* ``pointnet2``      — the same, merged and snapped onto the skeleton
-  (``o3dcage.skeleton.build_skeleton``), i.e. what ``predict_joints`` returns;
+* ``pointnet2``      — the same, merged and put on the skeleton
+  (``o3dcage.skeleton.build_skeleton``) by ``o3dcage.joints.place_joints`` with
+  the default JointsConfig (pull / project, inside test), i.e. exactly what
+  ``predict_joints`` returns and the pipeline uses;
 * ``radius``         — the paper's radius-change rule on that skeleton;
 * ``pointnet2@skel`` / ``radius@skel`` — the same two scored against the
   ground-truth joints projected onto the skeleton (many labels, e.g. a chair's
@@ -114,10 +116,10 @@ def evaluate_shape(args: tuple[str, str, float, str]) -> dict[str, Any]:
     """Predict and score one cached example (runs in a worker)."""
     path, tag, tolerance, skeleton_dir = args
     from o3dcage.config import JointsConfig, JointsMethod
-    from o3dcage.joints import predict_joints
+    from o3dcage.joints import place_joints, predict_joints
     from o3dcage.joints.metrics import match_joints, sphere_cd_hd
     from o3dcage.joints.pointnet2 import predict_from_model
-    from o3dcage.joints.snap import closest_on_edges, snap_to_skeleton
+    from o3dcage.joints.snap import closest_on_edges
 
     ex, medial, shape = shape_inputs(path)
     t0 = time.perf_counter()
@@ -125,7 +127,9 @@ def evaluate_shape(args: tuple[str, str, float, str]) -> dict[str, Any]:
     t_pn = time.perf_counter() - t0
     skeleton, t_sk = cached_skeleton(ex, medial, shape, Path(skeleton_dir))
     jcfg = JointsConfig(method=JointsMethod.radius)
-    snapped = snap_to_skeleton(skeleton, pred.centers, pred.radii, jcfg.merge_distance)
+    t0 = time.perf_counter()
+    snapped = place_joints(shape, skeleton, pred.centers, pred.radii, jcfg)  # exactly as predict_joints
+    t_place = time.perf_counter() - t0
     radius_joints, _ = predict_joints(shape, skeleton, medial, jcfg, 0)
     sets = {
         "pointnet2_raw": (pred.centers, pred.radii),
@@ -134,7 +138,8 @@ def evaluate_shape(args: tuple[str, str, float, str]) -> dict[str, Any]:
     }
     result: dict[str, Any] = {
         "name": ex.name, "family": ex.family, "seed": ex.seed, "tag": tag, "truth": len(ex.joints),
-        "seconds": {"pointnet2": t_pn, "skeleton": t_sk}, "skeleton_nodes": int(len(skeleton.nodes)),
+        "seconds": {"pointnet2": t_pn, "skeleton": t_sk, "place": t_place}, "skeleton_nodes": int(len(skeleton.nodes)),
+        "pulled": int(snapped.pulled.sum()),
     }
     # the ground truth projected onto the skeleton: the best any on-skeleton joint can do
     truth = ex.joints.astype(np.float64)

@@ -80,6 +80,69 @@ def test_snap_several_joints_on_one_edge_in_order():
     np.testing.assert_allclose(np.sort(out.centers[:, 0]), [0.3, 0.5, 0.7])
 
 
+def test_snap_pulls_skeleton_through_near_joint():
+    pts = straight(5, 1.0)
+    sk = polyline_skeleton(pts, np.full(5, 0.1))
+    joint = np.array([[0.1, 0.06, 0.0]])  # 0.06 off the edge (0, 0.25)
+    out = snap_to_skeleton(sk, joint, np.array([0.07]), 0.03, pull_distance=0.1)
+    new = out.skeleton
+    np.testing.assert_allclose(out.centers, joint)  # the joint keeps its position ...
+    np.testing.assert_allclose(new.nodes[out.nodes], out.centers)  # ... on a skeleton node
+    np.testing.assert_array_equal(new.nodes[:5], pts)  # existing nodes never move
+    assert len(new.nodes) == 6 and len(new.edges) == 5 and len(new.branches()) == 1
+    nb = new.neighbors()[int(out.nodes[0])]
+    assert sorted(nb) == [2, 3]  # between the nodes at x = 0 and x = 0.25
+    np.testing.assert_allclose(new.radii[out.nodes[0]], 0.07)  # the pulled node takes the joint's radius
+    assert out.pulled.tolist() == [True] and out.distance[0] < 1e-12
+    # beyond pull_distance the joint is projected as before
+    far = snap_to_skeleton(sk, np.array([[0.1, 0.2, 0.0]]), None, 0.03, pull_distance=0.1)
+    np.testing.assert_allclose(far.centers, [[0.1, 0, 0]])
+    assert far.pulled.tolist() == [False]
+    np.testing.assert_allclose(far.distance, [0.2])
+
+
+def test_snap_pulled_joint_keeps_own_node_near_existing_one():
+    sk = polyline_skeleton(straight(5, 1.0), np.full(5, 0.1))
+    joint = np.array([[0.01, 0.04, 0.0]])  # 0.041 from node 2: a projected joint would take it
+    pulled = snap_to_skeleton(sk, joint, None, 0.03, pull_distance=0.1)
+    np.testing.assert_allclose(pulled.centers, joint)
+    projected = snap_to_skeleton(sk, joint, None, 0.03, pull_distance=0.0)
+    assert projected.nodes.tolist() == [2] and len(projected.skeleton.nodes) == 5
+
+
+def test_snap_inside_test_vetoes_pull():
+    sk = polyline_skeleton(straight(5, 1.0), np.full(5, 0.1))
+    joint = np.array([[0.1, 0.06, 0.0]])
+
+    def slab(points: np.ndarray) -> np.ndarray:  # the shape: |y| < 0.03
+        return np.abs(points[:, 1]) < 0.03
+
+    out = snap_to_skeleton(sk, joint, None, 0.03, pull_distance=0.1, inside=slab)
+    np.testing.assert_allclose(out.centers, [[0.1, 0, 0]])
+    assert out.pulled.tolist() == [False]
+    ok = snap_to_skeleton(sk, joint, None, 0.03, pull_distance=0.1, inside=lambda p: np.ones(len(p), bool))
+    np.testing.assert_allclose(ok.centers, joint)
+
+
+def test_snap_at_junction_takes_the_arm_towards_the_joint():
+    # three orthogonal arms from node 0; the joint lies behind the junction, leaning towards +x
+    nodes = np.array([[0, 0, 0], [0.5, 0, 0], [0, 0.5, 0], [0, 0, 0.5]], float)
+    edges = np.array([[0, 3], [0, 2], [0, 1]])
+    sk = Skeleton(nodes=nodes, radii=np.full(4, 0.1), edges=edges)
+    joint = np.array([[-0.01, -0.05, -0.05]])
+    out = snap_to_skeleton(sk, joint, None, 0.03, pull_distance=0.2)
+    new_node = int(out.nodes[0])
+    assert new_node == 4
+    assert sorted(out.skeleton.neighbors()[new_node]) == [0, 1]
+    np.testing.assert_allclose(out.centers, joint)
+
+
+def test_snap_projects_joint_beyond_a_leaf():
+    sk = polyline_skeleton(straight(5, 1.0), np.full(5, 0.1))
+    out = snap_to_skeleton(sk, np.array([[0.55, 0.02, 0.0]]), None, 0.03, pull_distance=0.2)
+    assert out.nodes.tolist() == [4] and len(out.skeleton.nodes) == 5  # the leaf tip itself
+
+
 def test_snap_empty_inputs():
     sk = polyline_skeleton(straight(3), np.full(3, 0.1))
     out = snap_to_skeleton(sk, np.zeros((0, 3)), None, 0.03)
@@ -132,17 +195,36 @@ def test_manual_joints_reject_malformed(bad):
 
 
 # ----------------------------------------------------------------------------- dispatch
-def test_predict_joints_manual_snaps_in_unit_space():
+def bar_shape(normalization: Normalization | None = None) -> Shape:
+    """A 1.8 x 0.4 x 0.4 box around the x axis (unit space)."""
+    from conftest import box_arrays
+
+    v, f = box_arrays((1.8, 0.4, 0.4))
+    return Shape(vertices=v, faces=f, normalization=normalization or Normalization.identity())
+
+
+def test_predict_joints_manual_pulls_skeleton_in_unit_space():
     norm = Normalization(center=np.array([0.0, 0.0, 5.0]), scale=2.0)
-    shape = tiny_shape(norm)
+    shape = bar_shape(norm)
     sk = polyline_skeleton(straight(9, 1.6), np.full(9, 0.1))
-    # input point (0.25, 0.1, 5) -> unit (0.125, 0.05, 0): projects onto x = 0.125 (between nodes 0.0 and 0.2)
+    # input point (0.25, 0.1, 5) -> unit (0.125, 0.05, 0): inside the bar, 0.05 off the skeleton
     cfg = JointsConfig(method=JointsMethod.manual, points=[[0.25, 0.1, 5.0]])
     joints, new_sk = predict_joints(shape, sk, NO_MEDIAL, cfg)
     assert joints.source == "manual"
-    np.testing.assert_allclose(joints.centers, [[0.125, 0, 0]], atol=1e-12)
-    assert len(new_sk.nodes) == 10
+    np.testing.assert_allclose(joints.centers, [[0.125, 0.05, 0]], atol=1e-12)
+    assert len(new_sk.nodes) == 10 and len(new_sk.branches()) == 1
     np.testing.assert_allclose(joints.radii, [0.1])
+    # pull_distance = 0: the joint is projected onto the skeleton (x = 0.125, between nodes 0.0 and 0.2)
+    cfg0 = JointsConfig(method=JointsMethod.manual, points=[[0.25, 0.1, 5.0]], pull_distance=0.0)
+    joints0, sk0 = predict_joints(shape, sk, NO_MEDIAL, cfg0)
+    np.testing.assert_allclose(joints0.centers, [[0.125, 0, 0]], atol=1e-12)
+    assert len(sk0.nodes) == 10
+    # a point beyond the bar's surface would bend the skeleton out of the shape: projected
+    out = JointsConfig(method=JointsMethod.manual, points=[[0.25, 0.6, 5.0]])
+    joints_out, _ = predict_joints(shape, sk, NO_MEDIAL, out)
+    np.testing.assert_allclose(joints_out.centers, [[0.125, 0, 0]], atol=1e-12)
+    with pytest.raises(ConfigError, match="pull_distance"):
+        predict_joints(shape, sk, NO_MEDIAL, JointsConfig(method=JointsMethod.manual, points=[[0, 0, 5]], pull_distance=-1))
 
 
 def test_predict_joints_radius_plus_extra():

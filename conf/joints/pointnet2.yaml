@@ -5,3 +5,7 @@ weights: null
 threshold: null
 nms_distance: null
 merge_distance: 0.03
+# joints within pull_distance of the skeleton keep their position (the skeleton bends through
+# them) when the bent edges stay inside the shape up to pull_tolerance; farther ones are projected
+pull_distance: 0.3
+pull_tolerance: 0.02

@@ -9,8 +9,11 @@
 * ``none`` — no joints.
 
 ``joints.extra`` (input coordinates) adds manual points to any method.  All
-joints are then merged (closer than ``joints.merge_distance``) and snapped onto
-the skeleton, splitting its edges (:mod:`o3dcage.joints.snap`).
+joints are then merged (closer than ``joints.merge_distance``) and put on the
+skeleton, splitting its edges (:mod:`o3dcage.joints.snap`): a joint within
+``joints.pull_distance`` of the skeleton keeps its position (the split node is
+placed at the joint, when the bent edges stay inside the shape up to
+``joints.pull_tolerance``), a farther one is projected onto the skeleton.
 """
 from __future__ import annotations
 
@@ -21,9 +24,9 @@ from ..errors import ConfigError
 from ..records import Joints, MedialAxis, Shape, Skeleton
 from .manual import manual_joints
 from .radius import radius_joints
-from .snap import snap_to_skeleton
+from .snap import Snapped, shape_inside_test, snap_to_skeleton
 
-__all__ = ["predict_joints", "raw_joints"]
+__all__ = ["place_joints", "predict_joints", "raw_joints"]
 
 
 def raw_joints(
@@ -72,8 +75,17 @@ def predict_joints(
     skeleton; the skeleton with edges split at joints).  Deterministic for a
     given input, config and ``seed``.
     """
-    if cfg.merge_distance < 0:
-        raise ConfigError(f"joints.merge_distance must be >= 0, got {cfg.merge_distance}")
     centers, radii, source = raw_joints(shape, skeleton, medial, cfg, seed)
-    snapped = snap_to_skeleton(skeleton, centers, radii, cfg.merge_distance)
+    snapped = place_joints(shape, skeleton, centers, radii, cfg)
     return Joints(centers=snapped.centers, radii=snapped.radii, source=source), snapped.skeleton
+
+
+def place_joints(shape: Shape, skeleton: Skeleton, centers: np.ndarray, radii: np.ndarray, cfg: JointsConfig) -> Snapped:
+    """Merge raw joints ((j, 3) unit-space centres, (j,) radii, nan = unknown) and put them on
+    ``skeleton`` with ``cfg.merge_distance`` / ``cfg.pull_distance`` / ``cfg.pull_tolerance``
+    (:func:`~o3dcage.joints.snap.snap_to_skeleton`, pulled edges tested against ``shape``)."""
+    for name in ("merge_distance", "pull_distance", "pull_tolerance"):
+        if getattr(cfg, name) < 0:
+            raise ConfigError(f"joints.{name} must be >= 0, got {getattr(cfg, name)}")
+    inside = shape_inside_test(shape, cfg.pull_tolerance) if cfg.pull_distance > 0 and len(centers) else None
+    return snap_to_skeleton(skeleton, centers, radii, cfg.merge_distance, cfg.pull_distance, inside)

@@ -15,7 +15,11 @@ unit-sphere space with
 Examples are cached as one ``.npz`` per shape under a cache directory (never
 in the repository); :func:`build_examples` skips files that already exist,
 so an interrupted run resumes.  Everything is deterministic from
-``(family, seed)`` and the configs.
+``(family, seed)`` and the configs.  Each example records ``generator``, a
+digest of the ``data_synth`` sources that made its mesh and labels
+(:func:`generator_digest`); :func:`build_examples` regenerates a cached example
+whose digest differs from the current one (or that has none), so a changed
+generator can never leave stale shapes/labels in a training set.
 """
 from __future__ import annotations
 
@@ -60,6 +64,28 @@ class Example:
     joint_types: tuple[str, ...]
 
 
+def generator_digest() -> str:
+    """16 hex digits of SHA-256 over the ``data_synth`` package's sources (file names + bytes, sorted)."""
+    import hashlib
+
+    import data_synth
+
+    h = hashlib.sha256()
+    for path in sorted(Path(data_synth.__file__).resolve().parent.glob("*.py")):
+        h.update(path.name.encode())
+        h.update(path.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def cached_generator(path: str | Path) -> str:
+    """The ``generator`` digest stored in a cached example ("" when it has none or is unreadable)."""
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            return str(z["generator"]) if "generator" in z.files else ""
+    except (OSError, ValueError):
+        return ""
+
+
 def example_name(family: str, seed: int) -> str:
     return f"{family}_{int(seed):07d}_v{CACHE_VERSION}"
 
@@ -93,6 +119,7 @@ def make_example(family: str, seed: int, spec: ExampleSpec) -> dict[str, np.ndar
         "joint_types": np.array(shape.joint_types, dtype=str),
         "family": np.array(family),
         "seed": np.array(int(seed)),
+        "generator": np.array(generator_digest()),
     }
 
 
@@ -103,7 +130,7 @@ def _job(args: tuple[str, int, str, ExampleSpec]) -> tuple[str, str]:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     name = example_name(family, seed)
     path = Path(out) / f"{name}.npz"
-    if path.exists():
+    if path.exists() and cached_generator(path) == generator_digest():
         return name, "cached"
     try:
         arrays = make_example(family, seed, spec)
@@ -125,7 +152,9 @@ def build_examples(
 ) -> dict[str, str]:
     """Generate (or reuse) the examples of every family x seed under ``out``.
 
-    Returns {example name: "cached" | "written" | "skipped: reason"}.
+    Returns {example name: "cached" | "written" | "skipped: reason"}.  A cached
+    file made by another version of ``data_synth`` (see :func:`generator_digest`)
+    is rewritten.
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

@@ -481,7 +481,7 @@ def run_training(cfg: TrainJointsConfig, log: Callable[[str], None] = print) -> 
     from dataclasses import asdict
     from pathlib import Path
 
-    from .data import build_examples, load_examples
+    from .data import build_examples, cached_generator, generator_digest, load_examples
     from .pointnet2 import DEFAULT_WEIGHTS, save_weights, sha256
 
     torch.set_num_threads(max(1, int(cfg.threads)))
@@ -503,6 +503,13 @@ def run_training(cfg: TrainJointsConfig, log: Callable[[str], None] = print) -> 
     if not train_ex or not val_ex:
         raise ValueError(f"no examples in {cache} for the seed ranges (run with generate=true)")
     log(f"{len(train_ex)} training and {len(val_ex)} validation shapes from {cache}")
+    digest = generator_digest()
+    stale = [ex.name for ex in train_ex + val_ex if cached_generator(cache / f"{ex.name}.npz") != digest]
+    if stale:
+        raise ValueError(
+            f"{len(stale)} examples in {cache} were made by another data_synth version "
+            f"(e.g. {stale[:3]}); run with generate=true to rebuild them"
+        )
     train_data = prepare(train_ex, cfg.model, cfg.loss, cfg.optim.variants, cfg.seed)
     val_data = prepare(val_ex, cfg.model, cfg.loss, max(cfg.select.resamples), cfg.seed + 1)
     t_prep = time.perf_counter()
@@ -520,6 +527,7 @@ def run_training(cfg: TrainJointsConfig, log: Callable[[str], None] = print) -> 
         "seed": cfg.seed,
         "data": {
             "generator": "data_synth.families.make_shape(family, seed)",
+            "generator_digest": digest,
             "families": list(cfg.families),
             "train_seeds": list(cfg.train_seeds),
             "val_seeds": list(cfg.val_seeds),
