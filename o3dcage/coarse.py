@@ -62,7 +62,8 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from .errors import StageError
+from .config import CageConfig
+from .errors import ConfigError, StageError
 from .collapse import collapse_unprotected
 from .intersect import self_intersecting_pairs
 from .manifold_ops import from_manifold, status_name, to_manifold
@@ -102,21 +103,32 @@ def build_coarse_cage(
     shape: Shape,
     skeleton: Skeleton,
     sections: tuple[Section, ...],
+    cfg: CageConfig | None = None,
     *,
-    cap_height: float = 0.0,
-    merge_tolerance: float = 1e-4,
+    cap_height: float | None = None,
+    merge_tolerance: float | None = None,
 ) -> CoarseCage:
     """Weld tubes, junctions and caps into one closed coarse cage (unit space).
 
     shape: the mesh (for the part labels of its vertices); skeleton: the
     skeleton the sections were cut on; sections: from ``cut_sections`` (and
-    ``symmetrize``).  Returns :class:`CoarseCage` with ``cage.face_part``,
-    ``vertex_part`` (n,) and ``part_kind``.  Raises :class:`StageError` when no
-    part can be built or the union is not a closed manifold.
+    ``symmetrize``); cfg: ``cap_height`` and ``merge_tolerance`` (module
+    docstring; the :class:`CageConfig` defaults when None), each overridden by
+    the keyword of the same name when given.  Returns :class:`CoarseCage` with
+    ``cage.face_part``, ``vertex_part`` (n,) and ``part_kind``.  Raises
+    :class:`StageError` when no part can be built or the union is not a
+    closed manifold, :class:`ConfigError` for a negative option.
     """
+    cfg = cfg if cfg is not None else CageConfig()
+    cap_height = float(cfg.cap_height if cap_height is None else cap_height)
+    merge_tolerance = float(cfg.merge_tolerance if merge_tolerance is None else merge_tolerance)
+    if cap_height < 0 or merge_tolerance < 0:
+        raise ConfigError(
+            f"cage.cap_height and cage.merge_tolerance must be >= 0, got {cap_height} and {merge_tolerance}"
+        )
     if not sections:
         raise StageError("coarse", "no sections: nothing to build a coarse cage from")
-    parts = plan_parts(skeleton, sections, cap_height=cap_height)
+    parts = plan_parts(skeleton, sections, cap_height=cap_height, shape=shape)
     if not parts:
         raise StageError("coarse", f"the {len(sections)} sections form no tube, junction or cap", sections=len(sections))
     result = None
@@ -201,11 +213,16 @@ def _assemble(
 # --------------------------------------------------------------------------- planning
 
 
-def plan_parts(skeleton: Skeleton, sections: tuple[Section, ...], *, cap_height: float = 0.0) -> list[Part]:
+def plan_parts(
+    skeleton: Skeleton, sections: tuple[Section, ...], *, cap_height: float = 0.0, shape: Shape | None = None
+) -> list[Part]:
     """The tubes, junctions and caps of the coarse cage, in a deterministic order.
 
     Order: tubes (by branch, then along it), junctions (by smallest branch
     node), caps (by leaf node), then the double caps of isolated sections.
+    With ``shape``, a leaf branch whose last section stops short of its leaf
+    (the section budget gave the leaf section up) is closed by a tip pyramid
+    (:func:`_tip_apex`) instead of a flat cap; the part list is the same.
     """
     paths = branch_paths(skeleton)
     by_node = node_branch_index(paths, len(skeleton.nodes))
@@ -278,7 +295,15 @@ def plan_parts(skeleton: Skeleton, sections: tuple[Section, ...], *, cap_height:
     solid_borders = {i for p in tubes + junctions for i, _ in p.borders}
     cap_parts = []
     for node, i, side in sorted(caps):
-        if cap_height <= 0 and i in solid_borders:
+        tip = None
+        if cap_height <= 0 and i in solid_borders and shape is not None:
+            tip = _tip_apex(shape, sections[i], side, np.asarray(skeleton.nodes[node]))
+        if tip is not None:
+            cap_parts.append(
+                Part("cap", np.concatenate([sections[i].quad, tip[None]]), ((i, side),), nodes=(node,),
+                     apexes=(((i, side), tip),))
+            )
+        elif cap_height <= 0 and i in solid_borders:
             cap_parts.append(Part("cap", np.array(sections[i].quad), ((i, side),), nodes=(node,), flat=True))
         else:
             apex = _apex(sections[i], side, h_closed)
@@ -312,6 +337,46 @@ def _increasing_sides(paths, on_branch, sections) -> dict[int, int]:
                 dot = float(np.dot(sections[j].origin - sec.origin, sec.normal)) * (1 if k + 1 < len(lst) else -1)
             inc[i] = 1 if dot >= 0 else -1
     return inc
+
+
+def _tip_apex(shape: Shape, section: Section, side: int, leaf: np.ndarray) -> np.ndarray | None:
+    """(3,) apex of a tip pyramid over a section that stops short of its leaf, or None.
+
+    Used when the leaf node (3,) lies beyond the quad on side ``side`` by more
+    than the quad's smaller half-size.  The mesh piece beyond the section is
+    the component of the mesh, cut along the section's contour loop, on that
+    side; the apex sits on the quad's axis at the piece's height above the
+    plane less that half-size (inside the tip, as a leaf section would be;
+    the inflation pushes it out).  Depends on the mesh and the section only,
+    so mirror-image sections of a symmetric mesh get mirror-image apexes.
+    None when the leaf is not beyond the quad or the loop does not cut a
+    piece off (the piece reaches the other side of the plane).
+    """
+    q = np.asarray(section.quad)
+    n = side * np.asarray(section.normal, dtype=np.float64)
+    centre = q.mean(axis=0)
+    half = 0.5 * min(np.linalg.norm(q[1] - q[0]), np.linalg.norm(q[3] - q[0]))
+    if float((leaf - centre) @ n) <= max(half, 1e-4):
+        return None
+    v, f = np.asarray(shape.vertices), np.asarray(shape.faces)
+    loop = loop_around(v, f, section.origin, section.normal)
+    if loop is None:
+        return None
+    e = loop.edges
+    cut = np.minimum(e[:, 0], e[:, 1]) * len(v) + np.maximum(e[:, 0], e[:, 1])
+    edges, _, _ = undirected_edges(f)
+    keep = ~np.isin(edges[:, 0] * len(v) + edges[:, 1], cut)
+    graph = coo_matrix((np.ones(int(keep.sum())), (edges[keep, 0], edges[keep, 1])), shape=(len(v), len(v)))
+    _, comp = connected_components(graph, directed=False)
+    start = e[:, 1] if side > 0 else e[:, 0]  # loop-edge ends on the cap's side
+    piece = np.isin(comp, np.unique(comp[start]))
+    height = (v[piece] - centre) @ n
+    if height.min() < -1e-9:
+        return None  # the loop does not cut the tip off
+    h = float(height.max()) - half
+    if h <= max(half, 1e-4):
+        return None
+    return centre + h * n
 
 
 def _apex(section: Section, side: int, cap_height: float) -> np.ndarray:

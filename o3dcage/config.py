@@ -212,22 +212,29 @@ class SectionsConfig:
     #: most this multiple of the branch's own cross-section (the smaller quad of
     #: four radii further out and of the next joint / mid-branch; 0 = never move)
     arm_ratio: float = 1.5
-    #: a branch between two junctions carries a tube only when the free length
-    #: between their arm sections is at least this multiple of the larger
-    #: junction radius; shorter ones are absorbed and the junctions merge
-    min_tube_length: float = 2.0
+    #: a branch between two junctions too short for two arm sections gets one
+    #: short tube this multiple of the local radius long, where the junction balls meet
+    short_tube_length: float = 0.5
+    #: ... and a short tube never spans more than this fraction of its branch
+    #: (a leaf branch too short for its arm section: the tube sits at the tip)
+    short_tube_fraction: float = 0.5
     #: a leaf branch shorter than this (unit space: the bounding sphere has
-    #: radius 1) and without a joint is absorbed by its junction (0 = keep all)
-    min_leaf_length: float = 0.1
+    #: radius 1) and without a joint is absorbed by its junction (0 = keep all:
+    #: every skeleton branch gets a tube)
+    min_leaf_length: float = 0.0
     #: add a section where a branch leaves the straight tube between its
     #: neighbouring sections by more than this multiple of the radius (0 = never)
     bend_deviation: float = 1.0
     #: ... and by at least this much (unit space), so thin wiggly branches get no bend sections
     bend_min_deviation: float = 0.05
-    #: coarsen (drop bends, absorb the shortest joint-free leaf branches, then the
-    #: shortest joint-free branches between junctions) until at most this many
-    #: sections are planned; joints are always kept (0 = no budget)
-    max_sections: int = 24
+    #: coarse-cage face budget: while a genus-0 cage on the planned sections would
+    #: have more triangles (8 x sections - 4), the bend sections are given up, then
+    #: leaf sections of branches that keep a tube without them; every branch keeps
+    #: one tube and every joint its section (0 = no budget)
+    max_faces: int = 150
+    #: ... a leaf section is given up only when the section before it is at most
+    #: this multiple of that section's radius away (the flat cap there stays short)
+    leaf_drop_ratio: float = 6.0
     #: the skeleton direction at a section is averaged over +- this multiple of the radius
     tangent_window: float = 1.0
     #: when no contour loop surrounds the node, accept the nearest one within this multiple of the radius
@@ -254,6 +261,12 @@ class CageConfig:
     method: CageMethod = CageMethod.hull
     #: outward offset of baseline cages, fraction of the bbox diagonal
     offset: float = 0.005
+    #: cage=mat, coarse cage (:func:`o3dcage.coarse.build_coarse_cage`): 0 = a leaf
+    #: quad closes its tube flat; > 0 = a pyramid cap whose apex is this multiple of
+    #: the quad's smaller half-size beyond it
+    cap_height: float = 0.0
+    #: ... coplanar triangles of the welded cage merge within this distance (unit space; 0 = off)
+    merge_tolerance: float = 1e-4
 
 
 @dataclass

@@ -39,6 +39,9 @@ class NodeKind(str, enum.Enum):
     JOINT = "joint"
     #: a section placed on one incident branch just outside a junction ball
     JUNCTION_ARM = "junction_arm"
+    #: a section added where a branch bends away from the chord between its
+    #: neighbouring sections (or to split a skeleton cycle), not at a joint
+    BEND = "bend"
 
 
 @dataclass(frozen=True, eq=False, slots=True)

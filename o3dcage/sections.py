@@ -28,7 +28,8 @@ Where the planes go, per skeleton branch (a path between leaf / branch nodes):
 - **bends**: where a branch leaves the straight line between two neighbouring
   sections by more than ``bend_deviation × radius`` a section is added at the
   farthest point (Douglas–Peucker), so curved limbs without predicted joints
-  and skeleton cycles still get tubes that follow them (kind ``JOINT``).
+  and skeleton cycles still get tubes that follow them (kind ``BEND``; so are
+  the fillers that give a joint-free cycle its three sections).
 
 Sections whose quads cross a neighbour's quad (the next one along the
 branch, or another boundary quad of the same junction) are dropped one at a
@@ -70,7 +71,7 @@ from .skelpath import BranchPath, branch_paths, segment_projection
 from .slicing import fit_quad, loop_around
 
 
-#: planning-only kinds: sections added for bends / to split a cycle (reported as JOINT)
+#: planning-only kinds: sections added for bends / to split a cycle (both reported as BEND)
 _BEND = "bend"
 _FILL = "fill"
 #: which section of two crossing ones is dropped first (lowest rank)
@@ -91,7 +92,7 @@ class _Plan:
 
     @property
     def node_kind(self) -> NodeKind:
-        return NodeKind.JOINT if self.kind in (_BEND, _FILL) else NodeKind(self.kind)
+        return NodeKind.BEND if self.kind in (_BEND, _FILL) else NodeKind(self.kind)
 
 
 def cut_sections(shape: Shape, skeleton: Skeleton, joints: Joints, cfg: SectionsConfig) -> tuple[Section, ...]:
@@ -129,6 +130,7 @@ def cut_sections(shape: Shape, skeleton: Skeleton, joints: Joints, cfg: Sections
         section = _cut(vertices, faces, skeleton, paths, plan, cfg)
         if section is not None:
             cut.append((plan, section))
+    cut = _drop_leaf_sections(cut, paths, eff, cfg)
     cut = _untangle(cut, paths, degree)
     sections = [sec for _, sec in cut]
     if not sections:
@@ -213,57 +215,81 @@ def _prune_leaves(paths: list[BranchPath], degree: np.ndarray, joint_arcs: list[
 
 
 def _fit_budget(paths, degree, radii, joint_arcs, cfg: SectionsConfig):
-    """Leaf pruning, then coarsening until the planned sections fit ``max_sections``.
+    """Leaf pruning, then the first step of the face budget (bends).
 
-    The count is estimated from plans without the (costly) arm walk.  Steps,
-    each repeated while over budget: drop the bend sections (the bend rule is
-    switched off); absorb the shortest leaf branch without a joint; absorb the
-    shortest branch between two junctions without a joint (the junctions
-    merge).  Joints are never given up, so a skeleton with many joints can stay
-    over budget.  Returns (absorbed branches, effective degree, the config the
-    final plan uses).
+    When a genus-0 cage on the planned sections would exceed ``max_faces``
+    triangles the bend sections are given up (the bend rule is switched off);
+    the count uses plans without the (costly) arm walk, which changes where
+    sections go, not how many.  Every branch keeps its end sections and every
+    joint its section.  Returns (absorbed branches, effective degree, the
+    config the final plan uses).
     """
     absorbed, eff = _prune_leaves(paths, degree, joint_arcs, cfg)
-    if cfg.max_sections <= 0:
+    if cfg.max_faces <= 0 or cfg.bend_deviation <= 0:
         return absorbed, eff, cfg
+    count = sum(
+        len(_plan_branch(p, eff, radii, joint_arcs[p.index], cfg, None, original_degree=degree))
+        for p in paths
+        if p.index not in absorbed
+    ) + int(np.count_nonzero(degree == 0))
+    if estimated_faces(count) <= cfg.max_faces:
+        return absorbed, eff, cfg
+    return absorbed, eff, replace(cfg, bend_deviation=0.0)
 
-    def count(absorbed_, eff_, cfg_) -> int:
-        return sum(
-            len(_plan_branch(p, eff_, radii, joint_arcs[p.index], cfg_, None, original_degree=degree))
-            for p in paths
-            if p.index not in absorbed_
-        ) + int(np.count_nonzero(degree == 0))
 
-    plan_cfg = cfg
-    if count(absorbed, eff, plan_cfg) <= cfg.max_sections:
-        return absorbed, eff, plan_cfg
-    plan_cfg = replace(cfg, bend_deviation=0.0)
-    while count(absorbed, eff, plan_cfg) > cfg.max_sections:
-        leaf_cands, link_cands = [], []
-        for p in paths:
-            if p.index in absorbed or p.closed or joint_arcs[p.index]:
+def estimated_faces(n_sections: int) -> int:
+    """Triangles of a genus-0 coarse cage whose vertices are the corners of ``n_sections`` quads."""
+    return max(8 * int(n_sections) - 4, 0)
+
+
+def _drop_leaf_sections(
+    cut: list[tuple[_Plan, Section]], paths: list[BranchPath], degree: np.ndarray, cfg: SectionsConfig
+) -> list[tuple[_Plan, Section]]:
+    """Give up leaf sections while the estimated coarse faces exceed ``max_faces``.
+
+    Candidates: the leaf section of a branch that keeps at least two other
+    sections (its tube stays; :mod:`o3dcage.coarse` closes the branch with a
+    tip pyramid over the last one) and whose neighbouring section is at most
+    ``leaf_drop_ratio`` times that section's quad half-size away.  The leaf
+    nearest to its neighbour (distance over half-size) goes first, together
+    with every candidate within 15 % of that ratio, so mirror-image limbs are
+    treated alike (the ratio comes from the mesh contours, which a slightly
+    asymmetric skeleton hardly changes).  Returns the remaining sections.
+    """
+    if cfg.max_faces <= 0:
+        return cut
+    by_branch: dict[int, list[int]] = {}
+    for k, (plan, _) in enumerate(cut):
+        if plan.branch >= 0:
+            by_branch.setdefault(plan.branch, []).append(k)
+
+    def half(sec: Section) -> float:
+        q = np.asarray(sec.quad)
+        return max(0.5 * min(np.linalg.norm(q[1] - q[0]), np.linalg.norm(q[3] - q[0])), 1e-6)
+
+    dropped: set[int] = set()
+    while estimated_faces(len(cut) - len(dropped)) + 2 * len(dropped) > cfg.max_faces:
+        cands: list[tuple[float, int]] = []
+        for b, ks in by_branch.items():
+            path = paths[b]
+            if path.closed:
                 continue
-            a, z = p.start, p.end
-            if (eff[a] == 1 and eff[z] >= 3) or (eff[z] == 1 and eff[a] >= 3):
-                leaf_cands.append((p.length, p.index))
-            elif eff[a] >= 3 and eff[z] >= 3 and a != z:
-                link_cands.append((p.length, p.index))
-        if leaf_cands:
-            _, b = min(leaf_cands)
-        elif link_cands:
-            _, b = min(link_cands)
-        else:
+            alive = sorted((k for k in ks if k not in dropped), key=lambda k: cut[k][0].s)
+            if len(alive) < 3:
+                continue
+            for k, nb in ((alive[0], alive[1]), (alive[-1], alive[-2])):
+                plan, sec = cut[k]
+                at_leaf = (plan.s <= 0.0 and degree[path.start] <= 1) or (plan.s >= path.length and degree[path.end] <= 1)
+                if plan.kind == NodeKind.LEAF and at_leaf:
+                    other = cut[nb][1]
+                    ratio = float(np.linalg.norm(np.asarray(sec.origin) - np.asarray(other.origin))) / half(other)
+                    if ratio <= cfg.leaf_drop_ratio:
+                        cands.append((ratio, k))
+        if not cands:
             break
-        p = paths[b]
-        absorbed.add(b)
-        if eff[p.start] == 1 or eff[p.end] == 1:
-            eff[p.start] -= 1
-            eff[p.end] -= 1
-        else:
-            # two junctions merge into one: it keeps the other branches of both
-            eff[p.start] += eff[p.end] - 2
-            eff[p.end] = eff[p.start]
-    return absorbed, eff, plan_cfg
+        best = min(cands)[0]
+        dropped.update(k for ratio, k in cands if ratio <= 1.15 * best + 1e-12)
+    return [c for k, c in enumerate(cut) if k not in dropped]
 
 
 def _plan_branch(
@@ -285,7 +311,8 @@ def _plan_branch(
     """
     L = path.length
     gap = lambda s1, s2: cfg.min_spacing * float(max(path.radius_at(s1), path.radius_at(s2)))  # noqa: E731
-    cycle = path.closed and (original_degree if original_degree is not None else degree)[path.start] == 2
+    node_degree = original_degree if original_degree is not None else degree
+    cycle = path.closed and node_degree[path.start] == 2
     plans: list[tuple[float, object]] = []
     if cycle:
         interior = []
@@ -305,7 +332,7 @@ def _plan_branch(
             key=lambda x: x[0],
         )
         plans = _add_bends(path, plans, cfg, gap, cyclic=True)
-        return [_Plan(path.index, s, k, path.nearest_node(s)) for s, k in plans]
+        return [_Plan(path.index, s, k, path.nearest_node(s, node_degree)) for s, k in plans]
 
     def end_type(node: int) -> str:
         return "leaf" if degree[node] <= 1 else ("pass" if degree[node] == 2 else "junction")
@@ -321,7 +348,7 @@ def _plan_branch(
     elif t1 == "junction":
         ends[1][:2] = [L - cfg.junction_scale * float(radii[path.end]), NodeKind.JUNCTION_ARM]
     if t0 == "leaf" and t1 == "leaf" and L < gap(0.0, L):
-        return [_Plan(path.index, 0.5 * L, NodeKind.LEAF, path.nearest_node(0.5 * L))]
+        return [_Plan(path.index, 0.5 * L, NodeKind.LEAF, path.nearest_node(0.5 * L, node_degree))]
 
     # joints inside a junction ball (or within its spacing of the arm plane):
     # the one nearest the junction becomes its boundary (the others stay as
@@ -344,18 +371,14 @@ def _plan_branch(
             limit = gap(0.0, 0.0) if t0 == "leaf" else 0.5 * L
             ends[1][0] = arm_fit(path, ends[1][0], -1, max([limit] + [j + gap(j, j) for j in joint_s]))
 
-    # a junction arm keeps at least one gap from a leaf section; too short: absorbed
+    # a junction arm keeps at least one gap from a leaf section; on a leaf
+    # branch too short for that the two sections make one short tube at the tip
     for k, (tk, other) in enumerate(((t0, t1), (t1, t0))):
         if tk == "junction" and other == "leaf" and not ends[k][2]:
-            wanted = ends[k][0] if k == 0 else L - ends[k][0]
             if k == 0:
-                ends[0][0] = min(ends[0][0], L - gap(ends[0][0], L))
-                got = ends[0][0]
+                ends[0][0] = min(ends[0][0], max(L - gap(ends[0][0], L), (1.0 - cfg.short_tube_fraction) * L))
             else:
-                ends[1][0] = max(ends[1][0], gap(0.0, ends[1][0]))
-                got = L - ends[1][0]
-            if got < 0.5 * wanted:
-                return []
+                ends[1][0] = max(ends[1][0], min(gap(0.0, ends[1][0]), cfg.short_tube_fraction * L))
     # a joint within one gap of an arm section (just beyond where the walk stopped) replaces it
     if ends[0][1] == NodeKind.JUNCTION_ARM:
         near = [j for j in joint_s if abs(j - ends[0][0]) < gap(j, ends[0][0])]
@@ -367,12 +390,15 @@ def _plan_branch(
             ends[1] = [near[-1], NodeKind.JOINT, True]
     lo = ends[0][0] if ends[0][0] is not None else -np.inf
     hi = ends[1][0] if ends[1][0] is not None else np.inf
-    if t0 == "junction" and t1 == "junction":
-        has_joint = ends[0][2] or ends[1][2] or any(lo < j < hi for j in joint_s)
-        if hi - lo < gap(lo, hi) or (
-            not has_joint and hi - lo < cfg.min_tube_length * float(max(radii[path.start], radii[path.end]))
-        ):
-            return []  # both ends junctions, too close for a tube (and no joint): the junctions merge
+    if t0 == "junction" and t1 == "junction" and not (ends[0][2] or ends[1][2]) and hi - lo < gap(lo, hi):
+        # both ends junctions, too close for two arm sections: one short tube
+        # between them, centred where the two junction balls meet
+        r0, r1 = float(radii[path.start]), float(radii[path.end])
+        mid = L * r0 / max(r0 + r1, 1e-12) if hi < lo else 0.5 * (lo + hi)
+        half = min(0.5 * cfg.short_tube_length * float(path.radius_at(mid)), 0.5 * cfg.short_tube_fraction * L)
+        mid = min(max(mid, half), L - half)
+        lo, hi = mid - half, mid + half
+        ends[0][0], ends[1][0] = lo, hi
     if ends[0][0] is not None and ends[1][0] is not None and hi - lo <= 1e-9 * max(L, 1e-12):
         return []
 
@@ -401,7 +427,7 @@ def _plan_branch(
         elif i == len(plans) - 1 and k == NodeKind.LEAF and s == L:
             node = path.end
         else:
-            node = path.nearest_node(s)
+            node = path.nearest_node(s, node_degree)
         out.append(_Plan(path.index, float(s), k, node))
     return out
 

@@ -95,9 +95,19 @@ class BranchPath:
         s = self.arc[:-1][best] + t[rows, best] * seglen[best]
         return s, dist[rows, best]
 
-    def nearest_node(self, s: float) -> int:
-        """Skeleton node of this path closest in arc length to ``s`` (first on ties)."""
-        return int(self.nodes[int(np.argmin(np.abs(self.arc - s)))])
+    def nearest_node(self, s: float, degree: np.ndarray | None = None) -> int:
+        """Skeleton node of this path closest in arc length to ``s`` (first on ties).
+
+        With ``degree`` (q,) (node degrees of the skeleton), nodes of degree
+        >= 3 (branch nodes, shared with other branches) are avoided when the
+        path has any other node, so the node names this branch alone.
+        """
+        dist = np.abs(self.arc - s)
+        if degree is not None:
+            shared = np.asarray(degree)[self.nodes] >= 3
+            if not shared.all():
+                dist = np.where(shared, np.inf, dist)
+        return int(self.nodes[int(np.argmin(dist))])
 
 
 def segment_projection(x: np.ndarray, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

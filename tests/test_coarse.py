@@ -169,7 +169,9 @@ def test_shared_mesh_with_the_project_skeleton(path):
     skel = skeleton_stage.build_skeleton(medial, shape, cfg.skeleton, cfg.seed)
     joints, skel = predict_joints(shape, skel, medial, cfg.joints, cfg.seed)
     sections = cut_sections(shape, skel, joints, cfg.sections)
-    assert len(sections) <= max(cfg.sections.max_sections, 2 * len(joints.centers) + 2)
+    # the face budget, or the floor under it: two sections per branch, one per joint and isolated node
+    floor = 2 * len(branch_paths(skel)) + len(joints.centers) + int((skel.degree == 0).sum())
+    assert len(sections) <= max((cfg.sections.max_faces + 4) // 8, floor)
     coarse = build_coarse_cage(shape, skel, sections)
     m = to_manifold(coarse.cage.vertices, coarse.cage.faces)
     assert status_name(m) == "NoError" and m.volume() > 0

@@ -8,7 +8,7 @@ import pytest
 from o3dcage.config import SectionsConfig
 from o3dcage.errors import ConfigError, StageError
 from o3dcage.records import Joints, NodeKind, Shape, Skeleton
-from o3dcage.sections import cut_sections
+from o3dcage.sections import cut_sections, estimated_faces
 from o3dcage.skelpath import branch_paths
 from o3dcage.slicing import fit_quad, loop_around, plane_basis, plane_loops
 from synth_cases import (
@@ -113,7 +113,7 @@ def test_every_contour_point_inside_its_quad(case, tpose):
 
 def test_tpose_sections_at_every_joint_and_leaf(tpose):
     shape, skel, joints = tpose
-    sections = cut_sections(shape, skel, joints, SectionsConfig())
+    sections = cut_sections(shape, skel, joints, SectionsConfig(max_faces=0))  # no face budget
     origins = np.array([s.origin for s in sections])
     d = np.linalg.norm(joints.centers[:, None] - origins[None], axis=2).min(axis=1)
     assert d.max() <= 0.05
@@ -123,6 +123,34 @@ def test_tpose_sections_at_every_joint_and_leaf(tpose):
     # normals follow the skeleton: the arm sections are cut across the arm (x axis)
     arm = [s for s in sections if abs(s.origin[0]) > 0.3 and s.origin[1] > 0.3]
     assert arm and all(abs(s.normal[0]) > 0.95 for s in arm)
+
+
+def test_face_budget_gives_up_leaf_sections_but_no_joint_or_tube(tpose):
+    shape, skel, joints = tpose
+    full = cut_sections(shape, skel, joints, SectionsConfig(max_faces=0))
+    cfg = SectionsConfig()
+    assert estimated_faces(len(full)) > cfg.max_faces  # the T-pose with all 13 joints is over budget
+    sections = cut_sections(shape, skel, joints, cfg)
+    assert estimated_faces(len(sections)) <= cfg.max_faces
+    origins = np.array([s.origin for s in sections])
+    d = np.linalg.norm(joints.centers[:, None] - origins[None], axis=2).min(axis=1)
+    assert d.max() <= 0.05  # every joint keeps its section
+    dropped = {s.node for s in full if s.kind == NodeKind.LEAF} - {s.node for s in sections if s.kind == NodeKind.LEAF}
+    assert len(dropped) in (2, 4)  # mirror-image limbs go together
+    for p in branch_paths(skel):  # every branch keeps a tube: two sections at least
+        assert sum(p.project(np.asarray(s.origin)[None])[1][0] < 1e-9 for s in sections) >= 2
+
+
+def test_short_branches_get_a_short_tube_not_absorbed():
+    shape, skel, joints = star_case(4)
+    # junction arms pushed past the leaves: every leaf branch is "too short" for its arm section
+    sections = cut_sections(shape, skel, Joints.empty("manual"), SectionsConfig(junction_scale=50.0, arm_ratio=0.0))
+    for p in branch_paths(skel):
+        on = sorted(p.project(np.asarray(s.origin)[None])[0][0] for s in sections
+                    if p.project(np.asarray(s.origin)[None])[1][0] < 1e-9)
+        assert len(on) >= 2 and on[-1] - on[0] > 0
+        from_leaf = np.array(on) if skel.degree[p.start] == 1 else p.length - np.array(on)
+        assert from_leaf.max() <= 0.5 * p.length + 1e-9  # the short tube sits at the tip
 
 
 def test_star_junction_gets_one_arm_section_per_branch():
