@@ -291,7 +291,7 @@ class InflateConfig:
     support: SupportMode = SupportMode.nearest
     #: methods tried in order until one verifies
     methods: list[InflateMethod] = field(
-        default_factory=lambda: [InflateMethod.eq5, InflateMethod.split, InflateMethod.parts, InflateMethod.hull]
+        default_factory=lambda: [InflateMethod.split, InflateMethod.parts, InflateMethod.eq5, InflateMethod.hull]
     )
     #: simplify the coarse cage within this fraction of the diagonal first (0 = off)
     coarse_simplify: float = 0.003
@@ -322,6 +322,15 @@ class InflateConfig:
     max_faces: int = 160
     #: no collapse may add more than this fraction of the mesh volume
     decimate_max_cost: float = 0.01
+    #: ... raised by this factor when the collapses stall above max_faces, at most this many times
+    decimate_cap_growth: float = 4.0
+    decimate_cap_levels: int = 2
+    #: the cheapest collapses whose star has at most this many planes get the exact (LP) position
+    decimate_lp_planes: int = 16
+    #: decimate-then-shrink rounds (each capped decimation is followed by a shrink)
+    shrink_rounds: int = 1
+    #: shrink sweeps after every decimation (vertices moved back towards the mesh; 0 = off)
+    shrink_sweeps: int = 6
 
 
 @dataclass

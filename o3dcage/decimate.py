@@ -105,6 +105,75 @@ def _star_volume(v: np.ndarray, f: np.ndarray, sid: np.ndarray, valid: np.ndarra
     return np.where(valid & ~dup, vol, 0.0).sum(axis=1)
 
 
+def _lp_refine(
+    v: np.ndarray, f: np.ndarray, edges: np.ndarray, table: np.ndarray, normals: np.ndarray, clearance: float,
+    pos: np.ndarray, cost: np.ndarray, max_planes: int = 16, chunk: int = 128,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The exact cheapest position of each collapse: the linear programme
+    min c·x s.t. n_s·x ≥ d_s over the distinct planes of the edge's star,
+    solved by enumerating the vertices of the feasible region (every triple of
+    planes; a bounded LP attains its minimum at one), kept within four edge
+    lengths of the midpoint.  Returns the better of it and ``pos`` (e, 3) with
+    the cost (e,) updated.  Stars with more than ``max_planes`` planes keep
+    ``pos``."""
+    from itertools import combinations
+
+    pos, cost = pos.copy(), cost.copy()
+    a, b = edges[:, 0], edges[:, 1]
+    star = np.concatenate([table[a], table[b]], axis=1)
+    srt = np.sort(star, axis=1)
+    srt[:, 1:][srt[:, 1:] == srt[:, :-1]] = -1  # each face once
+    srt = -np.sort(-srt, axis=1)  # valid ids first
+    count = (srt >= 0).sum(axis=1)
+    todo = np.flatnonzero((count >= 3) & (count <= max_planes) & np.isfinite(cost))
+    if len(todo) == 0:
+        return pos, cost
+    scale = float(np.linalg.norm(v.max(axis=0) - v.min(axis=0))) or 1.0
+    for start in range(0, len(todo), chunk):
+        ids = todo[start : start + chunk]
+        s_max = int(count[ids].max())
+        sid = srt[ids, :s_max]
+        valid = sid >= 0
+        sid0 = np.where(valid, sid, 0)
+        n = normals[sid0]  # (e, S, 3)
+        d = np.einsum("esd,esd->es", n, v[f[sid0, 0]]) + clearance
+        c = _volume_gradient(v, f, edges[ids], sid0, valid)
+        combos = np.array(list(combinations(range(s_max), 3)), dtype=np.int64)  # (T, 3)
+        ok3 = valid[:, combos].all(axis=2)  # (e, T)
+        mat = n[:, combos]  # (e, T, 3, 3)
+        rhs = d[:, combos]
+        det = np.linalg.det(mat)
+        ok3 &= np.abs(det) > 1e-12
+        x = np.full(rhs.shape, np.nan)
+        x[ok3] = np.linalg.solve(mat[ok3], rhs[ok3][..., None])[..., 0]
+        slack = np.einsum("esd,etd->ets", n, np.nan_to_num(x)) - d[:, None, :]  # (e, T, S)
+        feas = ok3 & np.all(~valid[:, None, :] | (slack >= -1e-9 * scale), axis=2)
+        mid = 0.5 * (v[a[ids]] + v[b[ids]])
+        length = np.linalg.norm(v[a[ids]] - v[b[ids]], axis=1)
+        feas &= np.linalg.norm(np.nan_to_num(x) - mid[:, None], axis=2) <= 4.0 * length[:, None]
+        val = np.where(feas, np.einsum("ed,etd->et", c, np.nan_to_num(x)), np.inf)
+        best = np.argmin(val, axis=1)
+        lp = val[np.arange(len(ids)), best]
+        now = np.einsum("ed,ed->e", c, pos[ids])
+        gain = np.isfinite(lp) & (lp < now)
+        pos[ids[gain]] = x[np.flatnonzero(gain), best[gain]]
+        cost[ids[gain]] -= now[gain] - lp[gain]
+    return pos, cost
+
+
+def _volume_gradient(v: np.ndarray, f: np.ndarray, edges: np.ndarray, sid: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    """(e, 3) c with c·x the signed volume (origin cones) of the faces a collapse
+    into x leaves (the star faces not on the edge, a / b replaced by x); each
+    face once in ``sid`` (e, S) where ``valid``."""
+    a, b = edges[:, 0], edges[:, 1]
+    tri = f[sid]
+    on_edge = (np.any(tri == a[:, None, None], axis=2) & np.any(tri == b[:, None, None], axis=2)) | ~valid
+    pos = np.argmax((tri == a[:, None, None]) | (tri == b[:, None, None]), axis=2)
+    p = v[np.take_along_axis(tri, ((pos + 1) % 3)[..., None], axis=2)[..., 0]]
+    q = v[np.take_along_axis(tri, ((pos + 2) % 3)[..., None], axis=2)[..., 0]]
+    return np.where(on_edge[..., None], 0.0, np.cross(p, q)).sum(axis=1) / 6.0
+
+
 def decimate_enclosing(
     vertices: np.ndarray,
     faces: np.ndarray,
@@ -113,13 +182,16 @@ def decimate_enclosing(
     max_rounds: int = 60,
     batch_fraction: float = 0.25,
     max_cost: float = np.inf,
+    lp_planes: int = 16,
 ) -> tuple[np.ndarray, np.ndarray, dict]:
     """Collapse edges of a closed, self-intersection-free cage down to about
     ``target_faces`` while it keeps containing itself (see module doc).
 
     vertices: (n, 3) float64; faces: (m, 3) int outward.  ``clearance``: extra
     distance every new vertex keeps outside the old planes; ``max_cost``: no
-    collapse may add more volume than this (so the target may not be met).  Returns
+    collapse may add more volume than this (so the target may not be met);
+    ``lp_planes``: the cheapest candidates of each round whose star has at most
+    this many planes get the exact (LP) position (0 = heuristic only).  Returns
     (vertices (k, 3), faces (g, 3) int64, facts).
     """
     v = np.array(vertices, dtype=np.float64, copy=True)
@@ -132,6 +204,7 @@ def decimate_enclosing(
     cache_key = np.zeros(0, dtype=np.int64)
     cache_pos = np.zeros((0, 3))
     cache_cost = np.zeros(0)
+    cache_refined = np.zeros(0, dtype=bool)
     dirty = np.ones(n, dtype=bool)
     for rounds in range(1, max_rounds + 1):
         if len(f) <= target_faces:
@@ -151,6 +224,19 @@ def decimate_enclosing(
         fresh = ~known
         if np.any(fresh):
             pos[fresh], cost[fresh] = _candidates(v, f, edges[fresh], table, normals, clearance)
+        if lp_planes > 0:
+            # exact placement for the cheapest candidates not refined yet
+            refined = np.zeros(len(edges), dtype=bool)
+            if np.any(known):
+                refined[known] = cache_refined[slot[known]]
+            want0 = max(1, min(int(batch_fraction * len(f) / 2), (len(f) - target_faces + 1) // 2))
+            top = np.argsort(cost, kind="stable")[: 3 * want0]
+            top = top[~refined[top]]
+            if len(top):
+                pos[top], cost[top] = _lp_refine(v, f, edges[top], table, normals, clearance, pos[top], cost[top],
+                                                 max_planes=lp_planes)
+                refined[top] = True
+            cache_refined = refined
         cache_key, cache_pos, cache_cost = key, pos.copy(), cost.copy()  # edges come sorted by key
         if failed:
             fkey = np.array([a * n + b for a, b in failed], dtype=np.int64)

@@ -342,20 +342,65 @@ def _inflate_hull(
     return cage, 0, {"repair_history": [], "planes": int(len(normals))}
 
 
-def _decimate(cage: Cage, shape: Shape, cfg: InflateConfig) -> tuple[Cage, dict[str, Any]]:
-    """Enclosing decimation of a valid cage down to ``cfg.max_faces``
-    (:mod:`o3dcage.decimate`); each collapse adds at most
-    ``cfg.decimate_max_cost`` × the mesh volume.  Face parts follow the
-    nearest face of the input cage."""
+def _decimate(
+    cage: Cage, shape: Shape, probe: MeshProbe, cfg: InflateConfig, verify_cfg: VerifyConfig
+) -> tuple[Cage, Verification, dict[str, Any]]:
+    """Enclosing decimation of a verified cage down to ``cfg.max_faces``
+    (:mod:`o3dcage.decimate`), interleaved with shrinking back onto the mesh
+    (:mod:`o3dcage.shrink`).
+
+    Rounds of (decimate with each collapse adding at most
+    ``cfg.decimate_max_cost`` × the mesh volume, then shrink) run until the
+    target is met; when they stall above it the cap grows by
+    ``cfg.decimate_cap_growth`` (at most ``cfg.decimate_cap_levels`` times), so
+    a shape that cannot be wrapped in ``max_faces`` faces without a large
+    bulge keeps more faces.  Every intermediate cage that verifies is a
+    fallback; the last verified one is returned with its verification.  Face
+    parts follow the nearest face of the input cage."""
     from scipy.spatial import cKDTree
 
+    from .shrink import shrink_cage
+
+    mv = np.asarray(shape.vertices, dtype=np.float64)
+    mf = np.asarray(shape.faces, dtype=np.int64)
     diag = shape.bbox_diagonal
-    v, f, facts = decimate_enclosing(
-        cage.vertices, cage.faces, cfg.max_faces, clearance=cfg.tidy_tolerance * diag,
-        max_cost=cfg.decimate_max_cost * abs(shape.volume),
-    )
+    cap = cfg.decimate_max_cost * abs(shape.volume)
+    clearance = cfg.delta * diag
+    v, f = np.asarray(cage.vertices, dtype=np.float64), np.asarray(cage.faces, dtype=np.int64)
+    best = None
+    facts: dict[str, Any] = {"rounds": [], "shrink": []}
+    level = 0  # the cap is raised by cfg.decimate_cap_growth per level when the collapses stall
+    for _ in range(cfg.shrink_rounds + cfg.decimate_cap_levels):
+        if len(f) > cfg.max_faces:
+            v2, f2, dfacts = decimate_enclosing(
+                v, f, cfg.max_faces, clearance=cfg.tidy_tolerance * diag,
+                max_cost=cap * cfg.decimate_cap_growth**level, lp_planes=cfg.decimate_lp_planes,
+            )
+            facts["rounds"].append(dict(dfacts, level=level))
+        else:
+            v2, f2 = v, f
+        if cfg.shrink_sweeps > 0:
+            v2, sfacts = shrink_cage(v2, f2, mv, mf, probe.points, clearance, sweeps=cfg.shrink_sweeps,
+                                     mesh_scene=probe.scene)
+            facts["shrink"].append(sfacts)
+        ver = verify_arrays(mv, mf, v2, f2, verify_cfg)
+        facts["rounds"].append({"faces": int(len(f2)), "volume_ratio": ver.volume_ratio, "ok": ver.ok})
+        if not ver.ok:
+            break
+        progress = len(f2) < len(f)
+        v, f = v2, f2
+        best = (v, f, ver)
+        if len(f) <= cfg.max_faces:
+            break
+        if not progress or len(facts["shrink"]) >= cfg.shrink_rounds:
+            if level >= cfg.decimate_cap_levels:
+                break
+            level += 1  # stuck above the target: allow dearer collapses
+    if best is None:
+        return cage, None, facts
+    v, f, ver = best
     _, nearest = cKDTree(np.asarray(cage.vertices)[np.asarray(cage.faces)].mean(axis=1)).query(v[f].mean(axis=1))
-    return Cage(vertices=v, faces=f, face_part=np.asarray(cage.face_part)[nearest]), facts
+    return Cage(vertices=v, faces=f, face_part=np.asarray(cage.face_part)[nearest]), ver, facts
 
 
 def inflate_cage(
@@ -408,18 +453,21 @@ def inflate_cage(
             stats[method.value] = {"ok": False, "error": exc.message, "time": time.perf_counter() - t1}
             continue
         t2 = time.perf_counter()
-        verification = verify_arrays(mv, mf, cage.vertices, cage.faces, verify_cfg)
-        t3 = time.perf_counter()
-        facts.update(time=t2 - t1, time_verify=t3 - t2, ok=verification.ok, volume_ratio=verification.volume_ratio,
-                     faces=verification.faces)
-        if verification.ok and len(cage.faces) > cfg.max_faces:
-            fewer, dfacts = _decimate(cage, shape, cfg)
-            fewer_v = verify_arrays(mv, mf, fewer.vertices, fewer.faces, verify_cfg)
-            dfacts.update(ok=fewer_v.ok, faces=fewer_v.faces, volume_ratio=fewer_v.volume_ratio,
-                          time=time.perf_counter() - t3)
-            facts["decimate"] = dfacts
-            if fewer_v.ok:
+        facts.update(time=t2 - t1, faces_built=int(len(cage.faces)))
+        verification = None
+        if len(cage.faces) > cfg.max_faces or cfg.shrink_sweeps > 0:
+            # decimate / shrink first and verify the result; the cage as built is verified
+            # only when that fails (it is then the fallback)
+            fewer, fewer_v, dfacts = _decimate(cage, shape, probe, cfg, verify_cfg)
+            if fewer_v is not None:
                 cage, verification = fewer, fewer_v
+            dfacts.update(ok=fewer_v is not None, time=time.perf_counter() - t2)
+            facts["decimate"] = dfacts
+        t3 = time.perf_counter()
+        if verification is None:
+            verification = verify_arrays(mv, mf, cage.vertices, cage.faces, verify_cfg)
+        facts.update(time_verify=time.perf_counter() - t3, ok=verification.ok,
+                     volume_ratio=verification.volume_ratio, faces=verification.faces)
         stats[method.value] = facts
         result = (cage, verification, rounds, method)
         if verification.ok:

@@ -204,6 +204,11 @@ def weld(pieces: list[Piece], simplify: float) -> tuple[np.ndarray, np.ndarray, 
         merged = merged.simplify(simplify)
     if status_name(merged) != "NoError" or merged.is_empty():
         raise StageError("inflate", f"union of inflated parts failed ({status_name(merged)})")
+    shells = merged.decompose()
+    if len(shells) > 1 and any(sh.volume() < 0 for sh in shells):
+        # pieces closing around an empty pocket leave an inner, inverted shell: fill it
+        # (the cage only grows, and the void's boundary is not part of the cage surface)
+        merged = m3d.Manifold.compose([sh for sh in shells if sh.volume() > 0])
     mesh = merged.to_mesh64()
     v = np.asarray(mesh.vert_properties, dtype=np.float64)[:, :3].copy()
     f = np.asarray(mesh.tri_verts, dtype=np.int64).reshape(-1, 3).astype(np.int32)

@@ -225,7 +225,9 @@ def test_every_method_on_a_two_part_shape(dumbbell, method):
     labels = (dumbbell.vertices[:, 0] > 0).astype(np.int32)
     coarse = part_boxes_coarse(dumbbell, labels, minor_shrink=0.6, major_grow=1.0)
     methods = [method] if method is not InflateMethod.eq5 else [InflateMethod.eq5, InflateMethod.parts]
-    result = inflate_cage(dumbbell, coarse, InflateConfig(methods=methods), VerifyConfig())
+    # the hull is tested as built (shrinking it makes it non-convex)
+    shrink = 0 if method is InflateMethod.hull else InflateConfig().shrink_sweeps
+    result = inflate_cage(dumbbell, coarse, InflateConfig(methods=methods, shrink_sweeps=shrink), VerifyConfig())
     _check(dumbbell, result)
     if method is InflateMethod.hull:
         # the last resort is convex: every mesh point on the inner side of every face plane
@@ -279,3 +281,91 @@ def test_deterministic(blob):
     b = inflate_cage(blob, coarse, InflateConfig(), VerifyConfig())
     assert np.array_equal(a.cage.vertices, b.cage.vertices)
     assert np.array_equal(a.cage.faces, b.cage.faces)
+
+
+# ------------------------------------------------------- decimation, shrink, weld
+
+
+def test_lp_placement_is_feasible_exact_and_never_dearer(dumbbell):
+    from scipy.optimize import linprog
+
+    from o3dcage.decimate import _candidates, _lp_refine, _normals, _volume_gradient
+    from o3dcage.topology import undirected_edges
+
+    labels = (dumbbell.vertices[:, 0] > 0).astype(np.int32)
+    coarse = part_boxes_coarse(dumbbell, labels, minor_shrink=0.6, major_grow=1.0)
+    cfg = InflateConfig(methods=[InflateMethod.parts], max_faces=100000, shrink_sweeps=0)
+    cage = inflate_cage(dumbbell, coarse, cfg, VerifyConfig()).cage
+    v, f = np.asarray(cage.vertices), np.asarray(cage.faces, dtype=np.int64)
+    table = incident_table(f, len(v))
+    normals, _ = _normals(v, f)
+    edges, _, _ = undirected_edges(f)
+    edges = edges[:: max(1, len(edges) // 60)]
+    pos, cost = _candidates(v, f, edges, table, normals, 0.0)
+    pos2, cost2 = _lp_refine(v, f, edges, table, normals, 0.0, pos, cost, max_planes=30)
+    finite = np.isfinite(cost)
+    assert np.all(cost2[finite] <= cost[finite] + 1e-12)
+    checked = 0
+    for e in np.flatnonzero(finite):
+        a, b = edges[e]
+        star = np.unique(np.concatenate([table[a], table[b]]))
+        star = star[star >= 0]
+        n = normals[star]
+        d = np.einsum("sd,sd->s", n, v[f[star, 0]])
+        assert np.all(n @ pos2[e] >= d - 1e-7)  # outside every plane of the star: enclosing
+        valid = np.ones((1, len(star)), dtype=bool)
+        c = _volume_gradient(v, f, edges[e : e + 1], star[None, :], valid)[0]
+        mid, length = 0.5 * (v[a] + v[b]), np.linalg.norm(v[a] - v[b])
+        box = [(m - 4 * length / np.sqrt(3), m + 4 * length / np.sqrt(3)) for m in mid]  # inside the 4L ball
+        ref = linprog(c, A_ub=-n, b_ub=-d, bounds=box)
+        if ref.success:
+            assert c @ pos2[e] <= ref.fun + 1e-9  # at least as cheap as the LP optimum in the box
+            checked += 1
+    assert checked >= 10
+
+
+def test_shrink_keeps_the_cage_enclosing_and_tightens(dumbbell):
+    from o3dcage.mesh_points import surface_points
+    from o3dcage.shrink import shrink_cage
+
+    labels = (dumbbell.vertices[:, 0] > 0).astype(np.int32)
+    coarse = part_boxes_coarse(dumbbell, labels, minor_shrink=0.6, major_grow=1.0)
+    cfg = InflateConfig(methods=[InflateMethod.hull], shrink_sweeps=0)
+    loose = inflate_cage(dumbbell, coarse, cfg, VerifyConfig())
+    assert loose.verification.ok
+    diag = dumbbell.bbox_diagonal
+    points, _ = surface_points(dumbbell.vertices, dumbbell.faces, labels, 0.01 * diag)
+    # the hull blown up by 30% about its centre: every vertex has room to move back in
+    hv = np.asarray(loose.cage.vertices)
+    center = hv.mean(axis=0)
+    blown = center + 1.3 * (hv - center)
+    before = verify_arrays(dumbbell.vertices, dumbbell.faces, blown, loose.cage.faces, VerifyConfig())
+    assert before.ok
+    v, facts = shrink_cage(blown, loose.cage.faces, dumbbell.vertices, dumbbell.faces, points, 0.002 * diag)
+    check = verify_arrays(dumbbell.vertices, dumbbell.faces, v, loose.cage.faces, VerifyConfig())
+    assert check.ok, check.to_dict()
+    assert facts["moved_vertices"] > 0
+    assert check.volume_ratio < 0.8 * before.volume_ratio
+    assert check.min_gap > 0.0
+
+
+def test_weld_fills_an_inner_void():
+    from o3dcage.part_union import Piece, weld
+    from o3dcage.records import mesh_volume
+
+    axes = np.concatenate([np.eye(3), -np.eye(3)])
+    pieces = []
+    for k in range(6):  # six slabs of a hollow box [-1, 1]^3 with walls 0.2 thick
+        hi = np.ones(6)
+        axis = k % 3
+        sign = 1.0 if k < 3 else -1.0
+        lo_face = axis + (3 if sign > 0 else 0)  # the slab's inner face
+        hi[lo_face] = -0.8
+        center = np.zeros(3)
+        center[axis] = 0.9 * sign
+        pieces.append(Piece(k, axes.copy(), hi.copy(), hi.copy(), center))
+    v, f, fp, fk = weld(pieces, 0.0)
+    from o3dcage.topology import face_components
+
+    assert np.isclose(mesh_volume(v, f), 8.0)  # the void is filled: one solid box
+    assert face_components(f).max() == 0  # no inner shell left

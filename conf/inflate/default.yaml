@@ -7,7 +7,7 @@ plane_weight: 100.0     # weight of the soft plane rows in the least squares
 inward: false           # faces starting outside their part may move in (paper: no)
 update_normals: true    # each pass takes the faces' current normals
 support: nearest        # part (paper's M') | nearest | nearest_part
-methods: [eq5, split, parts, hull]   # tried in order until one verifies
+methods: [split, parts, eq5, hull]   # tried in order until one verifies
 coarse_simplify: 0.003  # simplify the coarse cage first (fraction of the diagonal; 0 = off)
 tie_tolerance: 0.001    # weld closer vertices; thinner faces get no plane
 min_clearance: 0.0001   # clearance kept when a face gives up Δd to untangle
@@ -22,3 +22,8 @@ hull_angle: 30.0        # hull: merge facet normals within this angle (degrees)
 tidy_tolerance: 1.0e-6  # degenerate output triangles are welded / flipped away
 max_faces: 160          # verified cages with more faces are decimated (enclosing collapses) to this
 decimate_max_cost: 0.01 # a collapse adds at most this fraction of the mesh volume
+decimate_cap_growth: 4.0 # ... raised by this factor when the collapses stall above max_faces
+decimate_cap_levels: 2  # ... at most this many times
+decimate_lp_planes: 16  # cheapest collapses with stars of at most this many planes get the exact LP position
+shrink_rounds: 1        # decimate-then-shrink rounds (capped collapses)
+shrink_sweeps: 6        # shrink sweeps after every decimation (0 = off)

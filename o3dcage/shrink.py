@@ -1,0 +1,225 @@
+"""Shrinking an enclosing cage back towards the mesh.
+
+Enclosing decimation (:mod:`o3dcage.decimate`) only ever grows a cage: every
+collapse is placed against the planes of the cage it simplifies, never against
+the mesh, so the empty space between cage and mesh accumulates over the
+rounds.  :func:`shrink_cage` takes it back: every vertex moves inward along
+its (area-weighted) normal, as far as a local test allows, keeping the
+topology.  A proposal (all vertices at once) is accepted only when the region
+the cage sweeps is free of the mesh:
+
+- no mesh point (vertices and the dense surface points) lies outside the moved
+  cage — all of them were inside the old one, so none is in the swept region;
+  only points within the largest displacement of the old cage are tested (a
+  point of the prism between an old face and its moved copy is within the
+  largest corner displacement of the old face);
+- no mesh edge crosses a moved face and no edge of a moved face crosses a
+  mesh triangle — a mesh that entered the swept region without leaving a
+  point in it would have to cross the new surface;
+- moved faces keep their orientation (they turn by less than ``max_turn_deg``)
+  and cross no other cage face (:mod:`o3dcage.intersect`; touching is not
+  crossing).
+
+The mesh tests run on the move extended by ``clearance``, so the new faces
+keep about that distance from the mesh.  Every vertex starts with a step of
+``step`` × its distance to the mesh along −normal (ray cast); the vertices of
+a failing face scale their step by ``backoff`` (to zero below 2·10⁻⁴ of the
+cage size) and the whole proposal is tested again, so every sweep ends
+with a cage that passes every test.  Vectorised over all vertices.  The tests
+are local and in float32 ray precision: the caller verifies the result
+(:func:`o3dcage.verify.verify_arrays`) and keeps it only if it verifies.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .intersect import triangle_pairs_intersect
+from .topology import undirected_edges
+
+
+def _face_normals(v: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    cross = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
+    area2 = np.linalg.norm(cross, axis=1)
+    return cross / np.maximum(area2, 1e-300)[:, None], area2
+
+
+def _vertex_normals(v: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """(n, 3) unit area-weighted vertex normals."""
+    cross = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
+    out = np.zeros_like(v)
+    for k in range(3):
+        np.add.at(out, f[:, k], cross)
+    return out / np.maximum(np.linalg.norm(out, axis=1, keepdims=True), 1e-300)
+
+
+def _segment_hits(scene, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(segment ids, primitive ids) of hits strictly inside segments a → b."""
+    import open3d as o3d
+
+    if len(a) == 0:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    rays = np.concatenate([a, b - a], axis=1).astype(np.float32)
+    res = scene.list_intersections(o3d.core.Tensor(rays))
+    t = res["t_hit"].numpy()
+    keep = (t > 0.0) & (t < 1.0)
+    return res["ray_ids"].numpy().astype(np.int64)[keep], res["primitive_ids"].numpy().astype(np.int64)[keep]
+
+
+def _box_pairs(tri: np.ndarray, eps: float, marked: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Face pairs with overlapping boxes, at least one marked (sweep on x)."""
+    lo = tri.min(axis=1) - eps
+    hi = tri.max(axis=1) + eps
+    order = np.argsort(lo[:, 0], kind="stable")
+    lo_s, hi_s, mk = lo[order], hi[order], marked[order]
+    ends = np.searchsorted(lo_s[:, 0], hi_s[:, 0], side="right")
+    counts = np.maximum(ends - np.arange(len(tri)) - 1, 0)
+    i = np.repeat(np.arange(len(tri)), counts)
+    j = i + 1 + np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
+    keep = (mk[i] | mk[j]) & np.all((lo_s[i] <= hi_s[j]) & (lo_s[j] <= hi_s[i]), axis=1)
+    return order[i[keep]], order[j[keep]]
+
+
+class _Mesh:
+    """The static mesh side of the shrink tests."""
+
+    def __init__(self, vertices: np.ndarray, faces: np.ndarray, points: np.ndarray, scene=None) -> None:
+        from .distance_scene import distance_scene
+
+        self.vertices = np.asarray(vertices, dtype=np.float64)
+        self.faces = np.asarray(faces, dtype=np.int64)
+        self.points = np.asarray(points, dtype=np.float64)
+        self.points32 = np.array(self.points, dtype=np.float32)
+        self.edges, _, _ = undirected_edges(self.faces)
+        self.scene = scene if scene is not None else distance_scene(self.vertices, self.faces)
+
+
+def _bad_faces(
+    mesh: _Mesh, new: np.ndarray, test: np.ndarray, f: np.ndarray, moved: np.ndarray,
+    normals_old: np.ndarray, cos_turn: float, eps: float, near_points: np.ndarray, near_edges: np.ndarray,
+) -> np.ndarray:
+    """(m,) True for moved faces that fail a test (see module doc).
+
+    new: (n, 3) cage vertices after the move; test: (n, 3) the move extended by
+    the clearance (used for the mesh tests); near_points / near_edges: indices
+    of the mesh points / edges close enough to the cage to be reached."""
+    import open3d as o3d
+
+    from .distance_scene import distance_scene
+
+    bad = np.zeros(len(f), dtype=bool)
+    mf = np.flatnonzero(moved)
+    if len(mf) == 0:
+        return bad
+    n_new, area2 = _face_normals(new, f[mf])
+    bad[mf] |= area2 <= eps * eps
+    bad[mf] |= np.einsum("kd,kd->k", n_new, normals_old[mf]) < cos_turn
+    scene = distance_scene(test, f[mf])
+    # mesh points in the swept region: inside the old cage (all of them), outside the new one;
+    # each goes to the moved face nearest to it
+    if len(near_points):
+        pts = mesh.points32[near_points]
+        outside = distance_scene(test, f).compute_occupancy(o3d.core.Tensor(pts), nsamples=3).numpy() < 0.5
+        if np.any(outside):
+            near = scene.compute_closest_points(o3d.core.Tensor(pts[outside]))["primitive_ids"].numpy()
+            bad[mf[np.unique(near.astype(np.int64))]] = True
+    # mesh edges through the moved faces, moved faces' edges through mesh triangles
+    if len(near_edges):
+        e = mesh.edges[near_edges]
+        _, prim = _segment_hits(scene, mesh.vertices[e[:, 0]], mesh.vertices[e[:, 1]])
+        bad[mf[np.unique(prim)]] = True
+    sub = f[mf]
+    seg2, _ = _segment_hits(mesh.scene, test[sub].reshape(-1, 3), test[np.roll(sub, -1, axis=1)].reshape(-1, 3))
+    bad[mf[np.unique(seg2 // 3)]] = True
+    # crossings with the rest of the cage (new positions)
+    tri = new[f]
+    ci, cj = _box_pairs(tri, eps, moved)
+    if len(ci):
+        hit = triangle_pairs_intersect(tri[ci], tri[cj], eps)
+        bad[ci[hit]] = True
+        bad[cj[hit]] = True
+    return bad
+
+
+def shrink_cage(
+    cage_vertices: np.ndarray,
+    cage_faces: np.ndarray,
+    mesh_vertices: np.ndarray,
+    mesh_faces: np.ndarray,
+    points: np.ndarray,
+    clearance: float,
+    sweeps: int = 6,
+    step: float = 0.9,
+    backoff: float = 0.35,
+    max_turn_deg: float = 60.0,
+    mesh_scene=None,
+) -> tuple[np.ndarray, dict]:
+    """Move the vertices of an enclosing cage inward while the tests of the
+    module doc pass.
+
+    cage_vertices: (c, 3) float64; cage_faces: (f, 3) int (closed, outward,
+    enclosing the mesh); mesh_vertices (n, 3), mesh_faces (m, 3): the mesh;
+    points: (k, 3) mesh surface points (including the vertices); clearance:
+    distance kept from the mesh (unit space); sweeps: rounds of moves; step:
+    fraction of the ray distance to the mesh tried first.  Returns
+    ((c, 3) vertices, facts).  Deterministic.
+    """
+    v = np.array(cage_vertices, dtype=np.float64, copy=True)
+    f = np.asarray(cage_faces, dtype=np.int64)
+    mesh = _Mesh(mesh_vertices, mesh_faces, points, mesh_scene)
+    import open3d as o3d
+
+    from .distance_scene import distance_scene
+
+    scale = float(np.linalg.norm(v.max(axis=0) - v.min(axis=0))) or 1.0
+    eps = 1e-9 * scale
+    min_move = 2e-4 * scale
+    cos_turn = float(np.cos(np.deg2rad(max_turn_deg)))
+    used = np.zeros(len(v), dtype=bool)
+    used[f.ravel()] = True
+    moved_total = np.zeros(len(v))
+    tests = 0
+    ea, eb = mesh.vertices[mesh.edges[:, 0]], mesh.vertices[mesh.edges[:, 1]]
+    emid = o3d.core.Tensor((0.5 * (ea + eb)).astype(np.float32))
+    ehalf = 0.5 * np.linalg.norm(eb - ea, axis=1)
+    for _sweep in range(sweeps):
+        normals_old, _ = _face_normals(v, f)
+        nv = _vertex_normals(v, f)
+        rays = np.concatenate([v, -nv], axis=1).astype(np.float32)
+        hit = mesh.scene.cast_rays(o3d.core.Tensor(rays))["t_hit"].numpy().astype(np.float64)
+        near = mesh.scene.compute_distance(o3d.core.Tensor(v.astype(np.float32))).numpy().astype(np.float64)
+        reach = np.where(np.isfinite(hit), hit, 2.0 * near)
+        s = np.where(used, step * (reach - clearance), 0.0)
+        s[s < min_move] = 0.0
+        if not np.any(s > 0):
+            break
+        # only mesh points / edges within the largest displacement of the cage can be reached
+        # (a point of a swept prism is within its largest corner displacement of the old face)
+        cage_scene = distance_scene(v, f)
+        d_pts = cage_scene.compute_distance(o3d.core.Tensor(mesh.points32)).numpy()
+        d_edges = cage_scene.compute_distance(emid).numpy() - ehalf
+        accepted = False
+        while np.any(s > 0):
+            tests += 1
+            reach_max = float(s.max()) + clearance + 2.0 * eps + 1e-6 * scale
+            new = v - s[:, None] * nv
+            test = v - (s + np.where(s > 0, clearance, 0.0))[:, None] * nv
+            moved = (s[f] > 0).any(axis=1)
+            bad = _bad_faces(
+                mesh, new, test, f, moved, normals_old, cos_turn, eps,
+                np.flatnonzero(d_pts <= reach_max), np.flatnonzero(d_edges <= reach_max),
+            )
+            if not np.any(bad):
+                moved_total += s
+                v = new
+                accepted = True
+                break
+            culprits = np.unique(f[bad].ravel())
+            s[culprits] *= backoff
+            s[s < min_move] = 0.0
+        if not accepted or float(s[used].mean()) < min_move:
+            break
+    facts = {
+        "tests": tests, "moved_vertices": int(np.count_nonzero(moved_total)),
+        "mean_move": float(moved_total[used].mean()),
+    }
+    return v, facts
