@@ -26,7 +26,13 @@ Parts (each a small closed triangle mesh whose border quads are faces):
   pyramid whose apex is ``cap_height ×`` the quad's smaller half-size beyond
   the quad centre (depends on the quad alone, so symmetric sections give
   symmetric caps).  A section with no branch (isolated skeleton node), or a
-  junction reduced to one quad, is closed by pyramids.
+  junction reduced to one quad, is closed by pyramids.  A leaf branch whose
+  leaf section the face budget of :mod:`o3dcage.sections` gave up ends at a
+  joint (or bend) quad short of the leaf: a *tip pyramid* closes it, its apex
+  on the quad's axis one smaller half-size of the quad inside the surface
+  (:func:`_tip_apex`; from the mesh, not the skeleton, so mirror-image
+  sections of a symmetric mesh get mirror-image apexes; a flat cap when that
+  apex would hardly clear the quad).
 
 Welding: two parts meeting at a quad that is a face of both are *glued*: the
 two quad faces are removed and the meshes joined along the quad's edges (its
@@ -345,12 +351,13 @@ def _tip_apex(shape: Shape, section: Section, side: int, leaf: np.ndarray) -> np
     Used when the leaf node (3,) lies beyond the quad on side ``side`` by more
     than the quad's smaller half-size.  The mesh piece beyond the section is
     the component of the mesh, cut along the section's contour loop, on that
-    side; the apex sits on the quad's axis at the piece's height above the
-    plane less that half-size (inside the tip, as a leaf section would be;
-    the inflation pushes it out).  Depends on the mesh and the section only,
+    side; the apex sits on the quad's axis, that half-size short of where the
+    axis leaves the piece (inside the tip, as a leaf section would be; the
+    inflation pushes it out), found by an exact float64 ray test.  Depends on the mesh and the section only,
     so mirror-image sections of a symmetric mesh get mirror-image apexes.
-    None when the leaf is not beyond the quad or the loop does not cut a
-    piece off (the piece reaches the other side of the plane).
+    None when the leaf is not beyond the quad, the loop does not cut a piece
+    off (the piece reaches the other side of the plane), or the apex would be
+    less than half that half-size above the quad.
     """
     q = np.asarray(section.quad)
     n = side * np.asarray(section.normal, dtype=np.float64)
@@ -370,13 +377,32 @@ def _tip_apex(shape: Shape, section: Section, side: int, leaf: np.ndarray) -> np
     _, comp = connected_components(graph, directed=False)
     start = e[:, 1] if side > 0 else e[:, 0]  # loop-edge ends on the cap's side
     piece = np.isin(comp, np.unique(comp[start]))
-    height = (v[piece] - centre) @ n
-    if height.min() < -1e-9:
+    if float(((v[piece] - centre) @ n).min()) < -1e-9:
         return None  # the loop does not cut the tip off
-    h = float(height.max()) - half
-    if h <= max(half, 1e-4):
+    tri = v[f[piece[f].all(axis=1)]]
+    t = _ray_hits(centre, n, tri)
+    if len(t) == 0:
         return None
+    h = float(t.min()) - half  # one half-size inside the surface, along the quad's axis
+    if h <= max(0.5 * half, 1e-4):
+        return None  # hardly beyond the quad: a flat cap does as well with one vertex less
     return centre + h * n
+
+
+def _ray_hits(origin: np.ndarray, direction: np.ndarray, tri: np.ndarray) -> np.ndarray:
+    """(k,) distances t > 0 at which the ray origin + t direction meets triangles (t, 3, 3) (float64)."""
+    e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+    p = np.cross(direction, e2)
+    det = np.einsum("kd,kd->k", e1, p)
+    ok = np.abs(det) > 1e-18
+    inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+    s = origin - tri[:, 0]
+    u = np.einsum("kd,kd->k", s, p) * inv
+    q = np.cross(s, e1)
+    w = np.einsum("d,kd->k", direction, q) * inv
+    t = np.einsum("kd,kd->k", e2, q) * inv
+    hit = ok & (u >= 0) & (w >= 0) & (u + w <= 1) & (t > 0)
+    return t[hit]
 
 
 def _apex(section: Section, side: int, cap_height: float) -> np.ndarray:

@@ -114,6 +114,11 @@ def _valid_collapse(v: np.ndarray, f: np.ndarray, alive: np.ndarray, i: int, t: 
     if np.any(cos <= 0.2):
         return False
     rest = f[alive & ~has_i]  # triangles that stay as they are
+    # only those within the new fan's bounding box can fold onto or cross it
+    pts = v[new].reshape(-1, 3)
+    lo, hi = pts.min(axis=0) - eps, pts.max(axis=0) + eps
+    rv = v[rest]
+    rest = rest[np.all((rv.min(axis=1) <= hi) & (rv.max(axis=1) >= lo), axis=1)]
     unit = n_new / area[:, None]
     # folds: a new triangle and one sharing an edge with it face nearly opposite ways
     tris = np.concatenate([new, rest])

@@ -232,8 +232,8 @@ class SectionsConfig:
     #: leaf sections of branches that keep a tube without them; every branch keeps
     #: one tube and every joint its section (0 = no budget)
     max_faces: int = 150
-    #: ... a leaf section is given up only when the section before it is at most
-    #: this multiple of that section's radius away (the flat cap there stays short)
+    #: ... a leaf section is given up only when the section before it is at most this
+    #: multiple of its quad's smaller half-size away (a tip pyramid then closes the branch)
     leaf_drop_ratio: float = 6.0
     #: the skeleton direction at a section is averaged over +- this multiple of the radius
     tangent_window: float = 1.0

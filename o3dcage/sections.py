@@ -34,24 +34,32 @@ Where the planes go, per skeleton branch (a path between leaf / branch nodes):
 Sections whose quads cross a neighbour's quad (the next one along the
 branch, or another boundary quad of the same junction) are dropped one at a
 time, lowest rank first: bends, then junction arms (the next section along the
-branch becomes the junction boundary); leaves and joints are always kept.  Sections closer than ``min_spacing × radius`` merge (leaf and junction
-sections win over joints, joints over bends).  A branch too short for its
-end sections is absorbed by its junction (no sections on it); in particular a
-branch between two junctions whose tube would be shorter than
-``min_tube_length ×`` the larger junction radius (a stub no longer than the
-junctions are thick) carries no sections, and :mod:`o3dcage.coarse` merges the
-two junctions into one.
+branch becomes the junction boundary); leaves and joints are always kept, and
+a branch keeps two sections (a cycle three).  Sections closer than
+``min_spacing × radius`` merge (leaf and junction sections win over joints,
+joints over bends).
 
-Coarseness.  A leaf branch shorter than ``min_leaf_length`` (unit space)
-without a joint is absorbed by its junction (fingers of a full-body scan);
-a junction left with two branches is passed through (no arm sections).  Then,
-while more than ``max_sections`` sections are planned, the bend sections are
-given up and the shortest joint-free leaf branches, then the shortest
-joint-free branches between junctions, are absorbed.  Joints are always kept.
-A genus-0 coarse cage has about ``8 × sections - 4`` triangles, so the default
-budget of 24 keeps it near the reference paper's ~156 faces (measured on the
-shared meshes: 127 on average; 20 gives 118 but leaves more skeleton branches
-inside junctions, no budget 171).
+One tube per branch.  Every branch of the skeleton keeps at least two
+sections, so :mod:`o3dcage.coarse` gives it a tube.  A leaf branch too short
+for its junction-arm section gets a *short tube* at its tip (the arm section
+moves out to at most one gap before the leaf, never closer to the junction than
+``1 - short_tube_fraction`` of the branch); a branch between two junctions
+whose arm sections would meet (a link no longer than the junctions are thick)
+gets one short tube ``short_tube_length ×`` the radius long, centred where the
+two junction balls meet.  Only ``min_leaf_length > 0`` (off by default)
+absorbs joint-free leaf branches into their junction, for skeletons that
+resolve more than the cage should (fingers of a full-body scan).
+
+Face budget.  A genus-0 coarse cage whose vertices are the quad corners has
+``8 × sections - 4`` triangles (:func:`estimated_faces`).  While that exceeds
+``max_faces`` (default 150: the T-pose acceptance bound; the reference paper
+averages 156) the bend sections are given up, then leaf sections of branches
+that keep a tube without them and whose previous section lies within
+``leaf_drop_ratio`` of its quad half-sizes (:func:`_drop_leaf_sections`;
+mirror-image limbs go together); the coarse cage closes such a branch with a
+tip pyramid (one vertex instead of four).  Joints and the two sections of
+every branch are never given up, so a skeleton with many branches or joints
+stays over budget.
 
 The cross-section of a plane is the contour loop of the plane–mesh
 intersection that surrounds the section's origin (:func:`slicing.loop_around`);

@@ -1,14 +1,25 @@
 """Benchmark of the sections -> symmetry -> coarse-cage stages (issue 5 acceptance figures).
 
-Synthetic shapes (data_synth families + the T-pose character) use their
-ground-truth skeletons (node radii = distance to the surface) and joints.
-Shared meshes (``../shared/meshes``) use the skeleton and joint stages when
-they are available (``o3dcage.skeleton``), else they are skipped.
+Synthetic shapes (data_synth families + the T-pose character) use, with
+``--skeleton gt`` (default), their ground-truth skeletons (node radii =
+distance to the surface) and joints; with ``--skeleton pipeline`` the
+project's own sampling -> medial -> skeleton -> joints stages (``--joints``
+picks the joint method; ``manual`` = the ground-truth joints snapped onto our
+skeleton).  Shared meshes (``../shared/meshes``) always use the project's
+stages.  ``--cache DIR`` keeps those skeletons (pickles) between runs.
 
-Prints one JSON object (per-shape rows and summaries) and a markdown table.
+Counted per shape: ``branches`` = the paths of ``Skeleton.branches()`` of the
+skeleton the sections are cut on (between leaf / branch nodes, or a cycle),
+``branches_with_tube`` = those with a tube part (between two consecutive
+sections of that branch) that owns at least one face of the coarse cage;
+``joints_within_0.05`` = fraction of ground-truth joints with a section origin
+within 0.05 (unit space).  Prints one JSON object (per-shape rows and
+summaries) and markdown tables.
 
     .venv/bin/python scripts/bench_coarse.py --seeds 50            # all families, 50 shapes each
     .venv/bin/python scripts/bench_coarse.py --seeds 5 --meshes    # plus the shared meshes
+    .venv/bin/python scripts/bench_coarse.py --skeleton pipeline --joints pointnet2 --seed-start 300 \
+        --seeds 50 --cache /tmp/skel                               # held-out seeds, our skeleton + joints
 """
 from __future__ import annotations
 
@@ -51,7 +62,7 @@ def run_case(name: str, shape, skeleton, joints, gt_joints=None, seed: int = 0) 
     cage = coarse.cage
     m = to_manifold(cage.vertices, cage.faces)
     pairs = self_intersecting_pairs(cage.vertices, cage.faces, eps=1e-9)
-    parts = plan_parts(skeleton, sections)
+    parts = plan_parts(skeleton, sections, shape=shape)
     n_branches = len(branch_paths(skeleton))
     alive = set(np.unique(cage.face_part).tolist())
     tube_branches = {p.branch for pid, p in enumerate(parts) if p.kind == "tube" and pid in alive}
@@ -77,29 +88,76 @@ def run_case(name: str, shape, skeleton, joints, gt_joints=None, seed: int = 0) 
         d = np.linalg.norm(gt_joints[:, None, :] - origins[None, :, :], axis=2).min(axis=1)
         row["joint_max_distance"] = float(d.max())
         row["joints_within_0.05"] = float(np.mean(d <= 0.05))
+        # how many of them the joints given to the sections stage found (predictor recall)
+        jc = np.asarray(joints.centers).reshape(-1, 3)
+        dj = np.linalg.norm(gt_joints[:, None, :] - jc[None, :, :], axis=2).min(axis=1) if len(jc) else np.full(len(gt_joints), np.inf)
+        row["joint_recall_0.05"] = float(np.mean(dj <= 0.05))
+        row["gt_joints"] = int(len(gt_joints))
+    row["joints"] = int(len(np.asarray(joints.centers).reshape(-1, 3)))
     return row
 
 
-def synthetic_rows(seeds: int) -> list[dict]:
+def synthetic_rows(seeds: int, seed_start: int = 0, skeleton: str = "gt", joints_method: str = "pointnet2",
+                   cache: Path | None = None) -> list[dict]:
     from data_synth.character import tpose_character
     from synth_cases import from_synth
 
     rows = []
-    shape, skel, joints = from_synth(tpose_character())
-    rows.append({"family": "tpose", **run_case("tpose_000000", shape, skel, joints, np.asarray(joints.centers))})
+    if skeleton == "gt":
+        shape, skel, joints = from_synth(tpose_character())
+        rows.append({"family": "tpose", **run_case("tpose_000000", shape, skel, joints, np.asarray(joints.centers))})
+    else:
+        cfg = _config(joints_method)
+        synth = tpose_character()
+        rows.append({"family": "tpose", **_pipeline_case(synth, "tpose_000000", cfg, cache)})
     try:
         from data_synth.families import FAMILIES, make_shape
     except ImportError:
         return rows
     for family in FAMILIES:
-        for seed in range(seeds):
+        for seed in range(seed_start, seed_start + seeds):
             synth = make_shape(family, seed)
-            shape, skel, joints = from_synth(synth)
-            rows.append({"family": family, **run_case(synth.name, shape, skel, joints, np.asarray(joints.centers), seed)})
+            if skeleton == "gt":
+                shape, skel, joints = from_synth(synth)
+                rows.append({"family": family, **run_case(synth.name, shape, skel, joints, np.asarray(joints.centers), seed)})
+            else:
+                try:
+                    rows.append({"family": family, **_pipeline_case(synth, synth.name, cfg, cache)})
+                except Exception as exc:  # an invalid procedural mesh: recorded, not measured
+                    rows.append({"family": family, "name": synth.name, "error": f"{type(exc).__name__}: {exc}"})
     return rows
 
 
-def mesh_rows(mesh_dir: Path, tpose_pipeline: bool = True) -> list[dict]:
+def _config(joints_method: str):
+    from o3dcage.config import Config, JointsMethod, compose, to_object
+
+    try:
+        cfg = to_object(compose([f"joints={joints_method}"]))
+    except Exception as exc:  # a config group being edited elsewhere: fall back to the schema defaults
+        print(f"config composition failed ({exc}); using the schema defaults", file=sys.stderr)
+        cfg = Config()
+        cfg.joints.method = JointsMethod(joints_method)
+    return cfg
+
+
+def _pipeline_case(synth, name: str, cfg, cache: Path | None) -> dict:
+    """One synthetic shape through the project's skeleton + joints (ground-truth joints only for scoring)."""
+    from dataclasses import replace
+
+    from o3dcage.config import JointsMethod
+    from o3dcage.shape import make_shape
+
+    shape = make_shape(synth.vertices, synth.faces, cfg.input, name=name)
+    gt = shape.normalization.to_unit(np.asarray(synth.joints))
+    jcfg = cfg.joints
+    if JointsMethod(jcfg.method) is JointsMethod.manual:
+        jcfg = replace(jcfg, points=np.asarray(synth.joints).tolist())
+    skel, joints = _skeleton_and_joints(shape, cfg, jcfg, cache)
+    return run_case(name, shape, skel, joints, gt, cfg.seed)
+
+
+def mesh_rows(mesh_dir: Path, tpose_pipeline: bool = True, joints_method: str | None = None,
+              cache: Path | None = None) -> list[dict]:
     try:
         from o3dcage import skeleton as skeleton_stage  # noqa: F401
     except ImportError:
@@ -108,50 +166,72 @@ def mesh_rows(mesh_dir: Path, tpose_pipeline: bool = True) -> list[dict]:
     from o3dcage.config import compose, to_object
     from o3dcage.shape import load_shape, make_shape
 
-    try:
-        cfg = to_object(compose())  # the CLI's default configuration
-    except Exception as exc:  # a config group being edited elsewhere: fall back to the schema defaults
-        from o3dcage.config import Config
+    if joints_method is not None:
+        cfg = _config(joints_method)
+    else:
+        try:
+            cfg = to_object(compose())  # the CLI's default configuration
+        except Exception as exc:  # a config group being edited elsewhere: fall back to the schema defaults
+            from o3dcage.config import Config
 
-        print(f"config composition failed ({exc}); using the schema defaults", file=sys.stderr)
-        cfg = Config()
+            print(f"config composition failed ({exc}); using the schema defaults", file=sys.stderr)
+            cfg = Config()
     rows = []
     for path in sorted(p for p in mesh_dir.iterdir() if p.suffix in {".obj", ".off", ".ply", ".stl"}):
         shape = load_shape(path, cfg.input)
-        skel, joints = _skeleton_and_joints(shape, cfg)
+        skel, joints = _skeleton_and_joints(shape, cfg, cfg.joints, cache)
         rows.append({"family": "mesh", **run_case(path.name, shape, skel, joints, None, cfg.seed)})
     if tpose_pipeline:
         from data_synth.character import tpose_character
 
         synth = tpose_character()
         shape = make_shape(synth.vertices, synth.faces, cfg.input, name="tpose")
-        skel, joints = _skeleton_and_joints(shape, cfg)
+        skel, joints = _skeleton_and_joints(shape, cfg, cfg.joints, cache)
         gt = shape.normalization.to_unit(np.asarray(synth.joints))
         rows.append({"family": "tpose_pipeline", **run_case("tpose_000000", shape, skel, joints, gt, cfg.seed)})
     return rows
 
 
-def _skeleton_and_joints(shape, cfg):
-    """Skeleton and joints of a shape through the project's own stages (as pipeline.py chains them)."""
+def _skeleton_and_joints(shape, cfg, joints_cfg, cache: Path | None = None):
+    """Skeleton and joints of a shape through the project's own stages (as pipeline.py chains them).
+
+    With ``cache``, the medial axis and skeleton are kept in ``cache/<name>.pkl``
+    (keyed by shape name and vertex count); joints are always predicted afresh.
+    """
+    import pickle
+
     from o3dcage.joints import predict_joints
     from o3dcage.medial import compute_medial_axis
     from o3dcage.sampling import sample_surface
     from o3dcage.skeleton import build_skeleton
 
-    samples = sample_surface(shape, cfg.sampling, cfg.seed)
-    medial = compute_medial_axis(shape, samples, cfg.medial)
-    skel = build_skeleton(medial, shape, cfg.skeleton, cfg.seed)
-    joints, skel = predict_joints(shape, skel, medial, cfg.joints, cfg.seed)
+    entry = None if cache is None else cache / f"{shape.name}_{len(shape.vertices)}.pkl"
+    if entry is not None and entry.exists():
+        with open(entry, "rb") as fh:
+            medial, skel = pickle.load(fh)
+    else:
+        samples = sample_surface(shape, cfg.sampling, cfg.seed)
+        medial = compute_medial_axis(shape, samples, cfg.medial)
+        skel = build_skeleton(medial, shape, cfg.skeleton, cfg.seed)
+        if entry is not None:
+            entry.parent.mkdir(parents=True, exist_ok=True)
+            with open(entry, "wb") as fh:
+                pickle.dump((medial, skel), fh)
+    joints, skel = predict_joints(shape, skel, medial, joints_cfg, cfg.seed)
     return skel, joints
 
 
 def summarise(rows: list[dict]) -> dict:
     out = {}
     for family in sorted({r["family"] for r in rows}):
-        rs = [r for r in rows if r["family"] == family]
+        errors = [r for r in rows if r["family"] == family and "error" in r]
+        rs = [r for r in rows if r["family"] == family and "error" not in r]
+        if not rs:
+            continue
         faces = np.array([r["faces"] for r in rs])
         out[family] = {
             "shapes": len(rs),
+            "invalid_inputs": len(errors),
             "mean_faces": float(faces.mean()),
             "max_faces": int(faces.max()),
             "all_manifold": all(r["status"] == "NoError" and r["volume"] > 0 for r in rs),
@@ -160,6 +240,8 @@ def summarise(rows: list[dict]) -> dict:
             "branches_without_tube": int(sum(r["branches"] - r["branches_with_tube"] for r in rs)),
             "branches": int(sum(r["branches"] for r in rs)),
             "joints_within_0.05": float(np.mean([r.get("joints_within_0.05", np.nan) for r in rs])),
+            "shapes_all_joints_within_0.05": int(sum(r.get("joints_within_0.05", 0.0) == 1.0 for r in rs)),
+            "joint_recall_0.05": float(np.mean([r.get("joint_recall_0.05", np.nan) for r in rs])),
             "mean_time_s": float(np.mean([r["t_total"] for r in rs])),
             "max_time_s": float(np.max([r["t_total"] for r in rs])),
         }
@@ -172,21 +254,37 @@ def main() -> None:
     ap.add_argument("--meshes", action="store_true", help="also run the shared meshes and the T-pose through the skeleton stage")
     ap.add_argument("--no-synthetic", action="store_true", help="skip the synthetic families")
     ap.add_argument("--mesh-dir", type=Path, default=ROOT.parent / "shared" / "meshes")
+    ap.add_argument("--seed-start", type=int, default=0, help="first synthetic seed (joints training uses 0-299)")
+    ap.add_argument("--skeleton", choices=["gt", "pipeline"], default="gt", help="synthetic skeletons: ground truth or ours")
+    ap.add_argument("--joints", default=None, help="joint method for our skeletons (default: the config's)")
+    ap.add_argument("--cache", type=Path, default=None, help="directory keeping medial axes + skeletons between runs")
     args = ap.parse_args()
-    rows = [] if args.no_synthetic else synthetic_rows(args.seeds)
+    rows = [] if args.no_synthetic else synthetic_rows(
+        args.seeds, args.seed_start, args.skeleton, args.joints or "pointnet2", args.cache
+    )
     if args.meshes and args.mesh_dir.is_dir():
-        rows += mesh_rows(args.mesh_dir)
+        rows += mesh_rows(args.mesh_dir, joints_method=args.joints, cache=args.cache)
     summary = summarise(rows)
     print(json.dumps({"rows": rows, "summary": summary}, indent=1))
     print()
-    print("| family | shapes | mean faces | max faces | manifold | 1 shell | self-int. | branches w/o tube | joints<=0.05 | mean s | max s |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    print("| family | shapes | mean faces | max faces | manifold | 1 shell | self-int. | branches w/o tube "
+          "| joints<=0.05 | shapes all joints | joint recall | mean s | max s |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for fam, s in summary.items():
         print(
             f"| {fam} | {s['shapes']} | {s['mean_faces']:.1f} | {s['max_faces']} | {s['all_manifold']} | {s['one_shell']} "
             f"| {s['self_intersecting']} | {s['branches_without_tube']}/{s['branches']} | {s['joints_within_0.05']:.3f} "
+            f"| {s['shapes_all_joints_within_0.05']} | {s['joint_recall_0.05']:.3f} "
             f"| {s['mean_time_s']:.3f} | {s['max_time_s']:.3f} |"
         )
+    meshes = [r for r in rows if r["family"] in ("mesh", "tpose_pipeline") and "error" not in r]
+    if meshes:
+        print()
+        print("| mesh | faces | sections | joints | branches | with tube | shells | self-int. | s |")
+        print("|---|---|---|---|---|---|---|---|---|")
+        for r in meshes:
+            print(f"| {r['name']} | {r['faces']} | {r['sections']} | {r['joints']} | {r['branches']} "
+                  f"| {r['branches_with_tube']} | {r['shells']} | {r['self_intersecting_pairs']} | {r['t_total']:.2f} |")
 
 
 if __name__ == "__main__":

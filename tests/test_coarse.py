@@ -9,7 +9,7 @@ from o3dcage.config import SectionsConfig
 from o3dcage.errors import StageError
 from o3dcage.intersect import self_intersecting_pairs
 from o3dcage.manifold_ops import status_name, to_manifold
-from o3dcage.records import mesh_volume
+from o3dcage.records import NodeKind, mesh_volume
 from o3dcage.sections import cut_sections
 from o3dcage.skelpath import branch_paths
 from o3dcage.topology import undirected_edges
@@ -88,8 +88,15 @@ def test_tpose_face_budget_and_parts(tpose):
     assert (kinds == "cap").sum() == len(skel.leaf_nodes)
     assert (kinds == "junction").sum() >= 1
     tube_branches = _check_cage(shape, skel, sections, coarse, 0)
-    # the limbs and the head each have tubes; only a torso shorter than twice its thickness is absorbed
-    assert len(tube_branches) >= len(branch_paths(skel)) - 1
+    # every branch has its own tube (the torso included)
+    assert tube_branches == {p.index for p in branch_paths(skel)}
+    # the face budget gave up leaf sections: those branches end in tip pyramids inside the shape
+    from data_synth.labels import winding_numbers
+
+    tips = [p for p in plan_parts(skel, sections, shape=shape) if p.kind == "cap" and p.apexes]
+    assert len(tips) == len(skel.leaf_nodes) - sum(s.kind == NodeKind.LEAF for s in sections) > 0
+    apexes = np.array([p.apexes[0][1] for p in tips])
+    assert np.all(winding_numbers(shape.vertices, shape.faces, apexes) > 0.5)
 
 
 def test_merging_coplanar_triangles_never_adds_faces(tpose):
