@@ -5,7 +5,7 @@ defaults:
   - sampling: default
   - medial: default
   - skeleton: default
-  - joints: radius
+  - joints: pointnet2
   - sections: default
   - symmetry: auto
   - cage: mat

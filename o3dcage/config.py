@@ -170,7 +170,7 @@ class SkeletonConfig:
 
 @dataclass
 class JointsConfig:
-    method: JointsMethod = JointsMethod.radius
+    method: JointsMethod = JointsMethod.pointnet2
     #: manual joints, input coordinates: [[x, y, z], ...]
     points: list[Any] = field(default_factory=list)
     #: manual joints added to the predicted ones (input coordinates)

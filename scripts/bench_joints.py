@@ -5,8 +5,11 @@
 Shapes are held-out examples (``--cache``/heldout, as written by
 scripts/eval_joints.py), round-robin over the families.  Timed per shape:
 ``load`` (reading the weights file), ``infer`` (resampling, local features,
-FPS, network, NMS — what ``predict_joints(joints=pointnet2)`` adds to a run
-besides snapping) and ``total`` = load + infer (a run loads the weights once).
+FPS, network, NMS), ``place`` (merging and putting the joints on the shape's
+skeleton with the inside test of the pulled edges, ``o3dcage.joints.place_joints``;
+skeletons from ``--skeletons``, built and cached there when missing) and
+``total`` = load + infer + place: all that ``predict_joints(joints=pointnet2)``
+does in a run.
 Prints JSON and a markdown table.
 """
 from __future__ import annotations
@@ -29,11 +32,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--shapes", type=int, default=21)
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--weights", default=None)
+    ap.add_argument("--skeletons", default="/tmp/o3dcage_joints/eval/skeletons")
     args = ap.parse_args(argv)
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from eval_joints import cached_skeleton, shape_inputs
+
+    from o3dcage.config import JointsConfig
+    from o3dcage.joints import place_joints
 
     import torch
 
-    from o3dcage.joints.data import example_name, load_example
+    from o3dcage.joints.data import example_name
     from o3dcage.joints.pointnet2 import load_weights, predict_from_model
 
     torch.set_num_threads(args.threads)
@@ -43,16 +52,19 @@ def main(argv: list[str] | None = None) -> int:
     for i in range(args.shapes):
         fam = FAMILIES[i % len(FAMILIES)]
         path = Path(args.cache) / "heldout" / f"{example_name(fam, args.seed0 + i // len(FAMILIES))}.npz"
-        ex = load_example(path)
+        ex, medial, shape = shape_inputs(str(path))
+        skeleton, _ = cached_skeleton(ex, medial, shape, Path(args.skeletons))
         t0 = time.perf_counter()
         model = load_weights(args.weights)
         t1 = time.perf_counter()
         pred = predict_from_model(model, ex.medial_centers, ex.medial_radii, seed=0)
         t2 = time.perf_counter()
-        rows.append({"name": ex.name, "balls": len(ex.medial_radii), "joints": len(pred.centers),
-                     "load": t1 - t0, "infer": t2 - t1, "total": t2 - t0})
+        placed = place_joints(shape, skeleton, pred.centers, pred.radii, JointsConfig())
+        t3 = time.perf_counter()
+        rows.append({"name": ex.name, "balls": len(ex.medial_radii), "joints": len(placed.centers),
+                     "load": t1 - t0, "infer": t2 - t1, "place": t3 - t2, "total": t3 - t0})
     table = {k: {"median": float(np.median([r[k] for r in rows])), "max": float(np.max([r[k] for r in rows]))}
-             for k in ("load", "infer", "total")}
+             for k in ("load", "infer", "place", "total")}
     print(json.dumps({"threads": args.threads, "shapes": len(rows), "seconds": table}, indent=2))
     print("\n| step | median s | max s |\n|---|---|---|")
     for k, v in table.items():
