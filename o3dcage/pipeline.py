@@ -201,7 +201,7 @@ def _mat_cage(shape: Shape, config: Config, timer: StageTimer) -> MatOutputs:
         if plane is not None:
             sections = symmetrize(sections, plane)
     with timer.stage("coarse"):
-        coarse = build_coarse_cage(shape, skeleton, sections)
+        coarse = build_coarse_cage(shape, skeleton, sections, config.cage)
     with timer.stage("inflate"):
         inflation = inflate_cage(shape, coarse, config.inflate, config.verify)
     stats: dict[str, Any] = {

@@ -23,7 +23,7 @@ DEPTH_CELLS = 240
 
 MESH_RGB = np.array([0.62, 0.68, 0.76])
 CAGE_RGB = np.array([0.90, 0.45, 0.10])
-SECTION_COLORS = {"leaf": "#2ca02c", "branch": "#d62728", "joint": "#9467bd", "junction_arm": "#17becf"}
+SECTION_COLORS = {"leaf": "#2ca02c", "branch": "#d62728", "joint": "#9467bd", "junction_arm": "#17becf", "bend": "#ff7f0e"}
 
 
 @dataclass(frozen=True, slots=True)
