@@ -327,10 +327,12 @@ class InflateConfig:
     decimate_cap_levels: int = 2
     #: the cheapest collapses whose star has at most this many planes get the exact (LP) position
     decimate_lp_planes: int = 16
+    #: ... once the cage has at most this multiple of max_faces faces (earlier collapses are cheap)
+    decimate_lp_faces: float = 4.0
     #: decimate-then-shrink rounds (each capped decimation is followed by a shrink)
     shrink_rounds: int = 1
     #: shrink sweeps after every decimation (vertices moved back towards the mesh; 0 = off)
-    shrink_sweeps: int = 6
+    shrink_sweeps: int = 4
 
 
 @dataclass

@@ -126,6 +126,7 @@ def _lp_refine(
     srt = -np.sort(-srt, axis=1)  # valid ids first
     count = (srt >= 0).sum(axis=1)
     todo = np.flatnonzero((count >= 3) & (count <= max_planes) & np.isfinite(cost))
+    todo = todo[np.argsort(count[todo], kind="stable")]  # chunks of similar star sizes
     if len(todo) == 0:
         return pos, cost
     scale = float(np.linalg.norm(v.max(axis=0) - v.min(axis=0))) or 1.0
@@ -140,18 +141,19 @@ def _lp_refine(
         c = _volume_gradient(v, f, edges[ids], sid0, valid)
         combos = np.array(list(combinations(range(s_max), 3)), dtype=np.int64)  # (T, 3)
         ok3 = valid[:, combos].all(axis=2)  # (e, T)
-        mat = n[:, combos]  # (e, T, 3, 3)
-        rhs = d[:, combos]
-        det = np.linalg.det(mat)
-        ok3 &= np.abs(det) > 1e-12
-        x = np.full(rhs.shape, np.nan)
-        x[ok3] = np.linalg.solve(mat[ok3], rhs[ok3][..., None])[..., 0]
-        slack = np.einsum("esd,etd->ets", n, np.nan_to_num(x)) - d[:, None, :]  # (e, T, S)
+        n1, n2, n3 = n[:, combos[:, 0]], n[:, combos[:, 1]], n[:, combos[:, 2]]  # (e, T, 3)
+        c23, c31, c12 = np.cross(n2, n3), np.cross(n3, n1), np.cross(n1, n2)
+        det = np.einsum("etd,etd->et", n1, c23)
+        ok3 &= np.abs(det) > 1e-9
+        # Cramer: the point on the three planes
+        x = (d[:, combos[:, 0], None] * c23 + d[:, combos[:, 1], None] * c31 + d[:, combos[:, 2], None] * c12)
+        x /= np.where(ok3, det, 1.0)[..., None]
+        slack = np.einsum("esd,etd->ets", n, x) - d[:, None, :]  # (e, T, S)
         feas = ok3 & np.all(~valid[:, None, :] | (slack >= -1e-9 * scale), axis=2)
         mid = 0.5 * (v[a[ids]] + v[b[ids]])
         length = np.linalg.norm(v[a[ids]] - v[b[ids]], axis=1)
-        feas &= np.linalg.norm(np.nan_to_num(x) - mid[:, None], axis=2) <= 4.0 * length[:, None]
-        val = np.where(feas, np.einsum("ed,etd->et", c, np.nan_to_num(x)), np.inf)
+        feas &= np.linalg.norm(x - mid[:, None], axis=2) <= 4.0 * length[:, None]
+        val = np.where(feas, np.einsum("ed,etd->et", c, x), np.inf)
         best = np.argmin(val, axis=1)
         lp = val[np.arange(len(ids)), best]
         now = np.einsum("ed,ed->e", c, pos[ids])
@@ -183,6 +185,7 @@ def decimate_enclosing(
     batch_fraction: float = 0.25,
     max_cost: float = np.inf,
     lp_planes: int = 16,
+    lp_faces_factor: float = np.inf,
 ) -> tuple[np.ndarray, np.ndarray, dict]:
     """Collapse edges of a closed, self-intersection-free cage down to about
     ``target_faces`` while it keeps containing itself (see module doc).
@@ -191,7 +194,8 @@ def decimate_enclosing(
     distance every new vertex keeps outside the old planes; ``max_cost``: no
     collapse may add more volume than this (so the target may not be met);
     ``lp_planes``: the cheapest candidates of each round whose star has at most
-    this many planes get the exact (LP) position (0 = heuristic only).  Returns
+    this many planes get the exact (LP) position (0 = heuristic only), once the
+    cage has at most ``lp_faces_factor`` × ``target_faces`` faces.  Returns
     (vertices (k, 3), faces (g, 3) int64, facts).
     """
     v = np.array(vertices, dtype=np.float64, copy=True)
@@ -224,7 +228,7 @@ def decimate_enclosing(
         fresh = ~known
         if np.any(fresh):
             pos[fresh], cost[fresh] = _candidates(v, f, edges[fresh], table, normals, clearance)
-        if lp_planes > 0:
+        if lp_planes > 0 and len(f) <= lp_faces_factor * target_faces:
             # exact placement for the cheapest candidates not refined yet
             refined = np.zeros(len(edges), dtype=bool)
             if np.any(known):
@@ -237,6 +241,8 @@ def decimate_enclosing(
                                                  max_planes=lp_planes)
                 refined[top] = True
             cache_refined = refined
+        else:
+            cache_refined = np.zeros(len(edges), dtype=bool)
         cache_key, cache_pos, cache_cost = key, pos.copy(), cost.copy()  # edges come sorted by key
         if failed:
             fkey = np.array([a * n + b for a, b in failed], dtype=np.int64)

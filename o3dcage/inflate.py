@@ -4,7 +4,9 @@
 pushes it out until it encloses the mesh.  The coarse cage is first cleaned
 (manifold3d simplification within ``cfg.coarse_simplify``, near-coincident
 vertices welded: the slivers of a welded union otherwise fold in the solve).
-Then the methods of ``cfg.methods`` are tried in order:
+Then the methods of ``cfg.methods`` are tried in order (default: split,
+parts, eq5, hull — measured on the shared meshes, eq5 folds on most real
+coarse cages and, where it verifies, is looser than split):
 
 **eq5** — the paper's Sec. 3.6 on the coarse cage's own faces:
 
@@ -33,13 +35,19 @@ the same probe repairs what the union misses (seams, cavities).
 **hull** — the last resort: one coarse convex hull (facets merged within
 ``cfg.hull_angle``), pushed out by Δd.
 
-Every candidate is verified with :func:`o3dcage.verify.verify_arrays`; a
-verified cage with more than ``cfg.max_faces`` faces is then decimated by
-enclosing edge collapses (:mod:`o3dcage.decimate`) and verified again.  The
-first method whose cage verifies is returned, else the last cage with its
-failing facts (``verification.ok`` False) — the pipeline reports it, never
-silently.  ``stats`` holds, per method tried, ``ok``, ``volume_ratio``,
-``faces``, ``time``, the repair history and the decimation facts.
+Every candidate then goes through rounds of enclosing decimation down to
+``cfg.max_faces`` (:mod:`o3dcage.decimate`: edge collapses that only grow the
+cage, the cheapest collapses placed exactly by a small LP, each collapse
+capped at ``cfg.decimate_max_cost`` × the mesh volume, the cap growing when
+the collapses stall above the target) each followed by a shrink
+(:mod:`o3dcage.shrink`: vertices moved back towards the mesh while the swept
+region stays free of it).  Every round's cage is verified with
+:func:`o3dcage.verify.verify_arrays`; the last one that verifies is kept.
+When none does, the cage as built is verified instead.  The first method
+whose cage verifies is returned, else the last cage with its failing facts
+(``verification.ok`` False) — the pipeline reports it, never silently.
+``stats`` holds, per method tried, ``ok``, ``volume_ratio``, ``faces``,
+``time``, the repair history and the decimation / shrink facts.
 """
 from __future__ import annotations
 
@@ -375,6 +383,7 @@ def _decimate(
             v2, f2, dfacts = decimate_enclosing(
                 v, f, cfg.max_faces, clearance=cfg.tidy_tolerance * diag,
                 max_cost=cap * cfg.decimate_cap_growth**level, lp_planes=cfg.decimate_lp_planes,
+                lp_faces_factor=cfg.decimate_lp_faces,
             )
             facts["rounds"].append(dict(dfacts, level=level))
         else:

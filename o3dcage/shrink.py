@@ -181,6 +181,7 @@ def shrink_cage(
     ea, eb = mesh.vertices[mesh.edges[:, 0]], mesh.vertices[mesh.edges[:, 1]]
     emid = o3d.core.Tensor((0.5 * (ea + eb)).astype(np.float32))
     ehalf = 0.5 * np.linalg.norm(eb - ea, axis=1)
+    d_pts = d_edges = None
     for _sweep in range(sweeps):
         normals_old, _ = _face_normals(v, f)
         nv = _vertex_normals(v, f)
@@ -193,10 +194,12 @@ def shrink_cage(
         if not np.any(s > 0):
             break
         # only mesh points / edges within the largest displacement of the cage can be reached
-        # (a point of a swept prism is within its largest corner displacement of the old face)
-        cage_scene = distance_scene(v, f)
-        d_pts = cage_scene.compute_distance(o3d.core.Tensor(mesh.points32)).numpy()
-        d_edges = cage_scene.compute_distance(emid).numpy() - ehalf
+        # (a point of a swept prism is within its largest corner displacement of the old face);
+        # distances to the first cage, less the displacements since, bound them from below
+        if d_pts is None:
+            cage_scene = distance_scene(v, f)
+            d_pts = cage_scene.compute_distance(o3d.core.Tensor(mesh.points32)).numpy().astype(np.float64)
+            d_edges = cage_scene.compute_distance(emid).numpy().astype(np.float64) - ehalf
         accepted = False
         while np.any(s > 0):
             tests += 1
@@ -210,6 +213,8 @@ def shrink_cage(
             )
             if not np.any(bad):
                 moved_total += s
+                d_pts = d_pts - float(s.max())
+                d_edges = d_edges - float(s.max())
                 v = new
                 accepted = True
                 break

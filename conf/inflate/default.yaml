@@ -25,5 +25,6 @@ decimate_max_cost: 0.01 # a collapse adds at most this fraction of the mesh volu
 decimate_cap_growth: 4.0 # ... raised by this factor when the collapses stall above max_faces
 decimate_cap_levels: 2  # ... at most this many times
 decimate_lp_planes: 16  # cheapest collapses with stars of at most this many planes get the exact LP position
+decimate_lp_faces: 4.0  # ... once the cage has at most this multiple of max_faces faces
 shrink_rounds: 1        # decimate-then-shrink rounds (capped collapses)
-shrink_sweeps: 6        # shrink sweeps after every decimation (0 = off)
+shrink_sweeps: 4        # shrink sweeps after every decimation (0 = off)
