@@ -234,7 +234,10 @@ class SectionsConfig:
     max_faces: int = 150
     #: ... a leaf section is given up only when the section before it is at most this
     #: multiple of its quad's smaller half-size away (a tip pyramid then closes the branch)
-    leaf_drop_ratio: float = 6.0
+    leaf_drop_ratio: float = 12.0
+    #: ... then a joint section is given up when another section of its branch lies
+    #: within this distance (unit space; it still covers the joint; 0 = never)
+    joint_cover: float = 0.05
     #: the skeleton direction at a section is averaged over +- this multiple of the radius
     tangent_window: float = 1.0
     #: when no contour loop surrounds the node, accept the nearest one within this multiple of the radius

@@ -57,9 +57,11 @@ averages 156) the bend sections are given up, then leaf sections of branches
 that keep a tube without them and whose previous section lies within
 ``leaf_drop_ratio`` of its quad half-sizes (:func:`_drop_leaf_sections`;
 mirror-image limbs go together); the coarse cage closes such a branch with a
-tip pyramid (one vertex instead of four).  Joints and the two sections of
-every branch are never given up, so a skeleton with many branches or joints
-stays over budget.
+tip pyramid (one vertex instead of four); then joint sections that another
+section of their branch covers (origins within ``joint_cover``, the
+acceptance distance 0.05: the joint still has a section that close).  The two
+sections of every branch and every uncovered joint are never given up, so a
+skeleton with many branches or joints stays over budget.
 
 The cross-section of a plane is the contour loop of the plane–mesh
 intersection that surrounds the section's origin (:func:`slicing.loop_around`);
@@ -257,8 +259,10 @@ def _drop_leaf_sections(
 
     Candidates: the leaf section of a branch that keeps at least two other
     sections (its tube stays; :mod:`o3dcage.coarse` closes the branch with a
-    tip pyramid over the last one) and whose neighbouring section is at most
-    ``leaf_drop_ratio`` times that section's quad half-size away.  The leaf
+    tip pyramid over the last one), whose neighbouring section is at most
+    ``leaf_drop_ratio`` times that section's quad half-size away, and whose
+    tip beyond it stays within that half-size of its axis (straight, so the
+    pyramid follows it).  The leaf
     nearest to its neighbour (distance over half-size) goes first, together
     with every candidate within 15 % of that ratio, so mirror-image limbs are
     treated alike (the ratio comes from the mesh contours, which a slightly
@@ -291,13 +295,48 @@ def _drop_leaf_sections(
                 if plan.kind == NodeKind.LEAF and at_leaf:
                     other = cut[nb][1]
                     ratio = float(np.linalg.norm(np.asarray(sec.origin) - np.asarray(other.origin))) / half(other)
-                    if ratio <= cfg.leaf_drop_ratio:
+                    if ratio <= cfg.leaf_drop_ratio and _straight_tip(path, cut[nb][0].s, plan.s, other, 2.0 * half(other)):
                         cands.append((ratio, k))
         if not cands:
             break
         best = min(cands)[0]
         dropped.update(k for ratio, k in cands if ratio <= 1.15 * best + 1e-12)
+    # still over budget: joints that another section of their branch already
+    # covers (origin within joint_cover) are given up, nearest pair first
+    while cfg.joint_cover > 0 and estimated_faces(len(cut) - len(dropped)) + 2 * len(dropped) > cfg.max_faces:
+        cands = []
+        for b, ks in by_branch.items():
+            alive = sorted((k for k in ks if k not in dropped), key=lambda k: cut[k][0].s)
+            if len(alive) < (4 if paths[b].closed else 3):
+                continue
+            inner = alive if paths[b].closed else alive[1:-1]
+            for k in inner:
+                if cut[k][0].kind != NodeKind.JOINT:
+                    continue
+                o = np.asarray(cut[k][1].origin)
+                d = min(float(np.linalg.norm(o - np.asarray(cut[j][1].origin))) for j in alive if j != k)
+                if d <= cfg.joint_cover:
+                    cands.append((d, k))
+        if not cands:
+            break
+        best = min(cands)[0]
+        dropped.update(k for d, k in cands if d <= 1.15 * best + 1e-12)
     return [c for k, c in enumerate(cut) if k not in dropped]
+
+
+def _straight_tip(path: BranchPath, s_from: float, s_leaf: float, section: Section, tolerance: float) -> bool:
+    """Whether the branch from ``s_from`` to its leaf stays within ``tolerance`` of the section's axis.
+
+    The axis is the line through the section's origin along its normal; a
+    tip pyramid over that section (:func:`o3dcage.coarse._tip_apex`) follows
+    a tip that does not bend away from it.
+    """
+    lo, hi = sorted((s_from, s_leaf))
+    arcs = np.concatenate([[lo, hi], path.arc[(path.arc > lo) & (path.arc < hi)]])
+    rel = path.point_at(arcs) - np.asarray(section.origin)
+    n = np.asarray(section.normal, dtype=np.float64)
+    off = np.linalg.norm(rel - np.outer(rel @ n, n), axis=1)
+    return bool(off.max() <= tolerance)
 
 
 def _plan_branch(

@@ -44,6 +44,10 @@ from o3dcage.skelpath import branch_paths  # noqa: E402
 from o3dcage.symmetry import detect_plane, symmetrize  # noqa: E402
 
 
+#: the sections config of every run (``--set key=value`` overrides the defaults)
+SECTIONS = SectionsConfig()
+
+
 def run_case(name: str, shape, skeleton, joints, gt_joints=None, seed: int = 0) -> dict:
     """Run the three stages on one input and measure the acceptance facts.
 
@@ -52,7 +56,7 @@ def run_case(name: str, shape, skeleton, joints, gt_joints=None, seed: int = 0) 
     """
     import open3d  # noqa: F401
     t0 = time.process_time()
-    sections = cut_sections(shape, skeleton, joints, SectionsConfig())
+    sections = cut_sections(shape, skeleton, joints, SECTIONS)
     t1 = time.process_time()
     plane = detect_plane(shape, SymmetryConfig(), seed)
     sections = symmetrize(sections, plane)
@@ -258,7 +262,12 @@ def main() -> None:
     ap.add_argument("--skeleton", choices=["gt", "pipeline"], default="gt", help="synthetic skeletons: ground truth or ours")
     ap.add_argument("--joints", default=None, help="joint method for our skeletons (default: the config's)")
     ap.add_argument("--cache", type=Path, default=None, help="directory keeping medial axes + skeletons between runs")
+    ap.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="SectionsConfig overrides")
     args = ap.parse_args()
+    global SECTIONS
+    for item in args.set:
+        key, value = item.split("=", 1)
+        setattr(SECTIONS, key, type(getattr(SECTIONS, key))(value))
     rows = [] if args.no_synthetic else synthetic_rows(
         args.seeds, args.seed_start, args.skeleton, args.joints or "pointnet2", args.cache
     )

@@ -9,7 +9,8 @@ min_leaf_length: 0.0
 bend_deviation: 1.0
 bend_min_deviation: 0.05
 max_faces: 150
-leaf_drop_ratio: 6.0
+leaf_drop_ratio: 12.0
+joint_cover: 0.05
 tangent_window: 1.0
 max_loop_distance: 2.0
 min_quad_half: 0.002
