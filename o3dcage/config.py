@@ -67,6 +67,8 @@ class InflateMethod(str, enum.Enum):
     parts = "parts"
     #: one coarse convex hull around the whole mesh (the last resort)
     hull = "hull"
+    #: the mesh itself pushed out by Δd (meshes of at most inflate.mesh_max_faces faces)
+    mesh = "mesh"
 
 
 class MedialMethod(str, enum.Enum):
@@ -294,7 +296,9 @@ class InflateConfig:
     support: SupportMode = SupportMode.nearest
     #: methods tried in order until one verifies
     methods: list[InflateMethod] = field(
-        default_factory=lambda: [InflateMethod.split, InflateMethod.parts, InflateMethod.eq5, InflateMethod.hull]
+        default_factory=lambda: [
+            InflateMethod.mesh, InflateMethod.split, InflateMethod.parts, InflateMethod.eq5, InflateMethod.hull
+        ]
     )
     #: simplify the coarse cage within this fraction of the diagonal first (0 = off)
     coarse_simplify: float = 0.003
@@ -336,6 +340,9 @@ class InflateConfig:
     shrink_rounds: int = 1
     #: shrink sweeps after every decimation (vertices moved back towards the mesh; 0 = off)
     shrink_sweeps: int = 4
+    #: mesh: only for meshes with at most this many faces (offsets of finer meshes cross
+    #: themselves at creases and thin parts too often to be worth the decimation)
+    mesh_max_faces: int = 160
 
 
 @dataclass

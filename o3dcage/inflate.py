@@ -4,9 +4,12 @@
 pushes it out until it encloses the mesh.  The coarse cage is first cleaned
 (manifold3d simplification within ``cfg.coarse_simplify``, near-coincident
 vertices welded: the slivers of a welded union otherwise fold in the solve).
-Then the methods of ``cfg.methods`` are tried in order (default: split,
-parts, eq5, hull — measured on the shared meshes, eq5 folds on most real
-coarse cages and, where it verifies, is looser than split):
+Then the methods of ``cfg.methods`` are tried in order (default: mesh,
+split, parts, eq5, hull — measured on the shared meshes, eq5 folds on most
+real coarse cages and, where it verifies, is looser than split):
+
+**mesh** — a mesh with at most ``cfg.mesh_max_faces`` faces (already as
+coarse as a cage) is offset by Δd along its vertex normals.
 
 **eq5** — the paper's Sec. 3.6 on the coarse cage's own faces:
 
@@ -350,6 +353,29 @@ def _inflate_hull(
     return cage, 0, {"repair_history": [], "planes": int(len(normals))}
 
 
+def _inflate_mesh(
+    coarse: CoarseCage, face_part: np.ndarray, points: np.ndarray, labels: np.ndarray,
+    probe: MeshProbe, delta: float, diag: float, cfg: InflateConfig,
+) -> tuple[Cage, int, dict[str, Any]]:
+    """The mesh itself, every vertex pushed out by Δd along its (area-weighted)
+    normal — each incident face plane moves out by Δd × the cosine between
+    the normals; for meshes of at most ``cfg.mesh_max_faces`` faces (an
+    already coarse mesh is its own tightest cage).  Whether it encloses
+    without crossing itself (thin features, sharp creases) is left to the
+    verification, before any decimation."""
+    mv, mf = probe.vertices, probe.faces
+    if len(mf) > cfg.mesh_max_faces:
+        raise StageError("inflate", f"the mesh has {len(mf)} faces (mesh method: at most {cfg.mesh_max_faces})")
+    cross = np.cross(mv[mf[:, 1]] - mv[mf[:, 0]], mv[mf[:, 2]] - mv[mf[:, 0]])
+    n_v = np.zeros_like(mv)
+    for k in range(3):
+        np.add.at(n_v, mf[:, k], cross)
+    n_v /= np.maximum(np.linalg.norm(n_v, axis=1, keepdims=True), 1e-300)
+    v = mv + max(delta, cfg.min_clearance * diag) * n_v
+    vlab = labels[: len(mv)]
+    return Cage(vertices=v, faces=mf, face_part=vlab[mf[:, 0]].astype(np.int32)), 0, {"repair_history": []}
+
+
 def _decimate(
     cage: Cage, shape: Shape, probe: MeshProbe, cfg: InflateConfig, verify_cfg: VerifyConfig
 ) -> tuple[Cage, Verification, dict[str, Any]]:
@@ -455,6 +481,7 @@ def inflate_cage(
             InflateMethod.split: _inflate_split,
             InflateMethod.parts: _inflate_parts,
             InflateMethod.hull: _inflate_hull,
+            InflateMethod.mesh: _inflate_mesh,
         }[method]
         try:
             cage, rounds, facts = run(coarse, face_part, points, labels, probe, delta, diag, cfg)
@@ -464,7 +491,11 @@ def inflate_cage(
         t2 = time.perf_counter()
         facts.update(time=t2 - t1, faces_built=int(len(cage.faces)))
         verification = None
-        if len(cage.faces) > cfg.max_faces or cfg.shrink_sweeps > 0:
+        if method is InflateMethod.mesh:
+            # an offset mesh may cross itself: verify before refining it
+            verification = verify_arrays(mv, mf, cage.vertices, cage.faces, verify_cfg)
+        if (verification is None or verification.ok) and (len(cage.faces) > cfg.max_faces or cfg.shrink_sweeps > 0):
+            verification = None
             # decimate / shrink first and verify the result; the cage as built is verified
             # only when that fails (it is then the fallback)
             fewer, fewer_v, dfacts = _decimate(cage, shape, probe, cfg, verify_cfg)

@@ -224,7 +224,8 @@ def test_delta_sweep_tightens_while_enclosing(blob):
 def test_every_method_on_a_two_part_shape(dumbbell, method):
     labels = (dumbbell.vertices[:, 0] > 0).astype(np.int32)
     coarse = part_boxes_coarse(dumbbell, labels, minor_shrink=0.6, major_grow=1.0)
-    methods = [method] if method is not InflateMethod.eq5 else [InflateMethod.eq5, InflateMethod.parts]
+    # eq5 may fold and the dumbbell is too fine for mesh: parts backs them up
+    methods = [method] if method not in (InflateMethod.eq5, InflateMethod.mesh) else [method, InflateMethod.parts]
     # the hull is tested as built (shrinking it makes it non-convex)
     shrink = 0 if method is InflateMethod.hull else InflateConfig().shrink_sweeps
     result = inflate_cage(dumbbell, coarse, InflateConfig(methods=methods, shrink_sweeps=shrink), VerifyConfig())
@@ -241,9 +242,9 @@ def test_articulated_character_is_enclosed(character):
     coarse = part_boxes_coarse(shape, labels, minor_shrink=0.6, major_grow=1.2, simplify=0.001)
     result = inflate_cage(shape, coarse, InflateConfig(), VerifyConfig())
     _check(shape, result)
-    assert result.stats["method"] in ("eq5", "split", "parts", "hull")
+    assert result.stats["method"] in ("eq5", "split", "parts", "hull", "mesh")
     for method in result.stats:
-        if method in ("eq5", "split", "parts", "hull"):
+        if method in ("eq5", "split", "parts", "hull", "mesh"):
             assert "ok" in result.stats[method] and "time" in result.stats[method]
 
 
@@ -369,3 +370,19 @@ def test_weld_fills_an_inner_void():
 
     assert np.isclose(mesh_volume(v, f), 8.0)  # the void is filled: one solid box
     assert face_components(f).max() == 0  # no inner shell left
+
+
+def test_a_coarse_mesh_is_its_own_cage():
+    """A low-poly mesh (a table of five boxes, < 160 faces) is offset by Δd."""
+    top = m3d.Manifold.cube((2.0, 1.2, 0.1), center=True).translate((0.0, 0.0, 0.75))
+    legs = [m3d.Manifold.cube((0.1, 0.1, 0.7), center=True).translate((x, y, 0.35))
+            for x in (-0.9, 0.9) for y in (-0.5, 0.5)]
+    shape = _unit_shape(m3d.Manifold.batch_boolean([top] + legs, m3d.OpType.Add), "table")
+    assert len(shape.faces) <= 160
+    labels = np.zeros(len(shape.vertices), dtype=np.int32)
+    coarse = part_boxes_coarse(shape, labels, minor_shrink=0.6, major_grow=1.0)
+    result = inflate_cage(shape, coarse, InflateConfig(), VerifyConfig())
+    _check(shape, result)
+    assert result.stats["method"] == "mesh"
+    assert result.verification.faces == len(shape.faces)
+    assert result.verification.volume_ratio < 1.3  # thin slabs and legs, Δd = 0.002 × diagonal

@@ -7,7 +7,7 @@ plane_weight: 100.0     # weight of the soft plane rows in the least squares
 inward: false           # faces starting outside their part may move in (paper: no)
 update_normals: true    # each pass takes the faces' current normals
 support: nearest        # part (paper's M') | nearest | nearest_part
-methods: [split, parts, eq5, hull]   # tried in order until one verifies
+methods: [mesh, split, parts, eq5, hull]   # tried in order until one verifies
 coarse_simplify: 0.003  # simplify the coarse cage first (fraction of the diagonal; 0 = off)
 tie_tolerance: 0.001    # weld closer vertices; thinner faces get no plane
 min_clearance: 0.0001   # clearance kept when a face gives up Δd to untangle
@@ -28,3 +28,4 @@ decimate_lp_planes: 16  # cheapest collapses with stars of at most this many pla
 decimate_lp_faces: 4.0  # ... once the cage has at most this multiple of max_faces faces
 shrink_rounds: 1        # decimate-then-shrink rounds (capped collapses)
 shrink_sweeps: 4        # shrink sweeps after every decimation (0 = off)
+mesh_max_faces: 160     # mesh: only for meshes with at most this many faces
