@@ -319,6 +319,8 @@ class InflateConfig:
     #: from its points is cut in two (recursively, up to split_depth cuts)
     split_concavity: float = 0.03
     split_depth: int = 2
+    #: ... the most concave pieces first, at most this many cuts in all (null = no limit)
+    split_budget: Optional[int] = None
     #: parts: facet normals of a piece within this angle (degrees) merge into one plane
     piece_angle: float = 10.0
     #: hull: facet normals within this angle (degrees) merge into one plane

@@ -311,7 +311,7 @@ def _inflate_parts_once(
     for piece, pts in zip(pieces, support):
         inflate_piece(piece, pts, delta + simplify, cfg.inward)
     if split_depth > 0 and cfg.piece_planes is PiecePlanes.points:
-        pieces = split_concave(pieces, cfg.split_concavity * diag, split_depth, cfg.piece_angle)
+        pieces = split_concave(pieces, cfg.split_concavity * diag, split_depth, cfg.piece_angle, cfg.split_budget)
         for piece in pieces:
             inflate_piece(piece, piece.points, delta + simplify, cfg.inward)
     support = [piece.points for piece in pieces]

@@ -222,46 +222,69 @@ def weld(pieces: list[Piece], simplify: float) -> tuple[np.ndarray, np.ndarray, 
     return v, f, parts[fk], fk
 
 
-def split_concave(pieces: list[Piece], threshold: float, depth: int, angle_deg: float) -> list[Piece]:
-    """Split every piece whose points are badly served by one convex hull.
+def split_concave(
+    pieces: list[Piece], threshold: float, depth: int, angle_deg: float, budget: int | None = None
+) -> list[Piece]:
+    """Split the pieces whose points are badly served by one convex hull.
 
     A piece's *concavity* is the largest distance from a hull facet's centroid
     to the nearest of its points (a hull spanning a bend or a curl has facets
-    far from the surface).  A piece above ``threshold`` is cut in two by the
-    plane through its points' centroid normal to their principal axis, and
-    each half is tested again, down to ``depth`` cuts.  Deterministic.
+    far from the surface).  The most concave piece above ``threshold`` is cut
+    in two by the plane through its points' centroid normal to their
+    principal axis, and the halves go back into the queue; a piece cut
+    ``depth`` times is kept, and at most ``budget`` cuts are made in all
+    (None: no limit) — so the cuts go where the hulls are worst.
+    Deterministic (ties by order).
     """
+    import heapq
+
     out: list[Piece] = []
-    stack = [(piece, 0) for piece in pieces]
-    while stack:  # pieces: tens, splits bounded by 2**depth each
-        piece, level = stack.pop(0)
+    heap: list[tuple[float, int, int, Piece]] = []
+    counter = 0
+    for piece in pieces:
+        conc = _concavity(piece.points) if len(piece.points) >= 16 else 0.0
+        heapq.heappush(heap, (-conc, counter, 0, piece))
+        counter += 1
+    cuts = 0
+    while heap:  # pieces: tens, cuts bounded by the budget
+        neg, _, level, piece = heapq.heappop(heap)
         pts = piece.points
-        if level >= depth or len(pts) < 16 or _concavity(pts) <= threshold:
+        if -neg <= threshold or level >= depth or len(pts) < 16 or (budget is not None and cuts >= budget):
             out.append(piece)
             continue
-        center = pts.mean(axis=0)
-        _, _, vt = np.linalg.svd(pts - center, full_matrices=False)
-        axis = vt[0]
-        height = (pts - center) @ axis
-        side = height > 0
-        # each half also holds the other half's points near the cut, flattened onto the
-        # cut plane, so the two halves meet along the cross-section there
-        flat = pts - height[:, None] * axis[None, :]
-        near = np.abs(height) <= threshold
-        halves = []
-        for mask in (side, ~side):
-            own = np.concatenate([pts[mask], flat[~mask & near]])
-            planes = support_planes(own, angle_deg) if mask.sum() >= 4 else None
-            if planes is None:
-                halves = []
-                break
-            normals, offsets, c = planes
-            halves.append(Piece(piece.part, normals, offsets, offsets.copy(), c, np.zeros((0, 3)), own))
-        if len(halves) != 2:
+        halves = _cut(piece, threshold, angle_deg)
+        if halves is None:
             out.append(piece)
             continue
-        stack.extend((h, level + 1) for h in halves)
+        cuts += 1
+        for half in halves:
+            conc = _concavity(half.points) if len(half.points) >= 16 else 0.0
+            heapq.heappush(heap, (-conc, counter, level + 1, half))
+            counter += 1
     return out
+
+
+def _cut(piece: Piece, threshold: float, angle_deg: float) -> list[Piece] | None:
+    """The two halves of a piece cut at its points' centroid across their principal axis."""
+    pts = piece.points
+    center = pts.mean(axis=0)
+    _, _, vt = np.linalg.svd(pts - center, full_matrices=False)
+    axis = vt[0]
+    height = (pts - center) @ axis
+    side = height > 0
+    # each half also holds the other half's points near the cut, flattened onto the
+    # cut plane, so the two halves meet along the cross-section there
+    flat = pts - height[:, None] * axis[None, :]
+    near = np.abs(height) <= threshold
+    halves = []
+    for mask in (side, ~side):
+        own = np.concatenate([pts[mask], flat[~mask & near]])
+        planes = support_planes(own, angle_deg) if mask.sum() >= 4 else None
+        if planes is None:
+            return None
+        normals, offsets, c = planes
+        halves.append(Piece(piece.part, normals, offsets, offsets.copy(), c, np.zeros((0, 3)), own))
+    return halves
 
 
 def _concavity(points: np.ndarray) -> float:
