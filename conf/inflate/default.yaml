@@ -18,6 +18,7 @@ piece_planes: points    # parts: planes of a piece from its points' hull (points
 piece_angle: 10.0       # parts: merge facet normals within this angle (degrees)
 split_concavity: 0.03   # split: split a piece whose hull strays this far (fraction of the diagonal) from its points
 split_depth: 2          # split: at most this many recursive cuts
+split_budget: null      # split: the most concave pieces first, at most this many cuts in all (null = no limit)
 hull_angle: 30.0        # hull: merge facet normals within this angle (degrees)
 tidy_tolerance: 1.0e-6  # degenerate output triangles are welded / flipped away
 max_faces: 160          # verified cages with more faces are decimated (enclosing collapses) to this
