@@ -15,9 +15,11 @@ training seeds 0..299), turned into examples exactly like the training data
   ``predict_joints`` returns and the pipeline uses;
 * ``radius``         — the paper's radius-change rule on that skeleton;
 * ``pointnet2@skel`` / ``radius@skel`` — the same two scored against the
-  ground-truth joints projected onto the skeleton (many labels, e.g. a chair's
-  leg-seat joints or a quadruped's hips, lie farther than the tolerance from any
-  skeleton, which bounds what on-skeleton joints can score against the raw labels).
+  ground-truth joints projected onto the (unbent) skeleton (many labels, e.g. a
+  chair's leg-seat joints or a quadruped's hips, lie farther than the tolerance
+  from any skeleton, which bounds what *projected* joints can score against the
+  raw labels; pulled pointnet2 joints leave the skeleton on purpose, so
+  ``pointnet2@skel`` is a diagnostic only).
 
 Metrics: precision / recall / F1 of joints matched one-to-one to the ground
 truth within ``--tolerance`` (0.05, unit-sphere space), mean localisation
