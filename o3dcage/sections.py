@@ -58,8 +58,9 @@ that keep a tube without them and whose previous section lies within
 ``leaf_drop_ratio`` of its quad half-sizes (:func:`_drop_leaf_sections`;
 mirror-image limbs go together); the coarse cage closes such a branch with a
 tip pyramid (one vertex instead of four); then joint sections that another
-section of their branch covers (origins within ``joint_cover``, the
-acceptance distance 0.05: the joint still has a section that close).  The two
+joint or leaf section of their branch covers (origins within
+``joint_cover``, the acceptance distance 0.05: every joint given up still has
+a section that close).  The two
 sections of every branch and every uncovered joint are never given up, so a
 skeleton with many branches or joints stays over budget.
 
@@ -140,7 +141,7 @@ def cut_sections(shape: Shape, skeleton: Skeleton, joints: Joints, cfg: Sections
         section = _cut(vertices, faces, skeleton, paths, plan, cfg)
         if section is not None:
             cut.append((plan, section))
-    cut = _drop_leaf_sections(cut, paths, eff, cfg)
+    cut = _drop_leaf_sections(cut, paths, eff, cfg, joint_arcs)
     cut = _untangle(cut, paths, degree)
     sections = [sec for _, sec in cut]
     if not sections:
@@ -253,7 +254,8 @@ def estimated_faces(n_sections: int) -> int:
 
 
 def _drop_leaf_sections(
-    cut: list[tuple[_Plan, Section]], paths: list[BranchPath], degree: np.ndarray, cfg: SectionsConfig
+    cut: list[tuple[_Plan, Section]], paths: list[BranchPath], degree: np.ndarray, cfg: SectionsConfig,
+    joint_arcs: list[list[float]] | None = None,
 ) -> list[tuple[_Plan, Section]]:
     """Give up leaf sections while the estimated coarse faces exceed ``max_faces``.
 
@@ -262,7 +264,8 @@ def _drop_leaf_sections(
     tip pyramid over the last one), whose neighbouring section is at most
     ``leaf_drop_ratio`` times that section's quad half-size away, and whose
     tip beyond it stays within that half-size of its axis (straight, so the
-    pyramid follows it).  The leaf
+    pyramid follows it); never a leaf section that stands for a joint merged
+    into it (a joint between it and its neighbour, ``joint_arcs`` per branch).  The leaf
     nearest to its neighbour (distance over half-size) goes first, together
     with every candidate within 15 % of that ratio, so mirror-image limbs are
     treated alike (the ratio comes from the mesh contours, which a slightly
@@ -292,7 +295,10 @@ def _drop_leaf_sections(
             for k, nb in ((alive[0], alive[1]), (alive[-1], alive[-2])):
                 plan, sec = cut[k]
                 at_leaf = (plan.s <= 0.0 and degree[path.start] <= 1) or (plan.s >= path.length and degree[path.end] <= 1)
-                if plan.kind == NodeKind.LEAF and at_leaf:
+                s_nb = cut[nb][0].s
+                between = [j for j in (joint_arcs[b] if joint_arcs else []) if min(s_nb, plan.s) < j < max(s_nb, plan.s)
+                           and abs(j - s_nb) > 1e-9]
+                if plan.kind == NodeKind.LEAF and at_leaf and not between:  # no joint the leaf section stands for
                     other = cut[nb][1]
                     ratio = float(np.linalg.norm(np.asarray(sec.origin) - np.asarray(other.origin))) / half(other)
                     if ratio <= cfg.leaf_drop_ratio and _straight_tip(path, cut[nb][0].s, plan.s, other, 2.0 * half(other)):
@@ -302,7 +308,21 @@ def _drop_leaf_sections(
         best = min(cands)[0]
         dropped.update(k for ratio, k in cands if ratio <= 1.15 * best + 1e-12)
     # still over budget: joints that another section of their branch already
-    # covers (origin within joint_cover) are given up, nearest pair first
+    # covers (origin within joint_cover) are given up, nearest first; a joint
+    # goes only while every joint given up keeps a section that close
+    origins = np.array([np.asarray(sec.origin) for _, sec in cut]).reshape(-1, 3)
+    gone_joints: list[int] = []
+
+    # only joints and leaves cover: the untangling after this may still drop arms and bends
+    steady = {k for k, (plan, _) in enumerate(cut) if plan.kind in (NodeKind.JOINT, NodeKind.LEAF)}
+
+    def covered(alive_set: set[int], joints_: list[int]) -> bool:
+        idx = np.fromiter(alive_set & steady, dtype=np.int64)
+        if len(idx) == 0:
+            return False
+        d = np.linalg.norm(origins[joints_][:, None] - origins[idx][None], axis=2).min(axis=1)
+        return bool(np.all(d <= cfg.joint_cover))
+
     while cfg.joint_cover > 0 and estimated_faces(len(cut) - len(dropped)) + 2 * len(dropped) > cfg.max_faces:
         cands = []
         for b, ks in by_branch.items():
@@ -313,14 +333,19 @@ def _drop_leaf_sections(
             for k in inner:
                 if cut[k][0].kind != NodeKind.JOINT:
                     continue
-                o = np.asarray(cut[k][1].origin)
-                d = min(float(np.linalg.norm(o - np.asarray(cut[j][1].origin))) for j in alive if j != k)
+                d = min((float(np.linalg.norm(origins[k] - origins[j])) for j in alive if j != k and j in steady),
+                        default=np.inf)
                 if d <= cfg.joint_cover:
                     cands.append((d, k))
-        if not cands:
+        chosen = None
+        for d, k in sorted(cands):
+            if covered(set(range(len(cut))) - dropped - {k}, gone_joints + [k]):
+                chosen = k
+                break
+        if chosen is None:
             break
-        best = min(cands)[0]
-        dropped.update(k for d, k in cands if d <= 1.15 * best + 1e-12)
+        dropped.add(chosen)
+        gone_joints.append(chosen)
     return [c for k, c in enumerate(cut) if k not in dropped]
 
 
