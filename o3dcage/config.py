@@ -300,6 +300,8 @@ class InflateConfig:
             InflateMethod.mesh, InflateMethod.split, InflateMethod.parts, InflateMethod.eq5, InflateMethod.hull
         ]
     )
+    #: after the first method that verifies, these run too; the best verified cage wins
+    compete: list[InflateMethod] = field(default_factory=lambda: [InflateMethod.hull])
     #: simplify the coarse cage within this fraction of the diagonal first (0 = off)
     coarse_simplify: float = 0.003
     #: vertices closer than this fraction of the diagonal are welded (else move as one);
@@ -324,7 +326,7 @@ class InflateConfig:
     #: parts: facet normals of a piece within this angle (degrees) merge into one plane
     piece_angle: float = 10.0
     #: hull: facet normals within this angle (degrees) merge into one plane
-    hull_angle: float = 30.0
+    hull_angle: float = 8.0
     #: degenerate output triangles (lower than this fraction of the diagonal) are welded / flipped away
     tidy_tolerance: float = 1.0e-6
     #: a verified cage with more faces is decimated (enclosing edge collapses) down to this

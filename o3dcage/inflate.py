@@ -47,7 +47,10 @@ the collapses stall above the target) each followed by a shrink
 region stays free of it).  Every round's cage is verified with
 :func:`o3dcage.verify.verify_arrays`; the last one that verifies is kept.
 When none does, the cage as built is verified instead.  The first method
-whose cage verifies is returned, else the last cage with its failing facts
+whose cage verifies is kept; the methods of ``cfg.compete`` (cheap ones:
+the decimated hull wins on blobby shapes) then run too and the best verified
+cage (lowest c/v, then fewest faces) is returned.
+When no method verifies, the last cage is returned with its failing facts
 (``verification.ok`` False) — the pipeline reports it, never silently.
 ``stats`` holds, per method tried, ``ok``, ``volume_ratio``, ``faces``,
 ``time``, the repair history and the decimation / shrink facts.
@@ -473,21 +476,22 @@ def inflate_cage(
     methods = [InflateMethod(m) for m in cfg.methods]
     if not methods:
         methods = [InflateMethod.eq5]
-    result = None
-    for method in methods:
+    runners = {
+        InflateMethod.eq5: _inflate_eq5,
+        InflateMethod.split: _inflate_split,
+        InflateMethod.parts: _inflate_parts,
+        InflateMethod.hull: _inflate_hull,
+        InflateMethod.mesh: _inflate_mesh,
+    }
+
+    def attempt(method: InflateMethod):
+        """Build, refine and verify one method's cage: (cage, verification, rounds, method) or None."""
         t1 = time.perf_counter()
-        run = {
-            InflateMethod.eq5: _inflate_eq5,
-            InflateMethod.split: _inflate_split,
-            InflateMethod.parts: _inflate_parts,
-            InflateMethod.hull: _inflate_hull,
-            InflateMethod.mesh: _inflate_mesh,
-        }[method]
         try:
-            cage, rounds, facts = run(coarse, face_part, points, labels, probe, delta, diag, cfg)
+            cage, rounds, facts = runners[method](coarse, face_part, points, labels, probe, delta, diag, cfg)
         except StageError as exc:  # this method could not build a cage: try the next one
             stats[method.value] = {"ok": False, "error": exc.message, "time": time.perf_counter() - t1}
-            continue
+            return None
         t2 = time.perf_counter()
         facts.update(time=t2 - t1, faces_built=int(len(cage.faces)))
         verification = None
@@ -509,9 +513,29 @@ def inflate_cage(
         facts.update(time_verify=time.perf_counter() - t3, ok=verification.ok,
                      volume_ratio=verification.volume_ratio, faces=verification.faces)
         stats[method.value] = facts
-        result = (cage, verification, rounds, method)
-        if verification.ok:
+        return cage, verification, rounds, method
+
+    def score(res) -> tuple[float, int]:
+        """The tighter cage first, then fewer faces (a cage stays above max_faces only
+        where every further collapse would add more than the growing cap allows)."""
+        return res[1].volume_ratio, res[1].faces
+
+    result = None
+    for method in methods:
+        res = attempt(method)
+        if res is None:
+            continue
+        result = res
+        if res[1].ok:
             break
+    if result is not None and result[1].ok:
+        # cheap competitors (cfg.compete) also run; the best verified cage wins
+        for method in [InflateMethod(m) for m in cfg.compete]:
+            if method.value in stats:
+                continue
+            res = attempt(method)
+            if res is not None and res[1].ok and score(res) < score(result):
+                result = res
     if result is None:
         raise StageError(
             "inflate", "no inflation method produced a cage: "

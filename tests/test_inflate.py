@@ -195,7 +195,7 @@ def test_probe_finds_what_pokes_out(blob):
 
 def test_eq5_encloses_a_convex_shape(blob):
     coarse = hull_coarse(blob, points=40, shrink=0.85)
-    cfg = InflateConfig(methods=[InflateMethod.eq5])
+    cfg = InflateConfig(methods=[InflateMethod.eq5], compete=[])
     result = inflate_cage(blob, coarse, cfg, VerifyConfig())
     _check(blob, result)
     assert result.stats["method"] == "eq5"
@@ -214,7 +214,8 @@ def test_delta_sweep_tightens_while_enclosing(blob):
     coarse = hull_coarse(blob, points=40, shrink=0.85)
     ratios = []
     for delta in (0.02, 0.01, 0.004, 0.001):
-        result = inflate_cage(blob, coarse, InflateConfig(delta=delta, methods=[InflateMethod.eq5]), VerifyConfig())
+        cfg = InflateConfig(delta=delta, methods=[InflateMethod.eq5], compete=[])
+        result = inflate_cage(blob, coarse, cfg, VerifyConfig())
         _check(blob, result)
         ratios.append(result.verification.volume_ratio)
     assert all(a > b for a, b in zip(ratios, ratios[1:])), ratios
@@ -228,7 +229,8 @@ def test_every_method_on_a_two_part_shape(dumbbell, method):
     methods = [method] if method not in (InflateMethod.eq5, InflateMethod.mesh) else [method, InflateMethod.parts]
     # the hull is tested as built (shrinking it makes it non-convex)
     shrink = 0 if method is InflateMethod.hull else InflateConfig().shrink_sweeps
-    result = inflate_cage(dumbbell, coarse, InflateConfig(methods=methods, shrink_sweeps=shrink), VerifyConfig())
+    cfg = InflateConfig(methods=methods, shrink_sweeps=shrink, compete=[], max_faces=100000)
+    result = inflate_cage(dumbbell, coarse, cfg, VerifyConfig())
     _check(dumbbell, result)
     if method is InflateMethod.hull:
         # the last resort is convex: every mesh point on the inner side of every face plane
@@ -252,7 +254,8 @@ def test_failure_is_reported_not_hidden(dumbbell):
     labels = (dumbbell.vertices[:, 0] > 0).astype(np.int32)
     coarse = part_boxes_coarse(dumbbell, labels, minor_shrink=0.6, major_grow=1.0)
     # eq5 without repair and with the faces pulled onto the supports (inward, Δd = 0)
-    cfg = InflateConfig(methods=[InflateMethod.eq5], repair_budget=0, delta=0.0, inward=True, coarse_simplify=0.0)
+    cfg = InflateConfig(methods=[InflateMethod.eq5], repair_budget=0, delta=0.0, inward=True, coarse_simplify=0.0,
+                        compete=[])
     result = inflate_cage(dumbbell, coarse, cfg, VerifyConfig())
     again = verify_arrays(dumbbell.vertices, dumbbell.faces, result.cage.vertices, result.cage.faces, VerifyConfig())
     assert result.verification.ok == again.ok

@@ -8,6 +8,7 @@ inward: false           # faces starting outside their part may move in (paper: 
 update_normals: true    # each pass takes the faces' current normals
 support: nearest        # part (paper's M') | nearest | nearest_part
 methods: [mesh, split, parts, eq5, hull]   # tried in order until one verifies
+compete: [hull]         # ... then these run too; the best verified cage wins
 coarse_simplify: 0.003  # simplify the coarse cage first (fraction of the diagonal; 0 = off)
 tie_tolerance: 0.001    # weld closer vertices; thinner faces get no plane
 min_clearance: 0.0001   # clearance kept when a face gives up Δd to untangle
@@ -19,7 +20,7 @@ piece_angle: 10.0       # parts: merge facet normals within this angle (degrees)
 split_concavity: 0.03   # split: split a piece whose hull strays this far (fraction of the diagonal) from its points
 split_depth: 2          # split: at most this many recursive cuts
 split_budget: null      # split: the most concave pieces first, at most this many cuts in all (null = no limit)
-hull_angle: 30.0        # hull: merge facet normals within this angle (degrees)
+hull_angle: 8.0         # hull: merge facet normals within this angle (degrees)
 tidy_tolerance: 1.0e-6  # degenerate output triangles are welded / flipped away
 max_faces: 160          # verified cages with more faces are decimated (enclosing collapses) to this
 decimate_max_cost: 0.01 # a collapse adds at most this fraction of the mesh volume
