@@ -92,7 +92,7 @@ def measure(shape, coarse, cfg, times):
         "times": {k: round(x, 3) for k, x in times.items()},
         "methods": {
             m: {k: result.stats[m].get(k) for k in ("ok", "volume_ratio", "faces", "time", "error")}
-            for m in ("eq5", "split", "parts", "hull")
+            for m in ("mesh", "eq5", "split", "parts", "hull")
             if m in result.stats
         },
     }
@@ -182,7 +182,7 @@ def _table(rows: list[dict]) -> None:
         med = np.median([r["c_over_v"] for r in good])
         hull = np.mean([r["hull_c_over_v"] for r in good])
         obb = np.mean([r["obb_c_over_v"] for r in good])
-        methods = {m: sum(r["method"] == m for r in good) for m in ("eq5", "split", "parts", "hull")}
+        methods = {m: sum(r["method"] == m for r in good) for m in ("mesh", "eq5", "split", "parts", "hull")}
         print(
             f"\n**{ok}/{len(rows)} ok** ({len(rows) - len(good)} stage errors); mean c/v {cv:.3f} at {f:.0f} faces "
             f"(median {med:.3f}; hull {hull:.2f}, obb {obb:.2f}); median inflate {t:.2f} s wall, {cpu:.2f} s cpu; "
