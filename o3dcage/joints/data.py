@@ -64,14 +64,27 @@ class Example:
     joint_types: tuple[str, ...]
 
 
+#: o3dcage modules whose code decides an example's medial balls: a change to any
+#: of them changes the network's input distribution, so cached examples go stale
+MEDIAL_SOURCES = ("sampling.py", "medial.py", "surface_tree.py", "raycast.py")
+
+
 def generator_digest() -> str:
-    """16 hex digits of SHA-256 over the ``data_synth`` package's sources (file names + bytes, sorted)."""
+    """16 hex digits of SHA-256 over the sources that make an example (file names + bytes, sorted).
+
+    These are the ``data_synth`` package (shapes and labels) and the o3dcage
+    stages that turn a shape into medial balls (:data:`MEDIAL_SOURCES`): the
+    pipeline feeds the network the balls of the *current* medial code, so
+    examples made by an older one no longer match what it sees at run time.
+    """
     import hashlib
 
     import data_synth
 
     h = hashlib.sha256()
-    for path in sorted(Path(data_synth.__file__).resolve().parent.glob("*.py")):
+    package = Path(__file__).resolve().parent.parent
+    sources = sorted(Path(data_synth.__file__).resolve().parent.glob("*.py")) + [package / n for n in MEDIAL_SOURCES]
+    for path in sources:
         h.update(path.name.encode())
         h.update(path.read_bytes())
     return h.hexdigest()[:16]
