@@ -346,7 +346,7 @@ def _bad_collapses(
     tri = v[f]
     face_owner = np.full(len(f), -1, dtype=np.int64)
     face_owner[ids] = owner
-    ci, cj = _box_pairs(tri, eps, face_owner >= 0)
+    ci, cj = box_pairs(tri, eps, face_owner >= 0)
     if len(ci):
         hit = triangle_pairs_intersect(tri[ci], tri[cj], eps)
         for side in (face_owner[ci[hit]], face_owner[cj[hit]]):
@@ -354,7 +354,7 @@ def _bad_collapses(
     return bad
 
 
-def _box_pairs(tri: np.ndarray, eps: float, marked: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def box_pairs(tri: np.ndarray, eps: float, marked: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Face pairs (i, j), i != j, with overlapping boxes and at least one marked face."""
     lo = tri.min(axis=1) - eps
     hi = tri.max(axis=1) + eps

@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .decimate import box_pairs
 from .intersect import triangle_pairs_intersect
 from .topology import undirected_edges
 
@@ -63,20 +64,6 @@ def _segment_hits(scene, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.n
     t = res["t_hit"].numpy()
     keep = (t > 0.0) & (t < 1.0)
     return res["ray_ids"].numpy().astype(np.int64)[keep], res["primitive_ids"].numpy().astype(np.int64)[keep]
-
-
-def _box_pairs(tri: np.ndarray, eps: float, marked: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Face pairs with overlapping boxes, at least one marked (sweep on x)."""
-    lo = tri.min(axis=1) - eps
-    hi = tri.max(axis=1) + eps
-    order = np.argsort(lo[:, 0], kind="stable")
-    lo_s, hi_s, mk = lo[order], hi[order], marked[order]
-    ends = np.searchsorted(lo_s[:, 0], hi_s[:, 0], side="right")
-    counts = np.maximum(ends - np.arange(len(tri)) - 1, 0)
-    i = np.repeat(np.arange(len(tri)), counts)
-    j = i + 1 + np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
-    keep = (mk[i] | mk[j]) & np.all((lo_s[i] <= hi_s[j]) & (lo_s[j] <= hi_s[i]), axis=1)
-    return order[i[keep]], order[j[keep]]
 
 
 class _Mesh:
@@ -132,7 +119,7 @@ def _bad_faces(
     bad[mf[np.unique(seg2 // 3)]] = True
     # crossings with the rest of the cage (new positions)
     tri = new[f]
-    ci, cj = _box_pairs(tri, eps, moved)
+    ci, cj = box_pairs(tri, eps, moved)
     if len(ci):
         hit = triangle_pairs_intersect(tri[ci], tri[cj], eps)
         bad[ci[hit]] = True
