@@ -139,9 +139,21 @@ def _weld(
 
 
 def _drop_degenerate(v: np.ndarray, f: np.ndarray, min_area: float, repair: bool, repairs: list[str]) -> np.ndarray:
+    """Drop faces with a repeated index or (near-)zero area.
+
+    Zero-area faces with three distinct vertices stay when the mesh is closed
+    with them and open without them (a sliver that a boolean library leaves
+    between two faces: dropping it would cut a hole); they are harmless
+    downstream (no samples, zero normal) and are reported in ``repairs``.
+    """
     repeated = (f[:, 0] == f[:, 1]) | (f[:, 1] == f[:, 2]) | (f[:, 0] == f[:, 2])
     area = 0.5 * np.linalg.norm(np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]]), axis=1)
-    degenerate = repeated | (area <= min_area)
+    flat = ~repeated & (area <= min_area)
+    if flat.any() and _is_closed(f[~repeated]) and not _is_closed(f[~(repeated | flat)]):
+        kept = int(np.count_nonzero(flat))
+        repairs.append(f"kept {kept} zero-area face{'s' if kept > 1 else ''}: dropping them would open the mesh")
+        flat[:] = False
+    degenerate = repeated | flat
     count = int(np.count_nonzero(degenerate))
     if count == 0:
         return f
@@ -153,6 +165,14 @@ def _drop_degenerate(v: np.ndarray, f: np.ndarray, min_area: float, repair: bool
         raise InvalidMeshError(f"all {count} faces are degenerate (zero area)", degenerate_faces=count)
     repairs.append(f"dropped {count} degenerate faces")
     return f[~degenerate]
+
+
+def _is_closed(f: np.ndarray) -> bool:
+    """Every undirected edge of ``f`` ((m, 3) int) is shared by exactly two faces."""
+    if len(f) == 0:
+        return False
+    _, counts, _ = undirected_edges(f)
+    return bool(np.all(counts == 2))
 
 
 def _drop_duplicate_faces(f: np.ndarray, repair: bool, repairs: list[str]) -> np.ndarray:

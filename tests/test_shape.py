@@ -7,7 +7,8 @@ from conftest import bad_meshes, box_arrays, needs_shared, shared_meshes, sphere
 
 from o3dcage.config import ComponentsPolicy, InputConfig
 from o3dcage.errors import InvalidMeshError
-from o3dcage.records import Normalization
+from o3dcage.records import Normalization, mesh_volume
+from o3dcage.topology import undirected_edges
 from o3dcage.shape import load_shape, make_shape
 
 
@@ -146,3 +147,24 @@ def test_bad_meshes_fail_clearly_or_repair(path):
     else:
         assert s.repairs, f"{path.name} loaded with no repair listed"
         assert s.volume > 0
+
+
+def test_zero_area_face_that_closes_the_mesh_is_kept():
+    """A sliver (vertex exactly on the opposite edge) left by a boolean: dropping it would cut a hole."""
+    v = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [0.5, 0, 0]], dtype=float)
+    # a tetrahedron whose edge 0-1 is split by vertex 4 on one side only; (4, 0, 1) closes the seam
+    f = np.array([[0, 2, 1], [0, 4, 3], [4, 1, 3], [0, 3, 2], [1, 2, 3], [4, 0, 1]])
+    shape = make_shape(v, f, InputConfig(), name="sliver")
+    assert len(shape.faces) == 6
+    assert any("zero-area" in r for r in shape.repairs)
+    _, counts, _ = undirected_edges(np.asarray(shape.faces))
+    assert np.all(counts == 2)
+    assert np.isclose(abs(mesh_volume(np.asarray(shape.vertices), np.asarray(shape.faces))), 1 / 6 / shape.normalization.scale**3)
+
+
+def test_zero_area_face_on_an_open_seam_is_still_dropped():
+    """Without the sliver's neighbours closing it, a zero-area face is dropped as before."""
+    v = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [0.5, 0, 0]], dtype=float)
+    f = np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3], [4, 0, 1]])  # closed tetra + a stray sliver
+    shape = make_shape(v, f, InputConfig(), name="stray")
+    assert len(shape.faces) == 4
