@@ -28,7 +28,8 @@ from .intersect import triangle_pairs_intersect
 from .topology import undirected_edges
 
 
-def _normals(v: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def face_normals(v: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """((m, 3) unit normals, (m,) twice the areas) of faces f (m, 3) over vertices v (n, 3)."""
     cross = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
     area2 = np.linalg.norm(cross, axis=1)
     return cross / np.maximum(area2, 1e-300)[:, None], area2
@@ -214,7 +215,7 @@ def decimate_enclosing(
         if len(f) <= target_faces:
             break
         table = incident_table(f, n)
-        normals, _ = _normals(v, f)
+        normals, _ = face_normals(v, f)
         edges, _, _ = undirected_edges(f)
         key = edges[:, 0] * n + edges[:, 1]
         slot = np.clip(np.searchsorted(cache_key, key), 0, max(len(cache_key) - 1, 0))
@@ -332,7 +333,7 @@ def _bad_collapses(
 ) -> np.ndarray:
     """(k,) True where a collapse's new faces degenerate, turn over against the
     faces they replace, or cross any other face (touching is not crossing)."""
-    n_new, area2 = _normals(v, f)
+    n_new, area2 = face_normals(v, f)
     bad = np.zeros(len(changed), dtype=bool)
     pairs = np.concatenate(changed) if changed else np.zeros((0, 2), dtype=np.int64)
     ids, old_ids = pairs[:, 0], pairs[:, 1]

@@ -369,12 +369,9 @@ def _inflate_mesh(
     mv, mf = probe.vertices, probe.faces
     if len(mf) > cfg.mesh_max_faces:
         raise StageError("inflate", f"the mesh has {len(mf)} faces (mesh method: at most {cfg.mesh_max_faces})")
-    cross = np.cross(mv[mf[:, 1]] - mv[mf[:, 0]], mv[mf[:, 2]] - mv[mf[:, 0]])
-    n_v = np.zeros_like(mv)
-    for k in range(3):
-        np.add.at(n_v, mf[:, k], cross)
-    n_v /= np.maximum(np.linalg.norm(n_v, axis=1, keepdims=True), 1e-300)
-    v = mv + max(delta, cfg.min_clearance * diag) * n_v
+    from .shrink import vertex_normals
+
+    v = mv + max(delta, cfg.min_clearance * diag) * vertex_normals(mv, mf)
     vlab = labels[: len(mv)]
     return Cage(vertices=v, faces=mf, face_part=vlab[mf[:, 0]].astype(np.int32)), 0, {"repair_history": []}
 

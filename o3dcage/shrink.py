@@ -33,37 +33,19 @@ from __future__ import annotations
 
 import numpy as np
 
-from .decimate import box_pairs
+from .decimate import box_pairs, face_normals
 from .intersect import triangle_pairs_intersect
 from .topology import undirected_edges
+from .untangle import segment_hits
 
 
-def _face_normals(v: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    cross = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
-    area2 = np.linalg.norm(cross, axis=1)
-    return cross / np.maximum(area2, 1e-300)[:, None], area2
-
-
-def _vertex_normals(v: np.ndarray, f: np.ndarray) -> np.ndarray:
+def vertex_normals(v: np.ndarray, f: np.ndarray) -> np.ndarray:
     """(n, 3) unit area-weighted vertex normals."""
     cross = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
     out = np.zeros_like(v)
     for k in range(3):
         np.add.at(out, f[:, k], cross)
     return out / np.maximum(np.linalg.norm(out, axis=1, keepdims=True), 1e-300)
-
-
-def _segment_hits(scene, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(segment ids, primitive ids) of hits strictly inside segments a → b."""
-    import open3d as o3d
-
-    if len(a) == 0:
-        return np.zeros(0, np.int64), np.zeros(0, np.int64)
-    rays = np.concatenate([a, b - a], axis=1).astype(np.float32)
-    res = scene.list_intersections(o3d.core.Tensor(rays))
-    t = res["t_hit"].numpy()
-    keep = (t > 0.0) & (t < 1.0)
-    return res["ray_ids"].numpy().astype(np.int64)[keep], res["primitive_ids"].numpy().astype(np.int64)[keep]
 
 
 class _Mesh:
@@ -97,7 +79,7 @@ def _bad_faces(
     mf = np.flatnonzero(moved)
     if len(mf) == 0:
         return bad
-    n_new, area2 = _face_normals(new, f[mf])
+    n_new, area2 = face_normals(new, f[mf])
     bad[mf] |= area2 <= eps * eps
     bad[mf] |= np.einsum("kd,kd->k", n_new, normals_old[mf]) < cos_turn
     scene = distance_scene(test, f[mf])
@@ -112,10 +94,10 @@ def _bad_faces(
     # mesh edges through the moved faces, moved faces' edges through mesh triangles
     if len(near_edges):
         e = mesh.edges[near_edges]
-        _, prim = _segment_hits(scene, mesh.vertices[e[:, 0]], mesh.vertices[e[:, 1]])
+        _, prim, _ = segment_hits(scene, mesh.vertices[e[:, 0]], mesh.vertices[e[:, 1]])
         bad[mf[np.unique(prim)]] = True
     sub = f[mf]
-    seg2, _ = _segment_hits(mesh.scene, test[sub].reshape(-1, 3), test[np.roll(sub, -1, axis=1)].reshape(-1, 3))
+    seg2, _, _ = segment_hits(mesh.scene, test[sub].reshape(-1, 3), test[np.roll(sub, -1, axis=1)].reshape(-1, 3))
     bad[mf[np.unique(seg2 // 3)]] = True
     # crossings with the rest of the cage (new positions)
     tri = new[f]
@@ -170,8 +152,8 @@ def shrink_cage(
     ehalf = 0.5 * np.linalg.norm(eb - ea, axis=1)
     d_pts = d_edges = None
     for _sweep in range(sweeps):
-        normals_old, _ = _face_normals(v, f)
-        nv = _vertex_normals(v, f)
+        normals_old, _ = face_normals(v, f)
+        nv = vertex_normals(v, f)
         rays = np.concatenate([v, -nv], axis=1).astype(np.float32)
         hit = mesh.scene.cast_rays(o3d.core.Tensor(rays))["t_hit"].numpy().astype(np.float64)
         near = mesh.scene.compute_distance(o3d.core.Tensor(v.astype(np.float32))).numpy().astype(np.float64)

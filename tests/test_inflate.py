@@ -293,7 +293,7 @@ def test_deterministic(blob):
 def test_lp_placement_is_feasible_exact_and_never_dearer(dumbbell):
     from scipy.optimize import linprog
 
-    from o3dcage.decimate import _candidates, _lp_refine, _normals, _volume_gradient
+    from o3dcage.decimate import _candidates, _lp_refine, _volume_gradient, face_normals
     from o3dcage.topology import undirected_edges
 
     labels = (dumbbell.vertices[:, 0] > 0).astype(np.int32)
@@ -302,7 +302,7 @@ def test_lp_placement_is_feasible_exact_and_never_dearer(dumbbell):
     cage = inflate_cage(dumbbell, coarse, cfg, VerifyConfig()).cage
     v, f = np.asarray(cage.vertices), np.asarray(cage.faces, dtype=np.int64)
     table = incident_table(f, len(v))
-    normals, _ = _normals(v, f)
+    normals, _ = face_normals(v, f)
     edges, _, _ = undirected_edges(f)
     edges = edges[:: max(1, len(edges) // 60)]
     pos, cost = _candidates(v, f, edges, table, normals, 0.0)
