@@ -66,7 +66,7 @@ def run_case(name: str, shape, skeleton, joints, gt_joints=None, seed: int = 0) 
     cage = coarse.cage
     m = to_manifold(cage.vertices, cage.faces)
     pairs = self_intersecting_pairs(cage.vertices, cage.faces, eps=1e-9)
-    parts = plan_parts(skeleton, sections, shape=shape)
+    parts = plan_parts(skeleton, sections)  # kinds and branches only: no tip apexes needed
     n_branches = len(branch_paths(skeleton))
     alive = set(np.unique(cage.face_part).tolist())
     tube_branches = {p.branch for pid, p in enumerate(parts) if p.kind == "tube" and pid in alive}
@@ -87,17 +87,17 @@ def run_case(name: str, shape, skeleton, joints, gt_joints=None, seed: int = 0) 
         "t_coarse": t3 - t2,
         "t_total": t3 - t0,
     }
+    jc = np.asarray(joints.centers).reshape(-1, 3)
     if gt_joints is not None and len(gt_joints):
         origins = np.array([s.origin for s in sections])
         d = np.linalg.norm(gt_joints[:, None, :] - origins[None, :, :], axis=2).min(axis=1)
         row["joint_max_distance"] = float(d.max())
         row["joints_within_0.05"] = float(np.mean(d <= 0.05))
         # how many of them the joints given to the sections stage found (predictor recall)
-        jc = np.asarray(joints.centers).reshape(-1, 3)
         dj = np.linalg.norm(gt_joints[:, None, :] - jc[None, :, :], axis=2).min(axis=1) if len(jc) else np.full(len(gt_joints), np.inf)
         row["joint_recall_0.05"] = float(np.mean(dj <= 0.05))
         row["gt_joints"] = int(len(gt_joints))
-    row["joints"] = int(len(np.asarray(joints.centers).reshape(-1, 3)))
+    row["joints"] = int(len(jc))
     return row
 
 

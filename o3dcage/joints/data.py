@@ -24,6 +24,7 @@ generator can never leave stale shapes/labels in a training set.
 from __future__ import annotations
 
 import concurrent.futures as cf
+import functools
 import multiprocessing
 import os
 from dataclasses import dataclass, field
@@ -69,6 +70,7 @@ class Example:
 MEDIAL_SOURCES = ("sampling.py", "medial.py", "surface_tree.py", "raycast.py")
 
 
+@functools.lru_cache(maxsize=1)
 def generator_digest() -> str:
     """16 hex digits of SHA-256 over the sources that make an example (file names + bytes, sorted).
 
@@ -76,6 +78,7 @@ def generator_digest() -> str:
     stages that turn a shape into medial balls (:data:`MEDIAL_SOURCES`): the
     pipeline feeds the network the balls of the *current* medial code, so
     examples made by an older one no longer match what it sees at run time.
+    Computed once per process (the sources do not change while it runs).
     """
     import hashlib
 

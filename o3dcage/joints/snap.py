@@ -290,7 +290,7 @@ def _place(
     next_id = len(nodes)
     for e in np.unique(edge[split]).tolist():
         on = split[edge[split] == e]
-        on = on[np.lexsort((np.arange(len(on)), t[on]))]
+        on = on[np.argsort(t[on], kind="stable")]
         ea, eb = int(edges[e, 0]), int(edges[e, 1])
         chain = [ea]
         for k in on.tolist():

@@ -21,6 +21,7 @@ from scipy.spatial import cKDTree
 from .data import Example
 from .metrics import match_joints, summarize
 from .pointnet2 import (
+    FLIPS,
     JointNet,
     LossConfig,
     ModelConfig,
@@ -153,9 +154,6 @@ def small_rotations(rng: np.random.Generator, n: int, max_deg: float) -> np.ndar
 
 
 #: the proper rotations that flip two principal axes (the frame's sign ambiguity)
-_FLIPS = np.array([np.diag(d) for d in ([1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1])], dtype=np.float64)
-
-
 def augment_rotations(
     rng: np.random.Generator, n: int, canonical: bool, optim: "OptimConfig"
 ) -> np.ndarray | None:
@@ -165,7 +163,7 @@ def augment_rotations(
         return None
     if not canonical:
         return random_rotations(rng, n)
-    flips = _FLIPS[rng.integers(len(_FLIPS), size=n)] if optim.flips else np.repeat(np.eye(3)[None], n, 0)
+    flips = FLIPS[rng.integers(len(FLIPS), size=n)] if optim.flips else np.repeat(np.eye(3)[None], n, 0)
     return flips @ small_rotations(rng, n, optim.augment_deg)
 
 
