@@ -131,12 +131,29 @@ def piece_manifold(piece: Piece):  # -> m3d.Manifold
             inside = _chebyshev_center(piece.normals, piece.offsets)
         pts = HalfspaceIntersection(halfspaces, inside).intersections
         pts = pts[np.all(np.isfinite(pts), axis=1)]
-        hull = m3d.Manifold.hull_points(np.array(pts, copy=True))
-        if not hull.is_empty() and hull.volume() > 0:
-            return hull
+        if _bounded_near(pts, np.concatenate([piece.corners, piece.points]), piece.margin):
+            hull = m3d.Manifold.hull_points(np.array(pts, copy=True))
+            if not hull.is_empty() and hull.volume() > 0:
+                return hull
     except (QhullError, StageError, ValueError):
         pass
     return _scaled_hull(np.concatenate([piece.corners, piece.points]), piece.margin)
+
+
+def _bounded_near(polytope: np.ndarray, reference: np.ndarray, margin: float, reach: float = 0.25) -> bool:
+    """Whether the polytope's vertices (v, 3) stay near the points it was built
+    around (r, 3): within their bounding box grown by ``reach`` × its diagonal
+    plus twice the margin.  Merged facet planes of a flat or sliver piece can
+    leave its half-spaces open along the flat directions, and qhull then
+    returns far-away vertices (seen: a two-plane tube piece of 9 × the mesh
+    volume); such a piece falls back to its scaled hull."""
+    if len(polytope) < 4:
+        return False
+    if len(reference) == 0:
+        return True
+    lo, hi = reference.min(axis=0), reference.max(axis=0)
+    grow = reach * float(np.linalg.norm(hi - lo)) + 2.0 * margin
+    return bool(np.all(polytope >= lo - grow) and np.all(polytope <= hi + grow))
 
 
 def _scaled_hull(points: np.ndarray, margin: float):  # -> m3d.Manifold
@@ -155,9 +172,15 @@ def _scaled_hull(points: np.ndarray, margin: float):  # -> m3d.Manifold
     n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
     h_min = float(np.min(np.einsum("fd,fd->f", tri[:, 0] - center, n)))
-    if h_min <= 0:
-        raise StageError("inflate", "a part's hull has no interior centroid")
-    return m3d.Manifold.hull_points(np.array(center + (1.0 + margin / h_min) * (hv - center), copy=True))
+    radius = float(np.max(np.linalg.norm(hv - center, axis=1)))
+    if h_min > 0 and margin * radius <= 0.5 * h_min * h_min:
+        # scaling moves a vertex by margin·|v − centre| / h_min: allowed up to h_min / 2
+        return m3d.Manifold.hull_points(np.array(center + (1.0 + margin / h_min) * (hv - center), copy=True))
+    # a flat or sliver hull: scaling about the centroid would blow it up by margin / h_min;
+    # the hull of every vertex moved by ±√3·margin along the axes holds the ball of
+    # radius margin around each (the octahedron of radius √3·m contains the ball of radius m)
+    offsets = np.sqrt(3.0) * max(margin, 1e-9 * max(radius, 1.0)) * np.concatenate([np.eye(3), -np.eye(3)])
+    return m3d.Manifold.hull_points(np.array((hv[:, None, :] + offsets[None]).reshape(-1, 3), copy=True))
 
 
 def _chebyshev_center(normals: np.ndarray, offsets: np.ndarray) -> np.ndarray:

@@ -389,3 +389,25 @@ def test_a_coarse_mesh_is_its_own_cage():
     assert result.stats["method"] == "mesh"
     assert result.verification.faces == len(shape.faces)
     assert result.verification.volume_ratio < 1.3  # thin slabs and legs, Δd = 0.002 × diagonal
+
+
+def test_a_flat_piece_stays_a_thin_slab():
+    """A coarse piece whose corners are (nearly) coplanar leaves its merged
+    planes open; its fallback hull must grow by the margin, not by
+    margin / thickness (it once became 9 × the mesh volume)."""
+    from o3dcage.part_union import Piece, piece_manifold, support_planes
+
+    rng = np.random.default_rng(3)
+    corners = np.concatenate([rng.uniform(-1, 1, (8, 2)), rng.uniform(0, 1e-7, (8, 1))], axis=1)
+    normals, offsets, center = support_planes(corners, 10.0) or (np.eye(3)[:2], np.ones(2), np.zeros(3))
+    margin = 0.01
+    piece = Piece(0, normals, offsets, offsets.copy(), center, corners, np.zeros((0, 3)), margin)
+    solid = piece_manifold(piece)
+    mesh = solid.to_mesh64()
+    hv = np.asarray(mesh.vert_properties)[:, :3]
+    lo, hi = corners.min(axis=0), corners.max(axis=0)
+    assert np.all(hv >= lo - 2 * margin) and np.all(hv <= hi + 2 * margin)
+    # it still holds every corner with the margin around it
+    for c in corners:
+        inside = m3d.Manifold.sphere(margin * 0.999, 16).translate(c)
+        assert (inside - solid).volume() < 1e-12
