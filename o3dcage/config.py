@@ -324,7 +324,7 @@ class InflateConfig:
     #: ... the most concave pieces first, at most this many cuts in all (null = no limit)
     split_budget: Optional[int] = None
     #: parts: facet normals of a piece within this angle (degrees) merge into one plane
-    piece_angle: float = 10.0
+    piece_angle: float = 16.0
     #: hull: facet normals within this angle (degrees) merge into one plane
     hull_angle: float = 8.0
     #: degenerate output triangles (lower than this fraction of the diagonal) are welded / flipped away

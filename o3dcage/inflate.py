@@ -48,8 +48,9 @@ region stays free of it).  Every round's cage is verified with
 :func:`o3dcage.verify.verify_arrays`; the last one that verifies is kept.
 When none does, the cage as built is verified instead.  The first method
 whose cage verifies is kept; the methods of ``cfg.compete`` (cheap ones:
-the decimated hull wins on blobby shapes) then run too and the best verified
-cage (lowest c/v, then fewest faces) is returned.
+the decimated hull wins on blobby shapes) then run too — one whose cage as
+built is already at least as loose as the best stops before its decimation —
+and the best verified cage (lowest c/v, then fewest faces) is returned.
 When no method verifies, the last cage is returned with its failing facts
 (``verification.ok`` False) — the pipeline reports it, never silently.
 ``stats`` holds, per method tried, ``ok``, ``volume_ratio``, ``faces``,
@@ -71,7 +72,7 @@ from .decimate import decimate_enclosing
 from .mesh_points import surface_points
 from .errors import StageError
 from .part_union import Piece, coarse_pieces, inflate_piece, split_concave, support_planes, weld
-from .records import Cage, CoarseCage, Shape, Verification
+from .records import Cage, CoarseCage, Shape, Verification, mesh_volume
 from .untangle import MeshProbe, cage_self_crossings
 from .verify import verify_arrays
 
@@ -481,8 +482,13 @@ def inflate_cage(
         InflateMethod.mesh: _inflate_mesh,
     }
 
-    def attempt(method: InflateMethod):
-        """Build, refine and verify one method's cage: (cage, verification, rounds, method) or None."""
+    def attempt(method: InflateMethod, beat: float = np.inf):
+        """Build, refine and verify one method's cage: (cage, verification, rounds, method) or None.
+
+        A competitor whose cage as built is already at least as loose as
+        ``beat`` (the c/v to beat) stops there (None): decimation only grows
+        a cage, and the shrink after it barely moves the vertices of a hull
+        (they sit on the mesh's extreme points)."""
         t1 = time.perf_counter()
         try:
             cage, rounds, facts = runners[method](coarse, face_part, points, labels, probe, delta, diag, cfg)
@@ -491,6 +497,12 @@ def inflate_cage(
             return None
         t2 = time.perf_counter()
         facts.update(time=t2 - t1, faces_built=int(len(cage.faces)))
+        built_ratio = mesh_volume(cage.vertices, cage.faces) / abs(shape.volume)
+        facts["volume_ratio_built"] = built_ratio
+        if built_ratio >= beat:
+            facts.update(ok=False, skipped=f"built c/v {built_ratio:.3f} >= {beat:.3f} to beat")
+            stats[method.value] = facts
+            return None
         verification = None
         if method is InflateMethod.mesh:
             # an offset mesh may cross itself: verify before refining it
@@ -530,7 +542,7 @@ def inflate_cage(
         for method in [InflateMethod(m) for m in cfg.compete]:
             if method.value in stats:
                 continue
-            res = attempt(method)
+            res = attempt(method, beat=result[1].volume_ratio)
             if res is not None and res[1].ok and score(res) < score(result):
                 result = res
     if result is None:

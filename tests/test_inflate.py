@@ -411,3 +411,21 @@ def test_a_flat_piece_stays_a_thin_slab():
     for c in corners:
         inside = m3d.Manifold.sphere(margin * 0.999, 16).translate(c)
         assert (inside - solid).volume() < 1e-12
+
+
+def test_a_hopeless_competitor_stops_before_decimation(dumbbell):
+    """The hull of a dumbbell is far looser than its split cage: the hull
+    competitor is built, measured and dropped before its decimation."""
+    labels = (dumbbell.vertices[:, 0] > 0).astype(np.int32)
+    coarse = part_boxes_coarse(dumbbell, labels, minor_shrink=0.6, major_grow=1.0)
+    cfg = InflateConfig(methods=[InflateMethod.split], compete=[InflateMethod.hull])
+    result = inflate_cage(dumbbell, coarse, cfg, VerifyConfig())
+    _check(dumbbell, result)
+    hull = result.stats["hull"]
+    assert result.stats["method"] == "split"
+    assert "skipped" in hull and "decimate" not in hull
+    assert hull["volume_ratio_built"] >= result.verification.volume_ratio
+    # the same hull when it is the only method: verified, and indeed looser
+    alone = inflate_cage(dumbbell, coarse, InflateConfig(methods=[InflateMethod.hull], compete=[]), VerifyConfig())
+    _check(dumbbell, alone)
+    assert alone.verification.volume_ratio >= hull["volume_ratio_built"] - 1e-9

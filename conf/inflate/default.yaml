@@ -16,7 +16,7 @@ point_spacing: 0.01     # surface point spacing on long triangles
 point_budget: 50000     # at most this many extra surface points
 weld_simplify: 0.0005   # parts: simplification of the weld
 piece_planes: points    # parts: planes of a piece from its points' hull (points) or the coarse piece (coarse)
-piece_angle: 10.0       # parts: merge facet normals within this angle (degrees)
+piece_angle: 16.0       # parts: merge facet normals within this angle (degrees)
 split_concavity: 0.03   # split: split a piece whose hull strays this far (fraction of the diagonal) from its points
 split_depth: 2          # split: at most this many recursive cuts
 split_budget: null      # split: the most concave pieces first, at most this many cuts in all (null = no limit)
