@@ -46,12 +46,14 @@ def triangle_pairs_intersect(a: np.ndarray, b: np.ndarray, eps: float) -> np.nda
     eb = np.roll(b, -1, axis=1) - b
     na, va = _unit(np.cross(ea[:, 0], ea[:, 1]))
     nb, vb = _unit(np.cross(eb[:, 0], eb[:, 1]))
-    cross = np.cross(ea[:, :, None, :], eb[:, None, :, :]).reshape(len(a), 9, 3)
-    cu, cv = _unit(cross)
-    axes = np.concatenate([na[:, None], nb[:, None], cu], axis=1)
-    valid = np.concatenate([va[:, None], vb[:, None], cv], axis=1)
-    min_overlap = _overlap(a, b, axes, valid).min(axis=1)
-    crossing = min_overlap > eps
+    # the two face normals first: they separate most pairs (neighbours that share a
+    # vertex touch there, overlap 0); only the rest need the nine edge-cross axes
+    crossing = _overlap(a, b, np.stack([na, nb], axis=1), np.stack([va, vb], axis=1)).min(axis=1) > eps
+    rest = np.flatnonzero(crossing)
+    if len(rest):
+        cross = np.cross(ea[rest, :, None, :], eb[rest, None, :, :]).reshape(len(rest), 9, 3)
+        cu, cv = _unit(cross)
+        crossing[rest] = _overlap(a[rest], b[rest], cu, cv).min(axis=1) > eps
 
     # coplanar pairs: 3-D overlap is zero-thickness; test in the common plane
     parallel = np.abs(np.einsum("kd,kd->k", na, nb)) > 1.0 - 1e-9

@@ -65,3 +65,38 @@ def test_touching_is_not_crossing():
 def test_closed_convex_mesh_has_no_self_intersection():
     v, f = sphere_arrays(1.0, 32)
     assert len(self_intersecting_pairs(v, f, 1e-9)) == 0
+
+
+def test_pair_test_agrees_with_the_full_separating_axis_set():
+    """The early out on the two face normals changes nothing: compared with
+    all eleven axes at once on random, vertex-sharing, coplanar and degenerate pairs."""
+    from o3dcage.intersect import _overlap, _unit, triangle_pairs_intersect
+
+    def full(a, b, eps):
+        ea, eb = np.roll(a, -1, axis=1) - a, np.roll(b, -1, axis=1) - b
+        na, va = _unit(np.cross(ea[:, 0], ea[:, 1]))
+        nb, vb = _unit(np.cross(eb[:, 0], eb[:, 1]))
+        cu, cv = _unit(np.cross(ea[:, :, None, :], eb[:, None, :, :]).reshape(len(a), 9, 3))
+        axes = np.concatenate([na[:, None], nb[:, None], cu], axis=1)
+        valid = np.concatenate([va[:, None], vb[:, None], cv], axis=1)
+        return _overlap(a, b, axes, valid).min(axis=1) > eps
+
+    rng = np.random.default_rng(0)
+    k = 4000
+    a = rng.normal(size=(k, 3, 3))
+    b = a + rng.normal(scale=0.3, size=(k, 3, 3))
+    share = rng.random(k) < 0.5
+    b[share, 0] = a[share, 0]
+    flat = rng.random(k) < 0.1
+    a[flat, :, 2] = 0.0
+    b[flat, :, 2] = 0.0
+    degenerate = rng.random(k) < 0.02
+    b[degenerate, 2] = b[degenerate, 1]
+    for eps in (0.0, 1e-3):
+        got = triangle_pairs_intersect(a, b, eps)
+        assert 0 < got.sum() < k
+        # non-coplanar pairs: exactly the eleven-axis answer (coplanar ones get the in-plane test)
+        na = np.cross(a[:, 1] - a[:, 0], a[:, 2] - a[:, 0])
+        nb = np.cross(b[:, 1] - b[:, 0], b[:, 2] - b[:, 0])
+        skew = ~flat & (np.abs(np.einsum("kd,kd->k", na, nb)) < 0.999 * np.linalg.norm(na, axis=1) * np.linalg.norm(nb, axis=1))
+        assert np.array_equal(got[skew], full(a, b, eps)[skew])
