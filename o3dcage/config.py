@@ -332,7 +332,7 @@ class InflateConfig:
     #: a verified cage with more faces is decimated (enclosing edge collapses) down to this
     max_faces: int = 160
     #: no collapse may add more than this fraction of the mesh volume
-    decimate_max_cost: float = 0.01
+    decimate_max_cost: float = 0.003
     #: ... raised by this factor when the collapses stall above max_faces, at most this many times
     decimate_cap_growth: float = 4.0
     decimate_cap_levels: int = 2

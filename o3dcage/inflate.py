@@ -415,12 +415,20 @@ def _decimate(
             facts["rounds"].append(dict(dfacts, level=level))
         else:
             v2, f2 = v, f
+        unshrunk = v2
         if cfg.shrink_sweeps > 0:
             v2, sfacts = shrink_cage(v2, f2, mv, mf, probe.points, clearance, sweeps=cfg.shrink_sweeps,
                                      mesh_scene=probe.scene)
             facts["shrink"].append(sfacts)
         ver = verify_arrays(mv, mf, v2, f2, verify_cfg)
-        facts["rounds"].append({"faces": int(len(f2)), "volume_ratio": ver.volume_ratio, "ok": ver.ok})
+        row = {"faces": int(len(f2)), "volume_ratio": ver.volume_ratio, "ok": ver.ok}
+        if not ver.ok and v2 is not unshrunk:
+            # the shrink's tests are local (float32 rays): when its cage fails, the
+            # decimated one it started from may still verify
+            v2 = unshrunk
+            ver = verify_arrays(mv, mf, v2, f2, verify_cfg)
+            row.update(shrink_rejected=True, ok=ver.ok, volume_ratio=ver.volume_ratio)
+        facts["rounds"].append(row)
         if not ver.ok:
             break
         progress = len(f2) < len(f)
