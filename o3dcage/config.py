@@ -340,6 +340,9 @@ class InflateConfig:
     decimate_lp_planes: int = 16
     #: ... once the cage has at most this multiple of max_faces faces (earlier collapses are cheap)
     decimate_lp_faces: float = 4.0
+    #: a cage the decimation leaves above max_faces gets collapses tested against the mesh
+    #: (o3dcage/mesh_collapse.py), each adding at most the last cap of volume
+    mesh_collapse: bool = True
     #: decimate-then-shrink rounds (each capped decimation is followed by a shrink)
     shrink_rounds: int = 1
     #: shrink sweeps after every decimation (vertices moved back towards the mesh; 0 = off)

@@ -440,6 +440,34 @@ def _decimate(
             if level >= cfg.decimate_cap_levels:
                 break
             level += 1  # stuck above the target: allow dearer collapses
+    if best is not None and len(best[1]) > cfg.max_faces and cfg.mesh_collapse:
+        # stuck above the target: collapses tested against the mesh instead of the old cage
+        from .mesh_collapse import collapse_against_mesh
+        from .shrink import MeshSide
+
+        v0, f0, _ = best
+        v2, f2, mfacts = collapse_against_mesh(
+            v0, f0, MeshSide(mv, mf, probe.points, probe.scene), cfg.max_faces, clearance,
+            max_cost=cap * cfg.decimate_cap_growth**cfg.decimate_cap_levels,
+        )
+        facts["mesh_collapse"] = mfacts
+        if len(f2) < len(f0):
+            unshrunk = v2
+            if cfg.shrink_sweeps > 0:
+                v2, sfacts = shrink_cage(v2, f2, mv, mf, probe.points, clearance, sweeps=cfg.shrink_sweeps,
+                                         mesh_scene=probe.scene)
+                facts["shrink"].append(sfacts)
+            ver = verify_arrays(mv, mf, v2, f2, verify_cfg)
+            if not ver.ok and v2 is not unshrunk:
+                v2 = unshrunk
+                ver = verify_arrays(mv, mf, v2, f2, verify_cfg)
+            mfacts.update(faces=int(len(f2)), volume_ratio=ver.volume_ratio, ok=ver.ok)
+            if not ver.ok:
+                mfacts.update(watertight=ver.watertight, enclosing=ver.enclosing,
+                              self_intersecting=ver.self_intersecting, outside_volume=ver.outside_volume,
+                              max_outside_distance=ver.max_outside_distance)
+            if ver.ok:
+                best = (v2, f2, ver)
     if best is None:
         return cage, None, facts
     v, f, ver = best

@@ -48,7 +48,7 @@ def vertex_normals(v: np.ndarray, f: np.ndarray) -> np.ndarray:
     return out / np.maximum(np.linalg.norm(out, axis=1, keepdims=True), 1e-300)
 
 
-class _Mesh:
+class MeshSide:
     """The static mesh side of the shrink tests."""
 
     def __init__(self, vertices: np.ndarray, faces: np.ndarray, points: np.ndarray, scene=None) -> None:
@@ -63,7 +63,7 @@ class _Mesh:
 
 
 def _bad_faces(
-    mesh: _Mesh, new: np.ndarray, test: np.ndarray, f: np.ndarray, moved: np.ndarray,
+    mesh: MeshSide, new: np.ndarray, test: np.ndarray, f: np.ndarray, moved: np.ndarray,
     normals_old: np.ndarray, cos_turn: float, eps: float, near_points: np.ndarray, near_edges: np.ndarray,
 ) -> np.ndarray:
     """(m,) True for moved faces that fail a test (see module doc).
@@ -134,7 +134,7 @@ def shrink_cage(
     """
     v = np.array(cage_vertices, dtype=np.float64, copy=True)
     f = np.asarray(cage_faces, dtype=np.int64)
-    mesh = _Mesh(mesh_vertices, mesh_faces, points, mesh_scene)
+    mesh = MeshSide(mesh_vertices, mesh_faces, points, mesh_scene)
     import open3d as o3d
 
     from .distance_scene import distance_scene

@@ -429,3 +429,28 @@ def test_a_hopeless_competitor_stops_before_decimation(dumbbell):
     alone = inflate_cage(dumbbell, coarse, InflateConfig(methods=[InflateMethod.hull], compete=[]), VerifyConfig())
     _check(dumbbell, alone)
     assert alone.verification.volume_ratio >= hull["volume_ratio_built"] - 1e-9
+
+
+def test_collapses_against_the_mesh_keep_it_inside(dumbbell):
+    """From a fine enclosing cage, collapses tested against the mesh (not the
+    old cage) reach fewer faces; the cage still verifies and keeps half the
+    clearance from every mesh point."""
+    import open3d as o3d
+
+    from o3dcage.distance_scene import distance_scene
+    from o3dcage.mesh_collapse import collapse_against_mesh
+    from o3dcage.shrink import MeshSide
+
+    labels = (dumbbell.vertices[:, 0] > 0).astype(np.int32)
+    coarse = part_boxes_coarse(dumbbell, labels, minor_shrink=0.6, major_grow=1.0)
+    fine = inflate_cage(dumbbell, coarse, InflateConfig(methods=[InflateMethod.parts], max_faces=100000,
+                                                        shrink_sweeps=0, compete=[]), VerifyConfig()).cage
+    mv, mf = np.asarray(dumbbell.vertices), np.asarray(dumbbell.faces)
+    points, _ = surface_points(mv, mf, np.zeros(len(mv), np.int64), 0.01 * dumbbell.bbox_diagonal, 20000)
+    clearance = 0.002 * dumbbell.bbox_diagonal
+    v, f, facts = collapse_against_mesh(fine.vertices, fine.faces, MeshSide(mv, mf, points), 80, clearance)
+    assert facts["collapses"] > 0 and len(f) < len(fine.faces)
+    check = verify_arrays(mv, mf, v, f, VerifyConfig())
+    assert check.ok, check.to_dict()
+    dist = distance_scene(v, f).compute_distance(o3d.core.Tensor(points.astype(np.float32))).numpy()
+    assert dist.min() >= 0.5 * clearance * (1 - 1e-4)

@@ -28,6 +28,7 @@ decimate_cap_growth: 4.0 # ... raised by this factor when the collapses stall ab
 decimate_cap_levels: 2  # ... at most this many times
 decimate_lp_planes: 16  # cheapest collapses with stars of at most this many planes get the exact LP position
 decimate_lp_faces: 4.0  # ... once the cage has at most this multiple of max_faces faces
+mesh_collapse: true     # a cage left above max_faces gets collapses tested against the mesh
 shrink_rounds: 1        # decimate-then-shrink rounds (capped collapses)
 shrink_sweeps: 4        # shrink sweeps after every decimation (0 = off)
 mesh_max_faces: 160     # mesh: only for meshes with at most this many faces

@@ -1,0 +1,154 @@
+"""Edge collapses tested against the mesh, for a cage stuck above its face target.
+
+Enclosing decimation (:mod:`o3dcage.decimate`) only places a collapse on the
+outer side of every plane of its star, so the cage contains the one it came
+from.  Around saddles and thin concave regions no such position exists (the
+outer half-spaces of the star do not meet, or every position crosses another
+face), and the decimation stalls above ``max_faces``.  But a cage need only
+contain the *mesh*.  Here an edge (a, b) collapses into a, b or their midpoint
+(whichever changes the volume least, dearer ones too when the cheapest was
+refused), and the collapse is kept only when:
+
+- no mesh point (vertices and dense surface points) is outside the new cage,
+  and none is closer than half the ``clearance`` to a new face;
+- no mesh edge crosses a new face, no edge of a new face crosses a mesh
+  triangle (a mesh triangle crossing the cage crosses it along an edge of one
+  of the two);
+- the new faces neither degenerate, turn over against the faces they replace,
+  nor cross any other cage face (the tests of :func:`o3dcage.decimate._bad_collapses`).
+
+Collapses of one round have disjoint stars; a round whose tests refuse some
+collapses is re-tested without them.  The tests are in float32 ray precision
+(Open3D), so the caller verifies the result exactly and keeps it only then.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .cage_solve import incident_table
+from .decimate import _apply, _bad_collapses, _independent, _star_volume, _volume_gradient, face_normals
+from .shrink import MeshSide
+from .topology import undirected_edges
+from .untangle import segment_hits
+
+
+def _stars(table: np.ndarray, edges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(e, S) distinct face ids of each edge's star (0 where padded) and (e, S) validity."""
+    star = np.concatenate([table[edges[:, 0]], table[edges[:, 1]]], axis=1)
+    srt = np.sort(star, axis=1)
+    srt[:, 1:][srt[:, 1:] == srt[:, :-1]] = -1
+    srt = -np.sort(-srt, axis=1)
+    valid = srt >= 0
+    return np.where(valid, srt, 0), valid
+
+
+def _mesh_refusals(
+    mesh: MeshSide, v: np.ndarray, f: np.ndarray, changed: list[np.ndarray], gap: float
+) -> np.ndarray:
+    """(k,) True where collapse k lets the mesh out of the cage or brings a new
+    face closer than ``gap`` to a mesh point (see module doc)."""
+    import open3d as o3d
+
+    from .distance_scene import distance_scene
+
+    bad = np.zeros(len(changed), dtype=bool)
+    if not changed:
+        return bad
+    ids = np.concatenate([c[:, 0] for c in changed])
+    owner = np.repeat(np.arange(len(changed)), [len(c) for c in changed])
+    new_scene = distance_scene(v, f[ids])
+    query = o3d.core.Tensor(mesh.points32)
+    outside = distance_scene(v, f).compute_occupancy(query, nsamples=3).numpy() < 0.5
+    closest = new_scene.compute_closest_points(query)
+    near = closest["primitive_ids"].numpy().astype(np.int64)
+    dist = np.linalg.norm(closest["points"].numpy().astype(np.float64) - mesh.points, axis=1)
+    bad[owner[near[outside | (dist < gap)]]] = True
+    _, prim, _ = segment_hits(new_scene, mesh.vertices[mesh.edges[:, 0]], mesh.vertices[mesh.edges[:, 1]])
+    bad[owner[prim]] = True
+    sub = f[ids]
+    seg, _, _ = segment_hits(mesh.scene, v[sub].reshape(-1, 3), v[np.roll(sub, -1, axis=1)].reshape(-1, 3))
+    bad[owner[seg // 3]] = True
+    return bad
+
+
+def collapse_against_mesh(
+    cage_vertices: np.ndarray,
+    cage_faces: np.ndarray,
+    mesh: MeshSide,
+    target_faces: int,
+    clearance: float,
+    max_cost: float = np.inf,
+    max_rounds: int = 40,
+    batch_fraction: float = 0.25,
+    patience: int = 3,
+) -> tuple[np.ndarray, np.ndarray, dict]:
+    """Collapse edges of an enclosing cage towards ``target_faces`` while the
+    mesh stays inside (module doc).
+
+    cage_vertices: (c, 3) float64; cage_faces: (g, 3) int, closed, outward,
+    enclosing the mesh; ``mesh``: its mesh side (points, edges, scene);
+    ``clearance``: new faces keep at least half of it from every mesh point; ``max_cost``: no collapse may add more volume than this
+    (one that removes volume is always welcome); it stops after ``patience``
+    rounds in a row without a collapse.  Returns (vertices (k, 3),
+    faces (h, 3) int64, facts).  Deterministic.
+    """
+    v = np.array(cage_vertices, dtype=np.float64, copy=True)
+    f = np.array(cage_faces, dtype=np.int64, copy=True)
+    n = len(v)
+    scale = float(np.linalg.norm(v.max(axis=0) - v.min(axis=0))) or 1.0
+    eps = 1e-9 * scale
+    refused: set[tuple[int, int, int]] = set()  # (a, b, candidate) refused since the star last changed
+    rounds = collapses = undone = idle = 0
+    for rounds in range(1, max_rounds + 1):
+        if len(f) <= target_faces or idle >= patience:
+            break
+        table = incident_table(f, n)
+        normals, _ = face_normals(v, f)
+        edges, _, _ = undirected_edges(f)
+        sid, valid = _stars(table, edges)
+        grad = _volume_gradient(v, f, edges, sid, valid)
+        before = _star_volume(v, f, sid, valid)
+        cands = np.stack([v[edges[:, 0]], v[edges[:, 1]], 0.5 * (v[edges[:, 0]] + v[edges[:, 1]])], axis=1)
+        dv = np.einsum("ed,ekd->ek", grad, cands) - before[:, None]  # (e, 3) volume change
+        if refused:
+            key = np.array(sorted(refused), dtype=np.int64)
+            hit = np.isin(edges[:, 0] * n + edges[:, 1], key[:, 0] * n + key[:, 1])
+            for e in np.flatnonzero(hit).tolist():
+                for k in range(3):
+                    if (int(edges[e, 0]), int(edges[e, 1]), k) in refused:
+                        dv[e, k] = np.inf
+        pick = np.argmin(np.abs(dv), axis=1)
+        cost = dv[np.arange(len(edges)), pick]
+        order = np.argsort(np.abs(cost), kind="stable")
+        order = order[np.isfinite(cost[order]) & (cost[order] <= max_cost)]
+        want = max(1, min(int(batch_fraction * len(f) / 2), (len(f) - target_faces + 1) // 2))
+        chosen = _independent(order, edges, f, table, want)
+        if not chosen:
+            break
+        for _attempt in range(3):
+            pos = cands[chosen, pick[chosen]]
+            f_new, v_new, changed = _apply(f, v, edges[chosen], pos, table)
+            bad = _bad_collapses(v_new, f_new, changed, normals, eps)
+            bad |= _mesh_refusals(mesh, v_new, f_new, changed, 0.5 * clearance)
+            if not np.any(bad):
+                break
+            undone += int(bad.sum())
+            refused.update((int(edges[c, 0]), int(edges[c, 1]), int(pick[c])) for c, b in zip(chosen, bad) if b)
+            chosen = [c for c, b in zip(chosen, bad) if not b]
+            if not chosen:
+                break
+        else:
+            chosen = []
+        if not chosen or np.any(bad):
+            idle += 1
+            continue
+        idle = 0
+        collapses += len(chosen)
+        star = np.concatenate([table[edges[chosen, 0]].ravel(), table[edges[chosen, 1]].ravel()])
+        ring = set(np.unique(f[star[star >= 0]]).tolist())
+        refused = {r for r in refused if r[0] not in ring and r[1] not in ring}
+        f, v = f_new, v_new
+    used = np.unique(f)
+    remap = np.full(len(v), -1, dtype=np.int64)
+    remap[used] = np.arange(len(used))
+    return v[used], remap[f], {"rounds": rounds, "collapses": collapses, "undone": undone}
