@@ -5,9 +5,9 @@ outer side of every plane of its star, so the cage contains the one it came
 from.  Around saddles and thin concave regions no such position exists (the
 outer half-spaces of the star do not meet, or every position crosses another
 face), and the decimation stalls above ``max_faces``.  But a cage need only
-contain the *mesh*.  Here an edge (a, b) collapses into a, b or their midpoint
-(whichever changes the volume least, dearer ones too when the cheapest was
-refused), and the collapse is kept only when:
+contain the *mesh*.  Here an edge (a, b) collapses into a, b, their midpoint
+or the decimation's own (pushed-out) position where it has one (whichever
+changes the volume least, the others when that one was refused), and the collapse is kept only when:
 
 - no mesh point (vertices and dense surface points) is outside the new cage,
   and none is closer than half the ``clearance`` to a new face;
@@ -26,7 +26,7 @@ from __future__ import annotations
 import numpy as np
 
 from .cage_solve import incident_table
-from .decimate import _apply, _bad_collapses, _independent, _star_volume, _volume_gradient, face_normals
+from .decimate import _apply, _bad_collapses, _candidates, _independent, _star_volume, _volume_gradient, face_normals
 from .shrink import MeshSide
 from .topology import undirected_edges
 from .untangle import segment_hits
@@ -98,7 +98,7 @@ def collapse_against_mesh(
     scale = float(np.linalg.norm(v.max(axis=0) - v.min(axis=0))) or 1.0
     eps = 1e-9 * scale
     refused: set[tuple[int, int, int]] = set()  # (a, b, candidate) refused since the star last changed
-    rounds = collapses = undone = idle = 0
+    rounds = collapses = undone = idle = refused_cage = refused_mesh = 0
     for rounds in range(1, max_rounds + 1):
         if len(f) <= target_faces or idle >= patience:
             break
@@ -108,13 +108,18 @@ def collapse_against_mesh(
         sid, valid = _stars(table, edges)
         grad = _volume_gradient(v, f, edges, sid, valid)
         before = _star_volume(v, f, sid, valid)
-        cands = np.stack([v[edges[:, 0]], v[edges[:, 1]], 0.5 * (v[edges[:, 0]] + v[edges[:, 1]])], axis=1)
-        dv = np.einsum("ed,ekd->ek", grad, cands) - before[:, None]  # (e, 3) volume change
+        # candidates: a, b, the midpoint and the enclosing decimation's own position
+        # (outside every plane of the star; inf cost where there is none)
+        hull_pos, hull_cost = _candidates(v, f, edges, table, normals, 0.0)
+        cands = np.stack([v[edges[:, 0]], v[edges[:, 1]], 0.5 * (v[edges[:, 0]] + v[edges[:, 1]]),
+                          np.where(np.isfinite(hull_cost)[:, None], hull_pos, 0.0)], axis=1)
+        dv = np.einsum("ed,ekd->ek", grad, cands) - before[:, None]  # (e, 4) volume change
+        dv[~np.isfinite(hull_cost), 3] = np.inf
         if refused:
             key = np.array(sorted(refused), dtype=np.int64)
             hit = np.isin(edges[:, 0] * n + edges[:, 1], key[:, 0] * n + key[:, 1])
             for e in np.flatnonzero(hit).tolist():
-                for k in range(3):
+                for k in range(cands.shape[1]):
                     if (int(edges[e, 0]), int(edges[e, 1]), k) in refused:
                         dv[e, k] = np.inf
         pick = np.argmin(np.abs(dv), axis=1)
@@ -128,11 +133,14 @@ def collapse_against_mesh(
         for _attempt in range(3):
             pos = cands[chosen, pick[chosen]]
             f_new, v_new, changed = _apply(f, v, edges[chosen], pos, table)
-            bad = _bad_collapses(v_new, f_new, changed, normals, eps)
-            bad |= _mesh_refusals(mesh, v_new, f_new, changed, 0.5 * clearance)
+            bad_cage = _bad_collapses(v_new, f_new, changed, normals, eps)
+            bad_mesh = _mesh_refusals(mesh, v_new, f_new, changed, 0.5 * clearance)
+            bad = bad_cage | bad_mesh
             if not np.any(bad):
                 break
             undone += int(bad.sum())
+            refused_cage += int(bad_cage.sum())
+            refused_mesh += int((bad_mesh & ~bad_cage).sum())
             refused.update((int(edges[c, 0]), int(edges[c, 1]), int(pick[c])) for c, b in zip(chosen, bad) if b)
             chosen = [c for c, b in zip(chosen, bad) if not b]
             if not chosen:
@@ -151,4 +159,6 @@ def collapse_against_mesh(
     used = np.unique(f)
     remap = np.full(len(v), -1, dtype=np.int64)
     remap[used] = np.arange(len(used))
-    return v[used], remap[f], {"rounds": rounds, "collapses": collapses, "undone": undone}
+    facts = {"rounds": rounds, "collapses": collapses, "undone": undone,
+             "refused_by_cage": refused_cage, "refused_by_mesh": refused_mesh}
+    return v[used], remap[f], facts

@@ -283,7 +283,12 @@ def _drop_leaf_sections(
         return max(0.5 * min(np.linalg.norm(q[1] - q[0]), np.linalg.norm(q[3] - q[0])), 1e-6)
 
     dropped: set[int] = set()
-    while estimated_faces(len(cut) - len(dropped)) + 2 * len(dropped) > cfg.max_faces:
+    leaves_dropped = 0  # each closes its branch with a tip pyramid: 2 faces more than the estimate
+
+    def over_budget() -> bool:
+        return estimated_faces(len(cut) - len(dropped)) + 2 * leaves_dropped > cfg.max_faces
+
+    while over_budget():
         cands: list[tuple[float, int]] = []
         for b, ks in by_branch.items():
             path = paths[b]
@@ -306,7 +311,9 @@ def _drop_leaf_sections(
         if not cands:
             break
         best = min(cands)[0]
-        dropped.update(k for ratio, k in cands if ratio <= 1.15 * best + 1e-12)
+        group = {k for ratio, k in cands if ratio <= 1.15 * best + 1e-12}
+        dropped.update(group)
+        leaves_dropped += len(group)
     # still over budget: joints that another section of their branch already
     # covers (origin within joint_cover) are given up, nearest first; a joint
     # goes only while every joint given up keeps a section that close
@@ -323,7 +330,7 @@ def _drop_leaf_sections(
         d = np.linalg.norm(origins[joints_][:, None] - origins[idx][None], axis=2).min(axis=1)
         return bool(np.all(d <= cfg.joint_cover))
 
-    while cfg.joint_cover > 0 and estimated_faces(len(cut) - len(dropped)) + 2 * len(dropped) > cfg.max_faces:
+    while cfg.joint_cover > 0 and over_budget():
         cands = []
         for b, ks in by_branch.items():
             alive = sorted((k for k in ks if k not in dropped), key=lambda k: cut[k][0].s)
