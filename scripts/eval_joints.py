@@ -189,6 +189,8 @@ def markdown(summary: dict[str, Any]) -> str:
             )
     t = summary["timing"]
     lines.append("")
+    if "median" not in t:
+        return "\n".join(lines) + "\n"
     lines.append(
         f"pointnet2 inference per shape (resample + network + NMS, weights loaded once, "
         f"{summary['threads']} thread): median {t['median']:.3f} s, p95 {t['p95']:.3f} s, max {t['max']:.3f} s; "
@@ -351,7 +353,7 @@ def main(argv: list[str] | None = None) -> int:
             "median": float(np.median(times)), "p95": float(np.percentile(times, 95)),
             "max": float(times.max()), "load": t_load,
             "skeleton_median": float(np.median([r["seconds"]["skeleton"] for r in rows])),
-        },
+        } if len(rows) else {"load": t_load},
     }
     summary["families"]["ALL"] = summary["overall"]
     if args.renders:
