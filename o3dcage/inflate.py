@@ -404,6 +404,20 @@ def _decimate(
     v, f = np.asarray(cage.vertices, dtype=np.float64), np.asarray(cage.faces, dtype=np.int64)
     best = None
     facts: dict[str, Any] = {"rounds": [], "shrink": []}
+
+    def shrink_and_verify(v2: np.ndarray, f2: np.ndarray) -> tuple[np.ndarray, Verification, bool]:
+        """Shrink (cfg.shrink_sweeps) and verify; the shrink's tests are local (float32
+        rays), so when its cage fails the unshrunk one is verified instead (then True)."""
+        if cfg.shrink_sweeps <= 0:
+            return v2, verify_arrays(mv, mf, v2, f2, verify_cfg), False
+        v3, sfacts = shrink_cage(v2, f2, mv, mf, probe.points, clearance, sweeps=cfg.shrink_sweeps,
+                                 mesh_scene=probe.scene)
+        facts["shrink"].append(sfacts)
+        ver = verify_arrays(mv, mf, v3, f2, verify_cfg)
+        if ver.ok:
+            return v3, ver, False
+        return v2, verify_arrays(mv, mf, v2, f2, verify_cfg), True
+
     level = 0  # the cap is raised by cfg.decimate_cap_growth per level when the collapses stall
     for _ in range(cfg.shrink_rounds + cfg.decimate_cap_levels):
         if len(f) > cfg.max_faces:
@@ -415,19 +429,10 @@ def _decimate(
             facts["rounds"].append(dict(dfacts, level=level))
         else:
             v2, f2 = v, f
-        unshrunk = v2
-        if cfg.shrink_sweeps > 0:
-            v2, sfacts = shrink_cage(v2, f2, mv, mf, probe.points, clearance, sweeps=cfg.shrink_sweeps,
-                                     mesh_scene=probe.scene)
-            facts["shrink"].append(sfacts)
-        ver = verify_arrays(mv, mf, v2, f2, verify_cfg)
+        v2, ver, rejected = shrink_and_verify(v2, f2)
         row = {"faces": int(len(f2)), "volume_ratio": ver.volume_ratio, "ok": ver.ok}
-        if not ver.ok and v2 is not unshrunk:
-            # the shrink's tests are local (float32 rays): when its cage fails, the
-            # decimated one it started from may still verify
-            v2 = unshrunk
-            ver = verify_arrays(mv, mf, v2, f2, verify_cfg)
-            row.update(shrink_rejected=True, ok=ver.ok, volume_ratio=ver.volume_ratio)
+        if rejected:
+            row["shrink_rejected"] = True
         facts["rounds"].append(row)
         if not ver.ok:
             break
@@ -452,16 +457,8 @@ def _decimate(
         )
         facts["mesh_collapse"] = mfacts
         if len(f2) < len(f0):
-            unshrunk = v2
-            if cfg.shrink_sweeps > 0:
-                v2, sfacts = shrink_cage(v2, f2, mv, mf, probe.points, clearance, sweeps=cfg.shrink_sweeps,
-                                         mesh_scene=probe.scene)
-                facts["shrink"].append(sfacts)
-            ver = verify_arrays(mv, mf, v2, f2, verify_cfg)
-            if not ver.ok and v2 is not unshrunk:
-                v2 = unshrunk
-                ver = verify_arrays(mv, mf, v2, f2, verify_cfg)
-            mfacts.update(faces=int(len(f2)), volume_ratio=ver.volume_ratio, ok=ver.ok)
+            v2, ver, rejected = shrink_and_verify(v2, f2)
+            mfacts.update(faces=int(len(f2)), volume_ratio=ver.volume_ratio, ok=ver.ok, shrink_rejected=rejected)
             if not ver.ok:
                 mfacts.update(watertight=ver.watertight, enclosing=ver.enclosing,
                               self_intersecting=ver.self_intersecting, outside_volume=ver.outside_volume,
