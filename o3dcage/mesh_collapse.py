@@ -29,7 +29,7 @@ from .cage_solve import incident_table
 from .decimate import _apply, _bad_collapses, _candidates, _independent, _star_volume, _volume_gradient, face_normals
 from .shrink import MeshSide
 from .topology import undirected_edges
-from .untangle import segment_hits
+from .untangle import segment_first_hits
 
 
 def _stars(table: np.ndarray, edges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -63,10 +63,10 @@ def _mesh_refusals(
     near = closest["primitive_ids"].numpy().astype(np.int64)
     dist = np.linalg.norm(closest["points"].numpy().astype(np.float64) - mesh.points, axis=1)
     bad[owner[near[outside | (dist < gap)]]] = True
-    _, prim, _ = segment_hits(new_scene, mesh.vertices[mesh.edges[:, 0]], mesh.vertices[mesh.edges[:, 1]])
+    _, prim = segment_first_hits(new_scene, mesh.vertices[mesh.edges[:, 0]], mesh.vertices[mesh.edges[:, 1]])
     bad[owner[prim]] = True
     sub = f[ids]
-    seg, _, _ = segment_hits(mesh.scene, v[sub].reshape(-1, 3), v[np.roll(sub, -1, axis=1)].reshape(-1, 3))
+    seg, _ = segment_first_hits(mesh.scene, v[sub].reshape(-1, 3), v[np.roll(sub, -1, axis=1)].reshape(-1, 3))
     bad[owner[seg // 3]] = True
     return bad
 

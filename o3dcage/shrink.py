@@ -36,7 +36,7 @@ import numpy as np
 from .decimate import box_pairs, face_normals
 from .intersect import triangle_pairs_intersect
 from .topology import undirected_edges
-from .untangle import segment_hits
+from .untangle import segment_first_hits
 
 
 def vertex_normals(v: np.ndarray, f: np.ndarray) -> np.ndarray:
@@ -94,10 +94,10 @@ def _bad_faces(
     # mesh edges through the moved faces, moved faces' edges through mesh triangles
     if len(near_edges):
         e = mesh.edges[near_edges]
-        _, prim, _ = segment_hits(scene, mesh.vertices[e[:, 0]], mesh.vertices[e[:, 1]])
+        _, prim = segment_first_hits(scene, mesh.vertices[e[:, 0]], mesh.vertices[e[:, 1]])
         bad[mf[np.unique(prim)]] = True
     sub = f[mf]
-    seg2, _, _ = segment_hits(mesh.scene, test[sub].reshape(-1, 3), test[np.roll(sub, -1, axis=1)].reshape(-1, 3))
+    seg2, _ = segment_first_hits(mesh.scene, test[sub].reshape(-1, 3), test[np.roll(sub, -1, axis=1)].reshape(-1, 3))
     bad[mf[np.unique(seg2 // 3)]] = True
     # crossings with the rest of the cage (new positions)
     tri = new[f]

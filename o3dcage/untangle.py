@@ -50,6 +50,29 @@ def segment_hits(scene, starts: np.ndarray, ends: np.ndarray) -> tuple[np.ndarra
     return ray[inside], prim[inside], t[inside]
 
 
+def segment_first_hits(scene, starts: np.ndarray, ends: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Segments starts (k, 3) → ends (k, 3) that hit the scene strictly inside:
+    (segment ids, primitive id of the first hit).  One nearest-hit query per
+    segment instead of every hit along the whole ray (:func:`segment_hits`);
+    a segment whose first hit is at its very start (a later hit could hide
+    behind it) is asked again with :func:`segment_hits`."""
+    import open3d as o3d
+
+    if len(starts) == 0:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    rays = np.concatenate([starts, ends - starts], axis=1).astype(np.float32)
+    res = scene.cast_rays(o3d.core.Tensor(rays))
+    t = res["t_hit"].numpy().astype(np.float64)
+    prim = res["primitive_ids"].numpy().astype(np.int64)
+    hit = (t > 1e-6) & (t < 1.0)
+    unsure = np.flatnonzero(t <= 1e-6)
+    ids, prims = np.flatnonzero(hit), prim[hit]
+    if len(unsure):
+        seg, p2, _ = segment_hits(scene, starts[unsure], ends[unsure])
+        ids, prims = np.concatenate([ids, unsure[seg]]), np.concatenate([prims, p2])
+    return ids, prims
+
+
 def edge_faces(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Undirected edges (u, 2) of a closed mesh and their two faces (u, 2) (-1 if absent)."""
     f = np.asarray(faces, dtype=np.int64)
