@@ -15,3 +15,20 @@ def distance_scene(vertices: np.ndarray, faces: np.ndarray):  # -> o3d.t.geometr
         o3d.core.Tensor(np.array(faces, dtype=np.uint32, copy=True)),
     )
     return scene
+
+
+def outside_mask(scene, points: np.ndarray) -> np.ndarray:
+    """(k,) True for points (k, 3) float32 outside the closed surface of ``scene``.
+
+    One ray per point first; the points it calls outside are confirmed by a
+    three-ray majority vote (a single ray grazing an edge miscounts).  Used
+    by the local tests of the shrink and the mesh collapses, whose results
+    are verified exactly afterwards."""
+    import open3d as o3d
+
+    pts = np.asarray(points, dtype=np.float32)
+    out = scene.compute_occupancy(o3d.core.Tensor(pts), nsamples=1).numpy() < 0.5
+    idx = np.flatnonzero(out)
+    if len(idx):
+        out[idx] = scene.compute_occupancy(o3d.core.Tensor(pts[idx]), nsamples=3).numpy() < 0.5
+    return out

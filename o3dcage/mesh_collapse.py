@@ -49,7 +49,7 @@ def _mesh_refusals(
     face closer than ``gap`` to a mesh point (see module doc)."""
     import open3d as o3d
 
-    from .distance_scene import distance_scene
+    from .distance_scene import distance_scene, outside_mask
 
     bad = np.zeros(len(changed), dtype=bool)
     if not changed:
@@ -58,7 +58,7 @@ def _mesh_refusals(
     owner = np.repeat(np.arange(len(changed)), [len(c) for c in changed])
     new_scene = distance_scene(v, f[ids])
     query = o3d.core.Tensor(mesh.points32)
-    outside = distance_scene(v, f).compute_occupancy(query, nsamples=3).numpy() < 0.5
+    outside = outside_mask(distance_scene(v, f), mesh.points32)
     closest = new_scene.compute_closest_points(query)
     near = closest["primitive_ids"].numpy().astype(np.int64)
     dist = np.linalg.norm(closest["points"].numpy().astype(np.float64) - mesh.points, axis=1)

@@ -73,7 +73,7 @@ def _bad_faces(
     of the mesh points / edges close enough to the cage to be reached."""
     import open3d as o3d
 
-    from .distance_scene import distance_scene
+    from .distance_scene import distance_scene, outside_mask
 
     bad = np.zeros(len(f), dtype=bool)
     mf = np.flatnonzero(moved)
@@ -87,7 +87,7 @@ def _bad_faces(
     # each goes to the moved face nearest to it
     if len(near_points):
         pts = mesh.points32[near_points]
-        outside = distance_scene(test, f).compute_occupancy(o3d.core.Tensor(pts), nsamples=3).numpy() < 0.5
+        outside = outside_mask(distance_scene(test, f), pts)
         if np.any(outside):
             near = scene.compute_closest_points(o3d.core.Tensor(pts[outside]))["primitive_ids"].numpy()
             bad[mf[np.unique(near.astype(np.int64))]] = True
