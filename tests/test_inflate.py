@@ -454,3 +454,24 @@ def test_collapses_against_the_mesh_keep_it_inside(dumbbell):
     assert check.ok, check.to_dict()
     dist = distance_scene(v, f).compute_distance(o3d.core.Tensor(points.astype(np.float32))).numpy()
     assert dist.min() >= 0.5 * clearance * (1 - 1e-4)
+
+
+@pytest.mark.parametrize("family", ["humanoid", "hand", "quadruped", "octopus", "chair", "table", "airplane"])
+def test_every_synthetic_family_is_enclosed(family):
+    """The default inflation around a coarse cage cut on the ground-truth
+    skeleton of one data_synth shape per family: watertight, enclosing, no
+    self-intersection (re-measured), tighter than the hull baseline's cage."""
+    from synth_cases import from_synth
+
+    from data_synth.families import make_shape
+    from o3dcage.coarse import build_coarse_cage
+    from o3dcage.config import SectionsConfig
+    from o3dcage.sections import cut_sections
+
+    shape, skeleton, joints = from_synth(make_shape(family, 7))
+    coarse = build_coarse_cage(shape, skeleton, cut_sections(shape, skeleton, joints, SectionsConfig()))
+    result = inflate_cage(shape, coarse, InflateConfig(), VerifyConfig())
+    _check(shape, result)
+    assert len(result.cage.faces) <= 2 * InflateConfig().max_faces
+    hull = inflate_cage(shape, coarse, InflateConfig(methods=[InflateMethod.hull], compete=[]), VerifyConfig())
+    assert result.verification.volume_ratio <= hull.verification.volume_ratio + 1e-9
