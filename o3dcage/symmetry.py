@@ -269,7 +269,11 @@ def _refine(
         r = reflect(points, plane)
         q, m = closest.points_normals(r)
         resid = np.linalg.norm(r - q, axis=1)
-        keep = resid <= np.quantile(resid, 0.8)
+        # a closest point on a zero-area triangle (kept where it closes the mesh) has no normal
+        finite = np.all(np.isfinite(m), axis=1) & np.isfinite(resid)
+        if np.count_nonzero(finite) < 8:
+            return plane
+        keep = finite & (resid <= np.quantile(resid[finite], 0.8))
         n, d = plane[:3], plane[3]
         if it < point_steps:
             _, _, vt = np.linalg.svd((points - q)[keep], full_matrices=False)

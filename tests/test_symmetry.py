@@ -169,3 +169,28 @@ def test_invalid_nearest_matching_falls_back_to_a_cycle_symmetry():
     points = targets[[0, 0, 2, 2]] * 1.01  # nearest matching is not a bijection
     perm = _match(points, targets, _REFLECTIONS)
     assert perm in _REFLECTIONS and len(set(perm)) == 4
+
+
+def test_refine_ignores_closest_points_without_a_normal():
+    """Closest points on a zero-area triangle come back with a NaN normal
+    (data_synth airplane seed 3000018 crashed the least squares); they are
+    left out of the fit and the mirror plane of a symmetric point set is found."""
+    from o3dcage.symmetry import _refine, reflect
+
+    rng = np.random.default_rng(0)
+    half = rng.uniform(0.1, 1.0, (400, 3))
+    pts = np.concatenate([half, half * np.array([-1.0, 1.0, 1.0])])  # mirror plane x = 0
+
+    class Closest:
+        def points_normals(self, x):
+            d = np.linalg.norm(x[:, None] - pts[None], axis=2)
+            q = pts[np.argmin(d, axis=1)]
+            m = np.tile([1.0, 0.0, 0.0], (len(x), 1))
+            m[::7] = np.nan  # every seventh closest point lies on a degenerate triangle
+            return q, m
+
+    start = np.array([np.cos(0.05), np.sin(0.05), 0.0, 0.01])
+    plane = _refine(pts, Closest(), start, iterations=6, point_steps=2)
+    assert np.all(np.isfinite(plane))
+    assert abs(abs(plane[0]) - 1.0) < 1e-3 and abs(plane[3]) < 1e-3
+    assert np.allclose(np.sort(reflect(pts, plane), axis=0), np.sort(pts, axis=0), atol=1e-2)
