@@ -45,7 +45,11 @@ capped at ``cfg.decimate_max_cost`` × the mesh volume, the cap growing when
 the collapses stall above the target) each followed by a shrink
 (:mod:`o3dcage.shrink`: vertices moved back towards the mesh while the swept
 region stays free of it).  Every round's cage is verified with
-:func:`o3dcage.verify.verify_arrays`; the last one that verifies is kept.
+:func:`o3dcage.verify.verify_arrays` (when a shrunk cage fails, the decimated
+one it came from is verified instead); the last one that verifies is kept.
+A cage still above ``cfg.max_faces`` then gets collapses tested against the
+mesh rather than the old cage (:mod:`o3dcage.mesh_collapse`,
+``cfg.mesh_collapse``), a shrink and a verification of its own.
 When none does, the cage as built is verified instead.  The first method
 whose cage verifies is kept; the methods of ``cfg.compete`` (cheap ones:
 the decimated hull wins on blobby shapes) then run too — one whose cage as

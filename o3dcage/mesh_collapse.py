@@ -7,7 +7,8 @@ outer half-spaces of the star do not meet, or every position crosses another
 face), and the decimation stalls above ``max_faces``.  But a cage need only
 contain the *mesh*.  Here an edge (a, b) collapses into a, b, their midpoint
 or the decimation's own (pushed-out) position where it has one (whichever
-changes the volume least, the others when that one was refused), and the collapse is kept only when:
+changes the volume least, the others when that one was refused), and the
+collapse is kept only when:
 
 - no mesh point (vertices and dense surface points) is outside the new cage,
   and none is closer than half the ``clearance`` to a new face;
@@ -87,10 +88,11 @@ def collapse_against_mesh(
 
     cage_vertices: (c, 3) float64; cage_faces: (g, 3) int, closed, outward,
     enclosing the mesh; ``mesh``: its mesh side (points, edges, scene);
-    ``clearance``: new faces keep at least half of it from every mesh point; ``max_cost``: no collapse may add more volume than this
-    (one that removes volume is always welcome); it stops after ``patience``
-    rounds in a row without a collapse.  Returns (vertices (k, 3),
-    faces (h, 3) int64, facts).  Deterministic.
+    ``clearance``: new faces keep at least half of it from every mesh point;
+    ``max_cost``: no collapse may add more volume than this (one that removes
+    volume is always welcome); it stops after ``patience`` rounds in a row
+    without a collapse.  Returns (vertices (k, 3), faces (h, 3) int64, facts:
+    rounds, collapses, refusals by cause).  Deterministic.
     """
     v = np.array(cage_vertices, dtype=np.float64, copy=True)
     f = np.array(cage_faces, dtype=np.int64, copy=True)
