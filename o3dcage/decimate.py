@@ -91,6 +91,17 @@ def _candidates(
     return best, cost - old
 
 
+def star_faces(table: np.ndarray, edges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(e, S) distinct face ids of each edge's star, valid ones first (0 where
+    padded), and (e, S) their validity; table: (n, K) incident faces per vertex."""
+    star = np.concatenate([table[edges[:, 0]], table[edges[:, 1]]], axis=1)
+    srt = np.sort(star, axis=1)
+    srt[:, 1:][srt[:, 1:] == srt[:, :-1]] = -1  # each face once
+    srt = -np.sort(-srt, axis=1)  # valid ids first
+    valid = srt >= 0
+    return np.where(valid, srt, 0), valid
+
+
 def _star_volume(v: np.ndarray, f: np.ndarray, sid: np.ndarray, valid: np.ndarray) -> np.ndarray:
     """(e,) signed volume (origin cones) of the distinct faces of each star."""
     tri = v[f[sid]]  # (e, S, 3, 3)
@@ -121,11 +132,8 @@ def _lp_refine(
 
     pos, cost = pos.copy(), cost.copy()
     a, b = edges[:, 0], edges[:, 1]
-    star = np.concatenate([table[a], table[b]], axis=1)
-    srt = np.sort(star, axis=1)
-    srt[:, 1:][srt[:, 1:] == srt[:, :-1]] = -1  # each face once
-    srt = -np.sort(-srt, axis=1)  # valid ids first
-    count = (srt >= 0).sum(axis=1)
+    star_ids, star_valid = star_faces(table, edges)
+    count = star_valid.sum(axis=1)
     todo = np.flatnonzero((count >= 3) & (count <= max_planes) & np.isfinite(cost))
     todo = todo[np.argsort(count[todo], kind="stable")]  # chunks of similar star sizes
     if len(todo) == 0:
@@ -134,9 +142,7 @@ def _lp_refine(
     for start in range(0, len(todo), chunk):
         ids = todo[start : start + chunk]
         s_max = int(count[ids].max())
-        sid = srt[ids, :s_max]
-        valid = sid >= 0
-        sid0 = np.where(valid, sid, 0)
+        sid0, valid = star_ids[ids, :s_max], star_valid[ids, :s_max]
         n = normals[sid0]  # (e, S, 3)
         d = np.einsum("esd,esd->es", n, v[f[sid0, 0]]) + clearance
         c = _volume_gradient(v, f, edges[ids], sid0, valid)

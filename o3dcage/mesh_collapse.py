@@ -27,20 +27,12 @@ from __future__ import annotations
 import numpy as np
 
 from .cage_solve import incident_table
-from .decimate import _apply, _bad_collapses, _candidates, _independent, _star_volume, _volume_gradient, face_normals
+from .decimate import (
+    _apply, _bad_collapses, _candidates, _independent, _star_volume, _volume_gradient, face_normals, star_faces,
+)
 from .shrink import MeshSide
 from .topology import undirected_edges
 from .untangle import segment_first_hits
-
-
-def _stars(table: np.ndarray, edges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(e, S) distinct face ids of each edge's star (0 where padded) and (e, S) validity."""
-    star = np.concatenate([table[edges[:, 0]], table[edges[:, 1]]], axis=1)
-    srt = np.sort(star, axis=1)
-    srt[:, 1:][srt[:, 1:] == srt[:, :-1]] = -1
-    srt = -np.sort(-srt, axis=1)
-    valid = srt >= 0
-    return np.where(valid, srt, 0), valid
 
 
 def _mesh_refusals(
@@ -107,7 +99,7 @@ def collapse_against_mesh(
         table = incident_table(f, n)
         normals, _ = face_normals(v, f)
         edges, _, _ = undirected_edges(f)
-        sid, valid = _stars(table, edges)
+        sid, valid = star_faces(table, edges)
         grad = _volume_gradient(v, f, edges, sid, valid)
         before = _star_volume(v, f, sid, valid)
         # candidates: a, b, the midpoint and the enclosing decimation's own position

@@ -153,7 +153,6 @@ def small_rotations(rng: np.random.Generator, n: int, max_deg: float) -> np.ndar
     return np.eye(3)[None] + s * k + (1 - c) * (k @ k)
 
 
-#: the proper rotations that flip two principal axes (the frame's sign ambiguity)
 def augment_rotations(
     rng: np.random.Generator, n: int, canonical: bool, optim: "OptimConfig"
 ) -> np.ndarray | None:
