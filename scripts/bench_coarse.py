@@ -44,11 +44,8 @@ from o3dcage.skelpath import branch_paths  # noqa: E402
 from o3dcage.symmetry import detect_plane, symmetrize  # noqa: E402
 
 
-#: the sections config of every run (``--set key=value`` overrides the defaults)
-SECTIONS = SectionsConfig()
-
-
-def run_case(name: str, shape, skeleton, joints, gt_joints=None, seed: int = 0) -> dict:
+def run_case(name: str, shape, skeleton, joints, gt_joints=None, seed: int = 0,
+             sections_cfg: SectionsConfig | None = None) -> dict:
     """Run the three stages on one input and measure the acceptance facts.
 
     Times are CPU seconds of this process (the machine is shared); Open3D is
@@ -56,7 +53,7 @@ def run_case(name: str, shape, skeleton, joints, gt_joints=None, seed: int = 0) 
     """
     import open3d  # noqa: F401
     t0 = time.process_time()
-    sections = cut_sections(shape, skeleton, joints, SECTIONS)
+    sections = cut_sections(shape, skeleton, joints, sections_cfg or SectionsConfig())
     t1 = time.process_time()
     plane = detect_plane(shape, SymmetryConfig(), seed)
     sections = symmetrize(sections, plane)
@@ -102,18 +99,19 @@ def run_case(name: str, shape, skeleton, joints, gt_joints=None, seed: int = 0) 
 
 
 def synthetic_rows(seeds: int, seed_start: int = 0, skeleton: str = "gt", joints_method: str = "pointnet2",
-                   cache: Path | None = None) -> list[dict]:
+                   cache: Path | None = None, sections_cfg: SectionsConfig | None = None) -> list[dict]:
     from data_synth.character import tpose_character
     from synth_cases import from_synth
 
     rows = []
     if skeleton == "gt":
         shape, skel, joints = from_synth(tpose_character())
-        rows.append({"family": "tpose", **run_case("tpose_000000", shape, skel, joints, np.asarray(joints.centers))})
+        rows.append({"family": "tpose", **run_case("tpose_000000", shape, skel, joints, np.asarray(joints.centers),
+                                                   sections_cfg=sections_cfg)})
     else:
         cfg = _config(joints_method)
         synth = tpose_character()
-        rows.append({"family": "tpose", **_pipeline_case(synth, "tpose_000000", cfg, cache)})
+        rows.append({"family": "tpose", **_pipeline_case(synth, "tpose_000000", cfg, cache, sections_cfg)})
     try:
         from data_synth.families import FAMILIES, make_shape
     except ImportError:
@@ -123,28 +121,31 @@ def synthetic_rows(seeds: int, seed_start: int = 0, skeleton: str = "gt", joints
             synth = make_shape(family, seed)
             if skeleton == "gt":
                 shape, skel, joints = from_synth(synth)
-                rows.append({"family": family, **run_case(synth.name, shape, skel, joints, np.asarray(joints.centers), seed)})
+                rows.append({"family": family, **run_case(synth.name, shape, skel, joints, np.asarray(joints.centers), seed,
+                                                          sections_cfg)})
             else:
                 try:
-                    rows.append({"family": family, **_pipeline_case(synth, synth.name, cfg, cache)})
+                    rows.append({"family": family, **_pipeline_case(synth, synth.name, cfg, cache, sections_cfg)})
                 except Exception as exc:  # an invalid procedural mesh: recorded, not measured
                     rows.append({"family": family, "name": synth.name, "error": f"{type(exc).__name__}: {exc}"})
     return rows
 
 
-def _config(joints_method: str):
+def _config(joints_method: str | None):
+    """The CLI's configuration, with ``joints=joints_method`` unless None."""
     from o3dcage.config import Config, JointsMethod, compose, to_object
 
     try:
-        cfg = to_object(compose([f"joints={joints_method}"]))
+        cfg = to_object(compose([f"joints={joints_method}"] if joints_method is not None else []))
     except Exception as exc:  # a config group being edited elsewhere: fall back to the schema defaults
         print(f"config composition failed ({exc}); using the schema defaults", file=sys.stderr)
         cfg = Config()
-        cfg.joints.method = JointsMethod(joints_method)
+        if joints_method is not None:
+            cfg.joints.method = JointsMethod(joints_method)
     return cfg
 
 
-def _pipeline_case(synth, name: str, cfg, cache: Path | None) -> dict:
+def _pipeline_case(synth, name: str, cfg, cache: Path | None, sections_cfg: SectionsConfig | None = None) -> dict:
     """One synthetic shape through the project's skeleton + joints (ground-truth joints only for scoring)."""
     from dataclasses import replace
 
@@ -157,34 +158,24 @@ def _pipeline_case(synth, name: str, cfg, cache: Path | None) -> dict:
     if JointsMethod(jcfg.method) is JointsMethod.manual:
         jcfg = replace(jcfg, points=np.asarray(synth.joints).tolist())
     skel, joints = _skeleton_and_joints(shape, cfg, jcfg, cache)
-    return run_case(name, shape, skel, joints, gt, cfg.seed)
+    return run_case(name, shape, skel, joints, gt, cfg.seed, sections_cfg)
 
 
 def mesh_rows(mesh_dir: Path, tpose_pipeline: bool = True, joints_method: str | None = None,
-              cache: Path | None = None) -> list[dict]:
+              cache: Path | None = None, sections_cfg: SectionsConfig | None = None) -> list[dict]:
     try:
         from o3dcage import skeleton as skeleton_stage  # noqa: F401
     except ImportError:
         print("o3dcage.skeleton not available: shared meshes skipped", file=sys.stderr)
         return []
-    from o3dcage.config import compose, to_object
     from o3dcage.shape import load_shape, make_shape
 
-    if joints_method is not None:
-        cfg = _config(joints_method)
-    else:
-        try:
-            cfg = to_object(compose())  # the CLI's default configuration
-        except Exception as exc:  # a config group being edited elsewhere: fall back to the schema defaults
-            from o3dcage.config import Config
-
-            print(f"config composition failed ({exc}); using the schema defaults", file=sys.stderr)
-            cfg = Config()
+    cfg = _config(joints_method)
     rows = []
     for path in sorted(p for p in mesh_dir.iterdir() if p.suffix in {".obj", ".off", ".ply", ".stl"}):
         shape = load_shape(path, cfg.input)
         skel, joints = _skeleton_and_joints(shape, cfg, cfg.joints, cache)
-        rows.append({"family": "mesh", **run_case(path.name, shape, skel, joints, None, cfg.seed)})
+        rows.append({"family": "mesh", **run_case(path.name, shape, skel, joints, None, cfg.seed, sections_cfg)})
     if tpose_pipeline:
         from data_synth.character import tpose_character
 
@@ -192,7 +183,8 @@ def mesh_rows(mesh_dir: Path, tpose_pipeline: bool = True, joints_method: str | 
         shape = make_shape(synth.vertices, synth.faces, cfg.input, name="tpose")
         skel, joints = _skeleton_and_joints(shape, cfg, cfg.joints, cache)
         gt = shape.normalization.to_unit(np.asarray(synth.joints))
-        rows.append({"family": "tpose_pipeline", **run_case("tpose_000000", shape, skel, joints, gt, cfg.seed)})
+        rows.append({"family": "tpose_pipeline", **run_case("tpose_000000", shape, skel, joints, gt, cfg.seed,
+                                                            sections_cfg)})
     return rows
 
 
@@ -264,15 +256,15 @@ def main() -> None:
     ap.add_argument("--cache", type=Path, default=None, help="directory keeping medial axes + skeletons between runs")
     ap.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="SectionsConfig overrides")
     args = ap.parse_args()
-    global SECTIONS
+    sections_cfg = SectionsConfig()
     for item in args.set:
         key, value = item.split("=", 1)
-        setattr(SECTIONS, key, type(getattr(SECTIONS, key))(value))
+        setattr(sections_cfg, key, type(getattr(sections_cfg, key))(value))
     rows = [] if args.no_synthetic else synthetic_rows(
-        args.seeds, args.seed_start, args.skeleton, args.joints or "pointnet2", args.cache
+        args.seeds, args.seed_start, args.skeleton, args.joints or "pointnet2", args.cache, sections_cfg
     )
     if args.meshes and args.mesh_dir.is_dir():
-        rows += mesh_rows(args.mesh_dir, joints_method=args.joints, cache=args.cache)
+        rows += mesh_rows(args.mesh_dir, joints_method=args.joints, cache=args.cache, sections_cfg=sections_cfg)
     summary = summarise(rows)
     print(json.dumps({"rows": rows, "summary": summary}, indent=1))
     print()
