@@ -25,7 +25,11 @@ keep about that distance from the mesh.  Every vertex starts with a step of
 ``step`` × its distance to the mesh along −normal (ray cast); the vertices of
 a failing face scale their step by ``backoff`` (to zero below 2·10⁻⁴ of the
 cage size) and the whole proposal is tested again, so every sweep ends
-with a cage that passes every test.  Vectorised over all vertices.  The tests
+with a cage that passes every test.  After a failed test only the faces
+whose corners backed off are tested again (with their crossings against the
+rest of the cage): backing off moves them outward, so only the mesh points and
+edges the failed test found outside or crossing are tested again with them.
+Vectorised over all vertices.  The tests
 are local and in float32 ray precision: the caller verifies the result
 (:func:`o3dcage.verify.verify_arrays`) and keeps it only if it verifies.
 """
@@ -59,26 +63,36 @@ class MeshSide:
         self.points = np.asarray(points, dtype=np.float64)
         self.points32 = np.array(self.points, dtype=np.float32)
         self.edges, _, _ = undirected_edges(self.faces)
+        a, b = self.vertices[self.edges[:, 0]], self.vertices[self.edges[:, 1]]
+        self.edge_mid32 = (0.5 * (a + b)).astype(np.float32)
+        self.edge_half = 0.5 * np.linalg.norm(b - a, axis=1)
         self.scene = scene if scene is not None else distance_scene(self.vertices, self.faces)
 
 
 def _bad_faces(
     mesh: MeshSide, new: np.ndarray, test: np.ndarray, f: np.ndarray, moved: np.ndarray,
     normals_old: np.ndarray, cos_turn: float, eps: float, near_points: np.ndarray, near_edges: np.ndarray,
-) -> np.ndarray:
-    """(m,) True for moved faces that fail a test (see module doc).
+    marked: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """((m,) True for moved faces that fail a test (see module doc), the
+    indices of the mesh points found outside, of the mesh edges found
+    crossing a moved face).
 
     new: (n, 3) cage vertices after the move; test: (n, 3) the move extended by
-    the clearance (used for the mesh tests); near_points / near_edges: indices
-    of the mesh points / edges close enough to the cage to be reached."""
+    the clearance (used for the mesh tests); moved: (m,) bool, the faces given
+    the mesh tests; marked: (m,) bool, the faces whose crossings with the other
+    faces are tested (default: moved); near_points / near_edges: indices of the
+    mesh points / edges tested."""
     import open3d as o3d
 
     from .distance_scene import distance_scene, outside_mask
 
     bad = np.zeros(len(f), dtype=bool)
+    none = np.zeros(0, dtype=np.int64)
+    out_pts, hit_edges = none, none
     mf = np.flatnonzero(moved)
     if len(mf) == 0:
-        return bad
+        return bad, out_pts, hit_edges
     n_new, area2 = face_normals(new, f[mf])
     bad[mf] |= area2 <= eps * eps
     bad[mf] |= np.einsum("kd,kd->k", n_new, normals_old[mf]) < cos_turn
@@ -88,25 +102,27 @@ def _bad_faces(
     if len(near_points):
         pts = mesh.points32[near_points]
         outside = outside_mask(distance_scene(test, f), pts)
+        out_pts = near_points[outside]
         if np.any(outside):
             near = scene.compute_closest_points(o3d.core.Tensor(pts[outside]))["primitive_ids"].numpy()
             bad[mf[np.unique(near.astype(np.int64))]] = True
     # mesh edges through the moved faces, moved faces' edges through mesh triangles
     if len(near_edges):
         e = mesh.edges[near_edges]
-        _, prim = segment_first_hits(scene, mesh.vertices[e[:, 0]], mesh.vertices[e[:, 1]])
+        seg, prim = segment_first_hits(scene, mesh.vertices[e[:, 0]], mesh.vertices[e[:, 1]])
+        hit_edges = near_edges[seg]
         bad[mf[np.unique(prim)]] = True
     sub = f[mf]
     seg2, _ = segment_first_hits(mesh.scene, test[sub].reshape(-1, 3), test[np.roll(sub, -1, axis=1)].reshape(-1, 3))
     bad[mf[np.unique(seg2 // 3)]] = True
     # crossings with the rest of the cage (new positions)
     tri = new[f]
-    ci, cj = box_pairs(tri, eps, moved)
+    ci, cj = box_pairs(tri, eps, moved if marked is None else marked)
     if len(ci):
         hit = triangle_pairs_intersect(tri[ci], tri[cj], eps)
         bad[ci[hit]] = True
         bad[cj[hit]] = True
-    return bad
+    return bad, out_pts, hit_edges
 
 
 def shrink_cage(
@@ -147,9 +163,6 @@ def shrink_cage(
     used[f.ravel()] = True
     moved_total = np.zeros(len(v))
     tests = 0
-    ea, eb = mesh.vertices[mesh.edges[:, 0]], mesh.vertices[mesh.edges[:, 1]]
-    emid = o3d.core.Tensor((0.5 * (ea + eb)).astype(np.float32))
-    ehalf = 0.5 * np.linalg.norm(eb - ea, axis=1)
     d_pts = d_edges = None
     for _sweep in range(sweeps):
         normals_old, _ = face_normals(v, f)
@@ -168,17 +181,24 @@ def shrink_cage(
         if d_pts is None:
             cage_scene = distance_scene(v, f)
             d_pts = cage_scene.compute_distance(o3d.core.Tensor(mesh.points32)).numpy().astype(np.float64)
-            d_edges = cage_scene.compute_distance(emid).numpy().astype(np.float64) - ehalf
+            d_edges = cage_scene.compute_distance(o3d.core.Tensor(mesh.edge_mid32)).numpy().astype(np.float64) - mesh.edge_half
         accepted = False
+        changed = None  # faces whose corners changed since the last test (None: the first test)
         while np.any(s > 0):
             tests += 1
             reach_max = float(s.max()) + clearance + 2.0 * eps + 1e-6 * scale
             new = v - s[:, None] * nv
             test = v - (s + np.where(s > 0, clearance, 0.0))[:, None] * nv
             moved = (s[f] > 0).any(axis=1)
-            bad = _bad_faces(
-                mesh, new, test, f, moved, normals_old, cos_turn, eps,
-                np.flatnonzero(d_pts <= reach_max), np.flatnonzero(d_edges <= reach_max),
+            if changed is None:
+                near_pts = np.flatnonzero(d_pts <= reach_max)
+                near_edges = np.flatnonzero(d_edges <= reach_max)
+            # after a failed test only the faces whose corners backed off are tested again
+            # (and their crossings with the rest); backing off moves them outward, so only the
+            # mesh points and edges the last test found outside / crossing can still be
+            bad, near_pts, near_edges = _bad_faces(
+                mesh, new, test, f, moved if changed is None else changed & moved, normals_old, cos_turn, eps,
+                near_pts, near_edges, marked=None if changed is None else changed,
             )
             if not np.any(bad):
                 moved_total += s
@@ -188,8 +208,10 @@ def shrink_cage(
                 accepted = True
                 break
             culprits = np.unique(f[bad].ravel())
+            before = s.copy()
             s[culprits] *= backoff
             s[s < min_move] = 0.0
+            changed = (s[f] != before[f]).any(axis=1)
         if not accepted or float(s[used].mean()) < min_move:
             break
     facts = {
