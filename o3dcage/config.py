@@ -335,14 +335,19 @@ class InflateConfig:
     decimate_max_cost: float = 0.003
     #: ... raised by this factor when the collapses stall above max_faces, at most this many times
     decimate_cap_growth: float = 4.0
-    decimate_cap_levels: int = 2
+    decimate_cap_levels: int = 3
     #: the cheapest collapses whose star has at most this many planes get the exact (LP) position
     decimate_lp_planes: int = 16
     #: ... once the cage has at most this multiple of max_faces faces (earlier collapses are cheap)
     decimate_lp_faces: float = 4.0
     #: a cage the decimation leaves above max_faces gets collapses tested against the mesh
-    #: (o3dcage/mesh_collapse.py), each adding at most the last cap of volume
+    #: (o3dcage/mesh_collapse.py), each adding at most the cap of its level
     mesh_collapse: bool = True
+    #: ... from this cap level on (0: already at the first cap), before the cap is raised
+    mesh_collapse_level: int = 1
+    #: a shrunk cage the verification finds leaking gets its vertices near the leak put back
+    #: (then verified again) at most this many times before the whole shrink is undone
+    shrink_repairs: int = 2
     #: decimate-then-shrink rounds (each capped decimation is followed by a shrink)
     shrink_rounds: int = 1
     #: shrink sweeps after every decimation (vertices moved back towards the mesh; 0 = off)

@@ -45,11 +45,15 @@ capped at ``cfg.decimate_max_cost`` × the mesh volume, the cap growing when
 the collapses stall above the target) each followed by a shrink
 (:mod:`o3dcage.shrink`: vertices moved back towards the mesh while the swept
 region stays free of it).  Every round's cage is verified with
-:func:`o3dcage.verify.verify_arrays` (when a shrunk cage fails, the decimated
-one it came from is verified instead); the last one that verifies is kept.
-A cage still above ``cfg.max_faces`` then gets collapses tested against the
-mesh rather than the old cage (:mod:`o3dcage.mesh_collapse`,
-``cfg.mesh_collapse``), a shrink and a verification of its own.
+:func:`o3dcage.verify.verify_arrays`; a shrunk cage the mesh pokes out of
+gets the vertices around the leak (the parts of ``mesh - cage``) put back
+and is verified again (``cfg.shrink_repairs`` times), after that the
+decimated cage it came from is verified instead; the last one that verifies
+is kept.  A cage stuck above ``cfg.max_faces`` at a cap level (from
+``cfg.mesh_collapse_level`` on) first gets collapses tested against the mesh
+rather than the old cage (:mod:`o3dcage.mesh_collapse`, ``cfg.mesh_collapse``;
+they may cut into the old cage, so they cost far less volume), a shrink and
+a verification of its own, before the cap is raised.
 When none does, the cage as built is verified instead.  The first method
 whose cage verifies is kept; the methods of ``cfg.compete`` (cheap ones:
 the decimated hull wins on blobby shapes) then run too — one whose cage as
@@ -78,7 +82,7 @@ from .errors import StageError
 from .part_union import Piece, coarse_pieces, inflate_piece, split_concave, support_planes, weld
 from .records import Cage, CoarseCage, Shape, Verification, mesh_volume
 from .untangle import MeshProbe, cage_self_crossings
-from .verify import verify_arrays
+from .verify import outside_points, verify_arrays
 
 
 @dataclass(frozen=True, eq=False, slots=True)
@@ -398,7 +402,7 @@ def _decimate(
     parts follow the nearest face of the input cage."""
     from scipy.spatial import cKDTree
 
-    from .shrink import shrink_cage
+    from .shrink import revert_near, shrink_cage
 
     mv = np.asarray(shape.vertices, dtype=np.float64)
     mf = np.asarray(shape.faces, dtype=np.int64)
@@ -418,9 +422,42 @@ def _decimate(
                                  mesh_scene=probe.scene)
         facts["shrink"].append(sfacts)
         ver = verify_arrays(mv, mf, v3, f2, verify_cfg)
+        for _ in range(cfg.shrink_repairs):
+            if ver.ok or not ver.watertight or ver.self_intersecting:
+                break
+            # the mesh pokes out somewhere: the vertices around it go back, the rest stay shrunk
+            leaks = outside_points(mv, mf, v3, f2)
+            if len(leaks) == 0:
+                break
+            v3 = revert_near(v3, v2, f2, leaks, rings=1)
+            ver = verify_arrays(mv, mf, v3, f2, verify_cfg)
+            sfacts["repairs"] = sfacts.get("repairs", 0) + 1
         if ver.ok:
             return v3, ver, False
         return v2, verify_arrays(mv, mf, v2, f2, verify_cfg), True
+
+    def collapse_on_mesh(v0: np.ndarray, f0: np.ndarray, level: int):
+        """Collapses tested against the mesh (this level's cap), shrink, verify:
+        (vertices, faces, verification) when they verify with fewer faces, else None."""
+        from .mesh_collapse import collapse_against_mesh
+        from .shrink import MeshSide
+
+        v2, f2, mfacts = collapse_against_mesh(
+            v0, f0, MeshSide(mv, mf, probe.points, probe.scene), cfg.max_faces, clearance,
+            max_cost=cap * cfg.decimate_cap_growth**level,
+        )
+        mfacts["level"] = level
+        facts.setdefault("mesh_collapse", []).append(mfacts)
+        if len(f2) >= len(f0):
+            return None
+        v2, ver, rejected = shrink_and_verify(v2, f2)
+        mfacts.update(faces=int(len(f2)), volume_ratio=ver.volume_ratio, ok=ver.ok, shrink_rejected=rejected)
+        if not ver.ok:
+            mfacts.update(watertight=ver.watertight, enclosing=ver.enclosing,
+                          self_intersecting=ver.self_intersecting, outside_volume=ver.outside_volume,
+                          max_outside_distance=ver.max_outside_distance)
+            return None
+        return v2, f2, ver
 
     level = 0  # the cap is raised by cfg.decimate_cap_growth per level when the collapses stall
     for _ in range(cfg.shrink_rounds + cfg.decimate_cap_levels):
@@ -446,29 +483,17 @@ def _decimate(
         if len(f) <= cfg.max_faces:
             break
         if not progress or len(facts["shrink"]) >= cfg.shrink_rounds:
+            # stuck at this level: collapses tested against the mesh rather than the old cage
+            # (from cfg.mesh_collapse_level on), then dearer enclosing collapses
+            if cfg.mesh_collapse and level >= cfg.mesh_collapse_level:
+                got = collapse_on_mesh(v, f, level)
+                if got is not None:
+                    v, f, _ = best = got
+                    if len(f) <= cfg.max_faces:
+                        break
             if level >= cfg.decimate_cap_levels:
                 break
-            level += 1  # stuck above the target: allow dearer collapses
-    if best is not None and len(best[1]) > cfg.max_faces and cfg.mesh_collapse:
-        # stuck above the target: collapses tested against the mesh instead of the old cage
-        from .mesh_collapse import collapse_against_mesh
-        from .shrink import MeshSide
-
-        v0, f0, _ = best
-        v2, f2, mfacts = collapse_against_mesh(
-            v0, f0, MeshSide(mv, mf, probe.points, probe.scene), cfg.max_faces, clearance,
-            max_cost=cap * cfg.decimate_cap_growth**cfg.decimate_cap_levels,
-        )
-        facts["mesh_collapse"] = mfacts
-        if len(f2) < len(f0):
-            v2, ver, rejected = shrink_and_verify(v2, f2)
-            mfacts.update(faces=int(len(f2)), volume_ratio=ver.volume_ratio, ok=ver.ok, shrink_rejected=rejected)
-            if not ver.ok:
-                mfacts.update(watertight=ver.watertight, enclosing=ver.enclosing,
-                              self_intersecting=ver.self_intersecting, outside_volume=ver.outside_volume,
-                              max_outside_distance=ver.max_outside_distance)
-            if ver.ok:
-                best = (v2, f2, ver)
+            level += 1
     if best is None:
         return cage, None, facts
     v, f, ver = best

@@ -42,6 +42,8 @@ from .intersect import triangle_pairs_intersect
 from .topology import undirected_edges
 from .untangle import segment_first_hits
 
+_MAX_ASSIGNED = 256  # outside points given to their nearest moved face per test
+
 
 def vertex_normals(v: np.ndarray, f: np.ndarray) -> np.ndarray:
     """(n, 3) unit area-weighted vertex normals."""
@@ -104,7 +106,10 @@ def _bad_faces(
         outside = outside_mask(distance_scene(test, f), pts)
         out_pts = near_points[outside]
         if np.any(outside):
-            near = scene.compute_closest_points(o3d.core.Tensor(pts[outside]))["primitive_ids"].numpy()
+            # a few hundred are enough to find the faces to back off: the others stay in the
+            # retest set (the points found outside) until a face near them backs off too
+            out = pts[outside][:: max(1, int(np.count_nonzero(outside)) // _MAX_ASSIGNED)]
+            near = scene.compute_closest_points(o3d.core.Tensor(out))["primitive_ids"].numpy()
             bad[mf[np.unique(near.astype(np.int64))]] = True
     # mesh edges through the moved faces, moved faces' edges through mesh triangles
     if len(near_edges):
@@ -219,3 +224,24 @@ def shrink_cage(
         "mean_move": float(moved_total[used].mean()),
     }
     return v, facts
+
+
+def revert_near(
+    v_new: np.ndarray, v_old: np.ndarray, f: np.ndarray, points: np.ndarray, rings: int = 1
+) -> np.ndarray:
+    """(n, 3) vertices: ``v_new`` with the corners of the faces nearest to
+    ``points`` (k, 3) — and ``rings`` rings of faces around them — put back to
+    ``v_old``.  Undoes a shrink where the verification found the mesh outside."""
+    import open3d as o3d
+
+    from .distance_scene import distance_scene
+
+    near = distance_scene(v_new, f).compute_closest_points(
+        o3d.core.Tensor(np.asarray(points, dtype=np.float32)))["primitive_ids"].numpy().astype(np.int64)
+    back = np.zeros(len(v_new), dtype=bool)
+    back[f[np.unique(near)].ravel()] = True
+    for _ in range(rings):
+        back[f[back[f].any(axis=1)].ravel()] = True
+    out = np.array(v_new, copy=True)
+    out[back] = v_old[back]
+    return out

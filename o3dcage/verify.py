@@ -106,6 +106,23 @@ def verify_arrays(
     )
 
 
+def outside_points(
+    mesh_vertices: np.ndarray, mesh_faces: np.ndarray, cage_vertices: np.ndarray, cage_faces: np.ndarray
+) -> np.ndarray:
+    """(k, 3) float64 vertices of the parts of the mesh outside a closed cage
+    (the manifold3d difference ``mesh - cage``; empty when it encloses or the
+    cage is not a valid manifold).  Where a repair should look."""
+    from .manifold_ops import from_manifold
+
+    cage_m = to_manifold(cage_vertices, cage_faces)
+    if status_name(cage_m) != "NoError":
+        return np.zeros((0, 3))
+    rest = to_manifold(mesh_vertices, mesh_faces) - cage_m
+    if rest.is_empty():
+        return np.zeros((0, 3))
+    return from_manifold(rest)[0]
+
+
 def _outside_distance(
     points: np.ndarray, cage_vertices: np.ndarray, cage_faces: np.ndarray
 ) -> tuple[float, float]:

@@ -353,6 +353,35 @@ def test_shrink_keeps_the_cage_enclosing_and_tightens(dumbbell):
     assert check.min_gap > 0.0
 
 
+def test_a_leaking_shrink_is_put_back_only_near_the_leak(dumbbell):
+    from o3dcage.shrink import revert_near
+    from o3dcage.verify import outside_points
+
+    labels = (dumbbell.vertices[:, 0] > 0).astype(np.int32)
+    coarse = part_boxes_coarse(dumbbell, labels, minor_shrink=0.6, major_grow=1.0)
+    cage = inflate_cage(dumbbell, coarse, InflateConfig(methods=[InflateMethod.hull], shrink_sweeps=0), VerifyConfig())
+    v_old, f = np.asarray(cage.cage.vertices), np.asarray(cage.cage.faces)
+    assert len(outside_points(dumbbell.vertices, dumbbell.faces, v_old, f)) == 0
+    # one vertex pushed far inward: the mesh now pokes out of the cage next to it
+    far = int(np.argmax(v_old[:, 0]))
+    v_bad = v_old.copy()
+    v_bad[far] = v_old[far] + 0.6 * (v_old.mean(axis=0) - v_old[far])
+    assert not verify_arrays(dumbbell.vertices, dumbbell.faces, v_bad, f, VerifyConfig()).enclosing
+    leaks = outside_points(dumbbell.vertices, dumbbell.faces, v_bad, f)
+    assert len(leaks) > 0
+    # the leak is on the pushed side of the shape
+    assert np.all(leaks[:, 0] > 0.0)
+    # moving every vertex a little inward too, then putting back only those near the leak:
+    # the far vertex goes back, the other side keeps its move
+    v_new = v_bad.copy()
+    left = v_old[:, 0] < -0.5 * np.abs(v_old[:, 0]).max()
+    v_new[left] += 1e-4 * (v_old.mean(axis=0) - v_old[left])
+    fixed = revert_near(v_new, v_old, f, leaks, rings=1)
+    np.testing.assert_array_equal(fixed[far], v_old[far])
+    np.testing.assert_array_equal(fixed[left], v_new[left])
+    assert verify_arrays(dumbbell.vertices, dumbbell.faces, fixed, f, VerifyConfig()).enclosing
+
+
 def test_weld_fills_an_inner_void():
     from o3dcage.part_union import Piece, weld
     from o3dcage.records import mesh_volume

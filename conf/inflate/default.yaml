@@ -25,10 +25,12 @@ tidy_tolerance: 1.0e-6  # degenerate output triangles are welded / flipped away
 max_faces: 160          # verified cages with more faces are decimated (enclosing collapses) to this
 decimate_max_cost: 0.003 # a collapse adds at most this fraction of the mesh volume
 decimate_cap_growth: 4.0 # ... raised by this factor when the collapses stall above max_faces
-decimate_cap_levels: 2  # ... at most this many times
+decimate_cap_levels: 3  # ... at most this many times
 decimate_lp_planes: 16  # cheapest collapses with stars of at most this many planes get the exact LP position
 decimate_lp_faces: 4.0  # ... once the cage has at most this multiple of max_faces faces
 mesh_collapse: true     # a cage left above max_faces gets collapses tested against the mesh
+mesh_collapse_level: 1  # ... from this cap level on, before the cap is raised
 shrink_rounds: 1        # decimate-then-shrink rounds (capped collapses)
 shrink_sweeps: 4        # shrink sweeps after every decimation (0 = off)
+shrink_repairs: 2       # a leaking shrunk cage: vertices near the leak put back, at most this often
 mesh_max_faces: 160     # mesh: only for meshes with at most this many faces
