@@ -60,7 +60,10 @@ mirror-image limbs go together); the coarse cage closes such a branch with a
 tip pyramid (one vertex instead of four); then joint sections that another
 joint or leaf section of their branch covers (origins within
 ``joint_cover``, the acceptance distance 0.05: every joint given up still has
-a section that close).  The two
+a section that close); then two neighbouring joint sections of a branch
+within ``2 × joint_cover`` of each other become one halfway between them
+along the branch, when that one covers both (a predictor's doubled joint).
+The two
 sections of every branch and every uncovered joint are never given up, so a
 skeleton with many branches or joints stays over budget.
 
@@ -141,7 +144,8 @@ def cut_sections(shape: Shape, skeleton: Skeleton, joints: Joints, cfg: Sections
         section = _cut(vertices, faces, skeleton, paths, plan, cfg)
         if section is not None:
             cut.append((plan, section))
-    cut = _drop_leaf_sections(cut, paths, eff, cfg, joint_arcs)
+    cut = _drop_leaf_sections(cut, paths, eff, cfg, joint_arcs,
+                              recut=lambda plan: _cut(vertices, faces, skeleton, paths, plan, cfg))
     cut = _untangle(cut, paths, degree)
     sections = [sec for _, sec in cut]
     if not sections:
@@ -255,7 +259,7 @@ def estimated_faces(n_sections: int) -> int:
 
 def _drop_leaf_sections(
     cut: list[tuple[_Plan, Section]], paths: list[BranchPath], degree: np.ndarray, cfg: SectionsConfig,
-    joint_arcs: list[list[float]] | None = None,
+    joint_arcs: list[list[float]] | None = None, recut=None,
 ) -> list[tuple[_Plan, Section]]:
     """Give up leaf sections while the estimated coarse faces exceed ``max_faces``.
 
@@ -353,7 +357,51 @@ def _drop_leaf_sections(
             break
         dropped.add(chosen)
         gone_joints.append(chosen)
-    return [c for k, c in enumerate(cut) if k not in dropped]
+    # still over budget: two neighbouring joint sections of a branch whose origins are
+    # within 2 x joint_cover become one, halfway along the branch between them, when
+    # it covers both (and every joint given up so far stays covered)
+    merged: list[tuple[_Plan, Section]] = []
+    while recut is not None and cfg.joint_cover > 0 and over_budget():
+        alive_steady = [k for k in steady if k not in dropped]
+        pairs = []
+        for b, ks in by_branch.items():
+            alive = sorted((k for k in ks if k not in dropped), key=lambda k: cut[k][0].s)
+            if len(alive) < (5 if paths[b].closed else 4):
+                continue
+            inner = alive if paths[b].closed else alive[1:-1]
+            for k1, k2 in zip(inner[:-1], inner[1:]):
+                if cut[k1][0].kind == NodeKind.JOINT and cut[k2][0].kind == NodeKind.JOINT:
+                    d = float(np.linalg.norm(origins[k1] - origins[k2]))
+                    if d <= 2.0 * cfg.joint_cover:
+                        pairs.append((d, k1, k2))
+        done = False
+        for _, k1, k2 in sorted(pairs):
+            p1 = cut[k1][0]
+            s_mid = 0.5 * (p1.s + cut[k2][0].s)
+            plan = _Plan(p1.branch, s_mid, NodeKind.JOINT, paths[p1.branch].nearest_node(s_mid, degree))
+            sec = recut(plan)
+            if sec is None:
+                continue
+            rest = [k for k in alive_steady if k not in (k1, k2)]
+            cover = np.concatenate([origins[rest], np.asarray(sec.origin)[None]])
+            need = origins[gone_joints + [k1, k2]]
+            if np.all(np.linalg.norm(need[:, None] - cover[None], axis=2).min(axis=1) <= cfg.joint_cover):
+                cut.append((plan, sec))
+                origins = np.concatenate([origins, np.asarray(sec.origin)[None]])
+                k_new = len(cut) - 1
+                by_branch[p1.branch].append(k_new)
+                steady.add(k_new)
+                dropped.update((k1, k2))
+                gone_joints.extend([k1, k2])
+                merged.append((plan, sec))
+                done = True
+                break
+        if not done:
+            break
+    out = [(k, c) for k, c in enumerate(cut) if k not in dropped]
+    if merged:  # back to branch order, then arc length; isolated nodes last
+        out.sort(key=lambda kc: (kc[1][0].branch < 0, kc[1][0].branch, kc[1][0].s, kc[0]))
+    return [c for _, c in out]
 
 
 def _straight_tip(path: BranchPath, s_from: float, s_leaf: float, section: Section, tolerance: float) -> bool:

@@ -141,6 +141,27 @@ def test_face_budget_gives_up_leaf_sections_but_no_joint_or_tube(tpose):
         assert sum(p.project(np.asarray(s.origin)[None])[1][0] < 1e-9 for s in sections) >= 2
 
 
+def test_close_joint_pairs_merge_into_one_section_within_budget(tpose):
+    shape, skel, joints = tpose
+    centers = np.asarray(joints.centers)
+    # a second prediction 0.08 further along each leg below both knees and elbows (a predictor's
+    # doubled joints): over budget, and no joint alone covers its twin (0.05)
+    knees_elbows = np.argsort(centers[:, 1])[2:4].tolist() + np.argsort(np.abs(centers[:, 0]))[-4:-2].tolist()
+    extra = []
+    for k in knees_elbows:
+        step = np.array([0.0, -0.08, 0.0]) if k in knees_elbows[:2] else np.sign(centers[k, 0]) * np.array([0.08, 0, 0])
+        extra.append(centers[k] + step)
+    more = np.concatenate([centers, np.array(extra)])
+    cfg = SectionsConfig()
+    sections = cut_sections(shape, skel, Joints(centers=more, radii=np.full(len(more), 0.03), source="manual"), cfg)
+    assert estimated_faces(len(sections)) <= cfg.max_faces
+    origins = np.array([s.origin for s in sections])
+    d = np.linalg.norm(more[:, None] - origins[None], axis=2).min(axis=1)
+    assert d.max() <= cfg.joint_cover + 1e-9  # every joint, twins included, keeps a section that close
+    for p in branch_paths(skel):
+        assert sum(p.project(np.asarray(s.origin)[None])[1][0] < 1e-9 for s in sections) >= 2
+
+
 def test_short_branches_get_a_short_tube_not_absorbed():
     shape, skel, joints = star_case(4)
     # junction arms pushed past the leaves: every leaf branch is "too short" for its arm section
