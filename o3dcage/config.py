@@ -334,8 +334,8 @@ class InflateConfig:
     #: no collapse may add more than this fraction of the mesh volume
     decimate_max_cost: float = 0.003
     #: ... raised by this factor when the collapses stall above max_faces, at most this many times
-    decimate_cap_growth: float = 4.0
-    decimate_cap_levels: int = 3
+    decimate_cap_growth: float = 2.0
+    decimate_cap_levels: int = 5
     #: the cheapest collapses whose star has at most this many planes get the exact (LP) position
     decimate_lp_planes: int = 16
     #: ... once the cage has at most this multiple of max_faces faces (earlier collapses are cheap)

@@ -24,8 +24,8 @@ hull_angle: 8.0         # hull: merge facet normals within this angle (degrees)
 tidy_tolerance: 1.0e-6  # degenerate output triangles are welded / flipped away
 max_faces: 160          # verified cages with more faces are decimated (enclosing collapses) to this
 decimate_max_cost: 0.003 # a collapse adds at most this fraction of the mesh volume
-decimate_cap_growth: 4.0 # ... raised by this factor when the collapses stall above max_faces
-decimate_cap_levels: 3  # ... at most this many times
+decimate_cap_growth: 2.0 # ... raised by this factor when the collapses stall above max_faces
+decimate_cap_levels: 5  # ... at most this many times
 decimate_lp_planes: 16  # cheapest collapses with stars of at most this many planes get the exact LP position
 decimate_lp_faces: 4.0  # ... once the cage has at most this multiple of max_faces faces
 mesh_collapse: true     # a cage left above max_faces gets collapses tested against the mesh
