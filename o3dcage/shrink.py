@@ -85,16 +85,35 @@ def _bad_faces(
     the mesh tests; marked: (m,) bool, the faces whose crossings with the other
     faces are tested (default: moved); near_points / near_edges: indices of the
     mesh points / edges tested."""
+    bad = np.zeros(len(f), dtype=bool)
+    out_pts = hit_edges = np.zeros(0, dtype=np.int64)
+    mf = np.flatnonzero(moved)
+    if len(mf):
+        out_pts, hit_edges = _mesh_tests(mesh, test, f, mf, normals_old, new, cos_turn, eps, near_points,
+                                         near_edges, bad)
+    # crossings with the rest of the cage (new positions); a marked face that no longer
+    # moves is back at its old position, which the moved faces were not tested against
+    tri = new[f]
+    ci, cj = box_pairs(tri, eps, moved if marked is None else marked)
+    if len(ci):
+        hit = triangle_pairs_intersect(tri[ci], tri[cj], eps)
+        bad[ci[hit]] = True
+        bad[cj[hit]] = True
+    return bad, out_pts, hit_edges
+
+
+def _mesh_tests(
+    mesh: MeshSide, test: np.ndarray, f: np.ndarray, mf: np.ndarray, normals_old: np.ndarray, new: np.ndarray,
+    cos_turn: float, eps: float, near_points: np.ndarray, near_edges: np.ndarray, bad: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The tests of the moved faces ``mf`` against the mesh (and their own
+    shape): marks ``bad`` (m,) in place; returns the indices of the mesh points
+    found outside and of the mesh edges found crossing a moved face."""
     import open3d as o3d
 
     from .distance_scene import distance_scene, outside_mask
 
-    bad = np.zeros(len(f), dtype=bool)
-    none = np.zeros(0, dtype=np.int64)
-    out_pts, hit_edges = none, none
-    mf = np.flatnonzero(moved)
-    if len(mf) == 0:
-        return bad, out_pts, hit_edges
+    out_pts = hit_edges = np.zeros(0, dtype=np.int64)
     n_new, area2 = face_normals(new, f[mf])
     bad[mf] |= area2 <= eps * eps
     bad[mf] |= np.einsum("kd,kd->k", n_new, normals_old[mf]) < cos_turn
@@ -120,14 +139,7 @@ def _bad_faces(
     sub = f[mf]
     seg2, _ = segment_first_hits(mesh.scene, test[sub].reshape(-1, 3), test[np.roll(sub, -1, axis=1)].reshape(-1, 3))
     bad[mf[np.unique(seg2 // 3)]] = True
-    # crossings with the rest of the cage (new positions)
-    tri = new[f]
-    ci, cj = box_pairs(tri, eps, moved if marked is None else marked)
-    if len(ci):
-        hit = triangle_pairs_intersect(tri[ci], tri[cj], eps)
-        bad[ci[hit]] = True
-        bad[cj[hit]] = True
-    return bad, out_pts, hit_edges
+    return out_pts, hit_edges
 
 
 def shrink_cage(
@@ -186,7 +198,8 @@ def shrink_cage(
         if d_pts is None:
             cage_scene = distance_scene(v, f)
             d_pts = cage_scene.compute_distance(o3d.core.Tensor(mesh.points32)).numpy().astype(np.float64)
-            d_edges = cage_scene.compute_distance(o3d.core.Tensor(mesh.edge_mid32)).numpy().astype(np.float64) - mesh.edge_half
+            d_edges = cage_scene.compute_distance(o3d.core.Tensor(mesh.edge_mid32)).numpy().astype(np.float64)
+            d_edges -= mesh.edge_half
         accepted = False
         changed = None  # faces whose corners changed since the last test (None: the first test)
         while np.any(s > 0):
