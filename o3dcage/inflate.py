@@ -385,8 +385,22 @@ def _inflate_mesh(
     return Cage(vertices=v, faces=mf, face_part=vlab[mf[:, 0]].astype(np.int32)), 0, {"repair_history": []}
 
 
+class _Checker:
+    """Exact verification of cages against one mesh (its manifold3d object and
+    Open3D scene built once): ``check(v, f) -> Verification``."""
+
+    def __init__(self, mv: np.ndarray, mf: np.ndarray, verify_cfg: VerifyConfig, scene) -> None:
+        from .manifold_ops import to_manifold
+
+        self.mv, self.mf, self.cfg, self.scene = mv, mf, verify_cfg, scene
+        self.manifold = to_manifold(mv, mf)
+
+    def __call__(self, v: np.ndarray, f: np.ndarray) -> Verification:
+        return verify_arrays(self.mv, self.mf, v, f, self.cfg, mesh_manifold=self.manifold, mesh_scene=self.scene)
+
+
 def _decimate(
-    cage: Cage, shape: Shape, probe: MeshProbe, cfg: InflateConfig, verify_cfg: VerifyConfig
+    cage: Cage, shape: Shape, probe: MeshProbe, cfg: InflateConfig, verify: _Checker
 ) -> tuple[Cage, Verification, dict[str, Any]]:
     """Enclosing decimation of a verified cage down to ``cfg.max_faces``
     (:mod:`o3dcage.decimate`), interleaved with shrinking back onto the mesh
@@ -402,7 +416,7 @@ def _decimate(
     parts follow the nearest face of the input cage."""
     from scipy.spatial import cKDTree
 
-    from .shrink import revert_near, shrink_cage
+    from .shrink import MeshSide, revert_near, shrink_cage
 
     mv = np.asarray(shape.vertices, dtype=np.float64)
     mf = np.asarray(shape.faces, dtype=np.int64)
@@ -412,38 +426,38 @@ def _decimate(
     v, f = np.asarray(cage.vertices, dtype=np.float64), np.asarray(cage.faces, dtype=np.int64)
     best = None
     facts: dict[str, Any] = {"rounds": [], "shrink": []}
+    side = MeshSide(mv, mf, probe.points, probe.scene)  # the mesh side of the shrink / mesh-collapse tests
 
     def shrink_and_verify(v2: np.ndarray, f2: np.ndarray) -> tuple[np.ndarray, Verification, bool]:
         """Shrink (cfg.shrink_sweeps) and verify; the shrink's tests are local (float32
         rays), so when its cage fails the unshrunk one is verified instead (then True)."""
         if cfg.shrink_sweeps <= 0:
-            return v2, verify_arrays(mv, mf, v2, f2, verify_cfg), False
+            return v2, verify(v2, f2), False
         v3, sfacts = shrink_cage(v2, f2, mv, mf, probe.points, clearance, sweeps=cfg.shrink_sweeps,
-                                 mesh_scene=probe.scene)
+                                 mesh_side=side)
         facts["shrink"].append(sfacts)
-        ver = verify_arrays(mv, mf, v3, f2, verify_cfg)
+        ver = verify(v3, f2)
         for _ in range(cfg.shrink_repairs):
             if ver.ok or not ver.watertight or ver.self_intersecting:
                 break
             # the mesh pokes out somewhere: the vertices around it go back, the rest stay shrunk
-            leaks = outside_points(mv, mf, v3, f2)
+            leaks = outside_points(mv, mf, v3, f2, verify.manifold)
             if len(leaks) == 0:
                 break
             v3 = revert_near(v3, v2, f2, leaks, rings=1)
-            ver = verify_arrays(mv, mf, v3, f2, verify_cfg)
+            ver = verify(v3, f2)
             sfacts["repairs"] = sfacts.get("repairs", 0) + 1
         if ver.ok:
             return v3, ver, False
-        return v2, verify_arrays(mv, mf, v2, f2, verify_cfg), True
+        return v2, verify(v2, f2), True
 
     def collapse_on_mesh(v0: np.ndarray, f0: np.ndarray, level: int):
         """Collapses tested against the mesh (this level's cap), shrink, verify:
         (vertices, faces, verification) when they verify with fewer faces, else None."""
         from .mesh_collapse import collapse_against_mesh
-        from .shrink import MeshSide
 
         v2, f2, mfacts = collapse_against_mesh(
-            v0, f0, MeshSide(mv, mf, probe.points, probe.scene), cfg.max_faces, clearance,
+            v0, f0, side, cfg.max_faces, clearance,
             max_cost=cap * cfg.decimate_cap_growth**level,
         )
         mfacts["level"] = level
@@ -526,6 +540,7 @@ def inflate_cage(
         coarse.cage.face_part, centroids, mv, vpart, [np.zeros((c, 3)) for c in counts]
     )
     probe = MeshProbe(mv, mf, points, interior=coarse.cage.vertices)
+    verify = _Checker(mv, mf, verify_cfg, probe.scene)
     stats: dict[str, Any] = {
         "coarse_faces_in": int(len(cage_in.faces)),
         "coarse_faces": int(len(coarse.cage.faces)),
@@ -568,19 +583,19 @@ def inflate_cage(
         verification = None
         if method is InflateMethod.mesh:
             # an offset mesh may cross itself: verify before refining it
-            verification = verify_arrays(mv, mf, cage.vertices, cage.faces, verify_cfg)
+            verification = verify(cage.vertices, cage.faces)
         if (verification is None or verification.ok) and (len(cage.faces) > cfg.max_faces or cfg.shrink_sweeps > 0):
             verification = None
             # decimate / shrink first and verify the result; the cage as built is verified
             # only when that fails (it is then the fallback)
-            fewer, fewer_v, dfacts = _decimate(cage, shape, probe, cfg, verify_cfg)
+            fewer, fewer_v, dfacts = _decimate(cage, shape, probe, cfg, verify)
             if fewer_v is not None:
                 cage, verification = fewer, fewer_v
             dfacts.update(ok=fewer_v is not None, time=time.perf_counter() - t2)
             facts["decimate"] = dfacts
         t3 = time.perf_counter()
         if verification is None:
-            verification = verify_arrays(mv, mf, cage.vertices, cage.faces, verify_cfg)
+            verification = verify(cage.vertices, cage.faces)
         facts.update(time_verify=time.perf_counter() - t3, ok=verification.ok,
                      volume_ratio=verification.volume_ratio, faces=verification.faces)
         stats[method.value] = facts

@@ -154,6 +154,7 @@ def shrink_cage(
     backoff: float = 0.35,
     max_turn_deg: float = 60.0,
     mesh_scene=None,
+    mesh_side: MeshSide | None = None,
 ) -> tuple[np.ndarray, dict]:
     """Move the vertices of an enclosing cage inward while the tests of the
     module doc pass.
@@ -162,12 +163,14 @@ def shrink_cage(
     enclosing the mesh); mesh_vertices (n, 3), mesh_faces (m, 3): the mesh;
     points: (k, 3) mesh surface points (including the vertices); clearance:
     distance kept from the mesh (unit space); sweeps: rounds of moves; step:
-    fraction of the ray distance to the mesh tried first.  Returns
-    ((c, 3) vertices, facts).  Deterministic.
+    fraction of the ray distance to the mesh tried first; mesh_scene / mesh_side:
+    the mesh's RaycastingScene / its whole :class:`MeshSide` (for the same mesh
+    and points) when the caller has them.  Returns ((c, 3) vertices, facts).
+    Deterministic.
     """
     v = np.array(cage_vertices, dtype=np.float64, copy=True)
     f = np.asarray(cage_faces, dtype=np.int64)
-    mesh = MeshSide(mesh_vertices, mesh_faces, points, mesh_scene)
+    mesh = mesh_side if mesh_side is not None else MeshSide(mesh_vertices, mesh_faces, points, mesh_scene)
     import open3d as o3d
 
     from .distance_scene import distance_scene

@@ -35,12 +35,17 @@ def verify_arrays(
     cage_vertices: np.ndarray,
     cage_faces: np.ndarray,
     cfg: VerifyConfig | None = None,
+    *,
+    mesh_manifold=None,
+    mesh_scene=None,
 ) -> Verification:
     """Verify a cage against a mesh, both as arrays in the same coordinates.
 
     mesh_vertices: (n, 3) float64; mesh_faces: (m, 3) int; cage_vertices:
     (c, 3) float64; cage_faces: (f, 3) int.  The mesh must be closed and
-    outward oriented (a validated Shape is).
+    outward oriented (a validated Shape is).  ``mesh_manifold`` (the mesh as a
+    manifold3d Manifold) and ``mesh_scene`` (its Open3D RaycastingScene) may
+    be given by a caller that verifies many cages against one mesh.
     """
     cfg = cfg or VerifyConfig()
     mv = np.asarray(mesh_vertices, dtype=np.float64)
@@ -64,14 +69,14 @@ def verify_arrays(
         cage_m is not None and status == "NoError" and not cage_m.is_empty() and cage_m.volume() > 0
     )
 
-    mesh_m = to_manifold(mv, mf)
+    mesh_m = to_manifold(mv, mf) if mesh_manifold is None else mesh_manifold
     if status_name(mesh_m) != "NoError":
         raise ValueError(f"the mesh is not a closed 2-manifold ({status_name(mesh_m)})")
 
     outside_distance, mesh_to_cage = _outside_distance(mv, cv, cf)
     if watertight:
         outside_volume = float((mesh_m - cage_m).volume())
-        gap = min(mesh_to_cage, _min_distance(cv, mv, mf))
+        gap = min(mesh_to_cage, _min_distance(cv, mv, mf, mesh_scene))
     else:
         outside_volume = float("nan")
         gap = 0.0
@@ -107,7 +112,8 @@ def verify_arrays(
 
 
 def outside_points(
-    mesh_vertices: np.ndarray, mesh_faces: np.ndarray, cage_vertices: np.ndarray, cage_faces: np.ndarray
+    mesh_vertices: np.ndarray, mesh_faces: np.ndarray, cage_vertices: np.ndarray, cage_faces: np.ndarray,
+    mesh_manifold=None,
 ) -> np.ndarray:
     """(k, 3) float64 vertices of the parts of the mesh outside a closed cage
     (the manifold3d difference ``mesh - cage``; empty when it encloses or the
@@ -117,7 +123,7 @@ def outside_points(
     cage_m = to_manifold(cage_vertices, cage_faces)
     if status_name(cage_m) != "NoError":
         return np.zeros((0, 3))
-    rest = to_manifold(mesh_vertices, mesh_faces) - cage_m
+    rest = (to_manifold(mesh_vertices, mesh_faces) if mesh_manifold is None else mesh_manifold) - cage_m
     if rest.is_empty():
         return np.zeros((0, 3))
     return from_manifold(rest)[0]
@@ -141,11 +147,12 @@ def _outside_distance(
     return worst, float(distance.min())
 
 
-def _min_distance(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray) -> float:
-    """Smallest distance of ``points`` (n, 3) to the triangle surface (vertices, faces)."""
+def _min_distance(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray, scene=None) -> float:
+    """Smallest distance of ``points`` (n, 3) to the triangle surface (vertices, faces; ``scene``: its
+    RaycastingScene when the caller has one)."""
     import open3d as o3d
 
-    scene = distance_scene(vertices, faces)
+    scene = distance_scene(vertices, faces) if scene is None else scene
     query = o3d.core.Tensor(np.array(points, dtype=np.float32, copy=True))
     return float(scene.compute_distance(query).numpy().min())
 
