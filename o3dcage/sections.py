@@ -334,13 +334,17 @@ def _drop_leaf_sections(
         d = np.linalg.norm(origins[joints_][:, None] - origins[idx][None], axis=2).min(axis=1)
         return bool(np.all(d <= cfg.joint_cover))
 
-    while cfg.joint_cover > 0 and over_budget():
-        cands = []
+    def inner_sections(min_open: int):
+        """(alive, inner) section indices per branch with at least ``min_open`` sections left
+        (a cycle one more): all of them along the branch, and those that are not its ends."""
         for b, ks in by_branch.items():
             alive = sorted((k for k in ks if k not in dropped), key=lambda k: cut[k][0].s)
-            if len(alive) < (4 if paths[b].closed else 3):
-                continue
-            inner = alive if paths[b].closed else alive[1:-1]
+            if len(alive) >= min_open + int(paths[b].closed):
+                yield alive, (alive if paths[b].closed else alive[1:-1])
+
+    while cfg.joint_cover > 0 and over_budget():
+        cands = []
+        for alive, inner in inner_sections(3):
             for k in inner:
                 if cut[k][0].kind != NodeKind.JOINT:
                     continue
@@ -364,11 +368,7 @@ def _drop_leaf_sections(
     while recut is not None and cfg.joint_cover > 0 and over_budget():
         alive_steady = [k for k in steady if k not in dropped]
         pairs = []
-        for b, ks in by_branch.items():
-            alive = sorted((k for k in ks if k not in dropped), key=lambda k: cut[k][0].s)
-            if len(alive) < (5 if paths[b].closed else 4):
-                continue
-            inner = alive if paths[b].closed else alive[1:-1]
+        for _, inner in inner_sections(4):
             for k1, k2 in zip(inner[:-1], inner[1:]):
                 if cut[k1][0].kind == NodeKind.JOINT and cut[k2][0].kind == NodeKind.JOINT:
                     d = float(np.linalg.norm(origins[k1] - origins[k2]))
