@@ -489,6 +489,13 @@ def validate(cfg: Any) -> None:
             (cfg.cage.offset >= 0, f"cage.offset must be >= 0, got {cfg.cage.offset}"),
             (cfg.inflate.delta >= 0, f"inflate.delta must be >= 0, got {cfg.inflate.delta}"),
             (cfg.inflate.iterations >= 1, f"inflate.iterations must be >= 1, got {cfg.inflate.iterations}"),
+            (cfg.inflate.decimate_cap_levels >= 0 and cfg.inflate.decimate_cap_growth >= 1.0,
+             "inflate.decimate_cap_levels must be >= 0 and inflate.decimate_cap_growth >= 1, got "
+             f"{cfg.inflate.decimate_cap_levels} and {cfg.inflate.decimate_cap_growth}"),
+            (0 <= cfg.inflate.mesh_collapse_level <= cfg.inflate.decimate_cap_levels,
+             f"inflate.mesh_collapse_level must be in 0..decimate_cap_levels ({cfg.inflate.decimate_cap_levels}), "
+             f"got {cfg.inflate.mesh_collapse_level}"),
+            (cfg.inflate.shrink_repairs >= 0, f"inflate.shrink_repairs must be >= 0, got {cfg.inflate.shrink_repairs}"),
             (cfg.skeleton.band_width > 0, f"skeleton.band_width must be > 0, got {cfg.skeleton.band_width}"),
         ]
     inp = cfg.input

@@ -407,13 +407,17 @@ def _decimate(
     (:mod:`o3dcage.shrink`).
 
     Rounds of (decimate with each collapse adding at most
-    ``cfg.decimate_max_cost`` × the mesh volume, then shrink) run until the
-    target is met; when they stall above it the cap grows by
+    ``cfg.decimate_max_cost`` × the mesh volume, then shrink, then verify; at
+    most ``cfg.shrink_rounds`` per level) run until the target is met; a level
+    whose rounds stall above it first gets collapses tested against the mesh
+    (from ``cfg.mesh_collapse_level`` on), then the cap grows by
     ``cfg.decimate_cap_growth`` (at most ``cfg.decimate_cap_levels`` times), so
     a shape that cannot be wrapped in ``max_faces`` faces without a large
-    bulge keeps more faces.  Every intermediate cage that verifies is a
-    fallback; the last verified one is returned with its verification.  Face
-    parts follow the nearest face of the input cage."""
+    bulge keeps more faces.  A shrunk cage that leaks is put back around the
+    leak (``cfg.shrink_repairs`` times) before the shrink is undone.  Every
+    intermediate cage that verifies is a fallback; the last verified one is
+    returned with its verification; a round whose cage fails stops the
+    refinement.  Face parts follow the nearest face of the input cage."""
     from scipy.spatial import cKDTree
 
     from .shrink import MeshSide, revert_near, shrink_cage
@@ -473,41 +477,43 @@ def _decimate(
             return None
         return v2, f2, ver
 
-    level = 0  # the cap is raised by cfg.decimate_cap_growth per level when the collapses stall
-    for _ in range(cfg.shrink_rounds + cfg.decimate_cap_levels):
-        if len(f) > cfg.max_faces:
-            v2, f2, dfacts = decimate_enclosing(
-                v, f, cfg.max_faces, clearance=cfg.tidy_tolerance * diag,
-                max_cost=cap * cfg.decimate_cap_growth**level, lp_planes=cfg.decimate_lp_planes,
-                lp_faces_factor=cfg.decimate_lp_faces,
-            )
-            facts["rounds"].append(dict(dfacts, level=level))
-        else:
-            v2, f2 = v, f
-        v2, ver, rejected = shrink_and_verify(v2, f2)
-        row = {"faces": int(len(f2)), "volume_ratio": ver.volume_ratio, "ok": ver.ok}
-        if rejected:
-            row["shrink_rejected"] = True
-        facts["rounds"].append(row)
-        if not ver.ok:
-            break
-        progress = len(f2) < len(f)
-        v, f = v2, f2
-        best = (v, f, ver)
-        if len(f) <= cfg.max_faces:
-            break
-        if not progress or len(facts["shrink"]) >= cfg.shrink_rounds:
-            # stuck at this level: collapses tested against the mesh rather than the old cage
-            # (from cfg.mesh_collapse_level on), then dearer enclosing collapses
-            if cfg.mesh_collapse and level >= cfg.mesh_collapse_level:
-                got = collapse_on_mesh(v, f, level)
-                if got is not None:
-                    v, f, _ = best = got
-                    if len(f) <= cfg.max_faces:
-                        break
-            if level >= cfg.decimate_cap_levels:
+    done = False  # the target is met, or a cage failed its verification
+    for level in range(cfg.decimate_cap_levels + 1):  # the cap grows by decimate_cap_growth per level
+        for _ in range(max(1, cfg.shrink_rounds)):  # rounds of decimate + shrink at this cap
+            if len(f) > cfg.max_faces:
+                v2, f2, dfacts = decimate_enclosing(
+                    v, f, cfg.max_faces, clearance=cfg.tidy_tolerance * diag,
+                    max_cost=cap * cfg.decimate_cap_growth**level, lp_planes=cfg.decimate_lp_planes,
+                    lp_faces_factor=cfg.decimate_lp_faces,
+                )
+                facts["rounds"].append(dict(dfacts, level=level))
+            else:
+                v2, f2 = v, f  # already at the target: shrink it once
+            v2, ver, rejected = shrink_and_verify(v2, f2)
+            row = {"faces": int(len(f2)), "volume_ratio": ver.volume_ratio, "ok": ver.ok}
+            if rejected:
+                row["shrink_rejected"] = True
+            facts["rounds"].append(row)
+            if not ver.ok:
+                done = True
                 break
-            level += 1
+            progress = len(f2) < len(f)
+            v, f = v2, f2
+            best = (v, f, ver)
+            if len(f) <= cfg.max_faces:
+                done = True
+            if done or not progress:
+                break
+        if done:
+            break
+        # stuck at this level: collapses tested against the mesh rather than the old cage
+        # (from cfg.mesh_collapse_level on), then dearer enclosing collapses
+        if cfg.mesh_collapse and level >= cfg.mesh_collapse_level:
+            got = collapse_on_mesh(v, f, level)
+            if got is not None:
+                v, f, _ = best = got
+                if len(f) <= cfg.max_faces:
+                    break
     if best is None:
         return cage, None, facts
     v, f, ver = best

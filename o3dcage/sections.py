@@ -145,7 +145,7 @@ def cut_sections(shape: Shape, skeleton: Skeleton, joints: Joints, cfg: Sections
         if section is not None:
             cut.append((plan, section))
     cut = _drop_leaf_sections(cut, paths, eff, cfg, joint_arcs,
-                              recut=lambda plan: _cut(vertices, faces, skeleton, paths, plan, cfg))
+                              recut=lambda plan: _cut(vertices, faces, skeleton, paths, plan, cfg), node_degree=degree)
     cut = _untangle(cut, paths, degree)
     sections = [sec for _, sec in cut]
     if not sections:
@@ -259,7 +259,7 @@ def estimated_faces(n_sections: int) -> int:
 
 def _drop_leaf_sections(
     cut: list[tuple[_Plan, Section]], paths: list[BranchPath], degree: np.ndarray, cfg: SectionsConfig,
-    joint_arcs: list[list[float]] | None = None, recut=None,
+    joint_arcs: list[list[float]] | None = None, recut=None, node_degree: np.ndarray | None = None,
 ) -> list[tuple[_Plan, Section]]:
     """Give up leaf sections while the estimated coarse faces exceed ``max_faces``.
 
@@ -378,7 +378,8 @@ def _drop_leaf_sections(
         for _, k1, k2 in sorted(pairs):
             p1 = cut[k1][0]
             s_mid = 0.5 * (p1.s + cut[k2][0].s)
-            plan = _Plan(p1.branch, s_mid, NodeKind.JOINT, paths[p1.branch].nearest_node(s_mid, degree))
+            plan = _Plan(p1.branch, s_mid, NodeKind.JOINT,
+                         paths[p1.branch].nearest_node(s_mid, degree if node_degree is None else node_degree))
             sec = recut(plan)
             if sec is None:
                 continue

@@ -25,10 +25,10 @@ keep about that distance from the mesh.  Every vertex starts with a step of
 ``step`` × its distance to the mesh along −normal (ray cast); the vertices of
 a failing face scale their step by ``backoff`` (to zero below 2·10⁻⁴ of the
 cage size) and the whole proposal is tested again, so every sweep ends
-with a cage that passes every test.  After a failed test only the faces
-whose corners backed off are tested again (with their crossings against the
-rest of the cage): backing off moves them outward, so only the mesh points and
-edges the failed test found outside or crossing are tested again with them.
+with a cage that passes every test.  After a failed test the mesh points and
+edges are tested again against every moved face, but the faces' own tests
+(shape, their edges through the mesh, crossings with the other faces) only
+for the faces whose corners backed off: the others have not changed.
 Vectorised over all vertices.  The tests
 are local and in float32 ray precision: the caller verifies the result
 (:func:`o3dcage.verify.verify_arrays`) and keeps it only if it verifies.
@@ -74,72 +74,59 @@ class MeshSide:
 def _bad_faces(
     mesh: MeshSide, new: np.ndarray, test: np.ndarray, f: np.ndarray, moved: np.ndarray,
     normals_old: np.ndarray, cos_turn: float, eps: float, near_points: np.ndarray, near_edges: np.ndarray,
-    marked: np.ndarray | None = None,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """((m,) True for moved faces that fail a test (see module doc), the
-    indices of the mesh points found outside, of the mesh edges found
-    crossing a moved face).
+    changed: np.ndarray | None = None,
+) -> np.ndarray:
+    """(m,) True for moved faces that fail a test (see module doc).
 
     new: (n, 3) cage vertices after the move; test: (n, 3) the move extended by
-    the clearance (used for the mesh tests); moved: (m,) bool, the faces given
-    the mesh tests; marked: (m,) bool, the faces whose crossings with the other
-    faces are tested (default: moved); near_points / near_edges: indices of the
-    mesh points / edges tested."""
-    bad = np.zeros(len(f), dtype=bool)
-    out_pts = hit_edges = np.zeros(0, dtype=np.int64)
-    mf = np.flatnonzero(moved)
-    if len(mf):
-        out_pts, hit_edges = _mesh_tests(mesh, test, f, mf, normals_old, new, cos_turn, eps, near_points,
-                                         near_edges, bad)
-    # crossings with the rest of the cage (new positions); a marked face that no longer
-    # moves is back at its old position, which the moved faces were not tested against
-    tri = new[f]
-    ci, cj = box_pairs(tri, eps, moved if marked is None else marked)
-    if len(ci):
-        hit = triangle_pairs_intersect(tri[ci], tri[cj], eps)
-        bad[ci[hit]] = True
-        bad[cj[hit]] = True
-    return bad, out_pts, hit_edges
-
-
-def _mesh_tests(
-    mesh: MeshSide, test: np.ndarray, f: np.ndarray, mf: np.ndarray, normals_old: np.ndarray, new: np.ndarray,
-    cos_turn: float, eps: float, near_points: np.ndarray, near_edges: np.ndarray, bad: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray]:
-    """The tests of the moved faces ``mf`` against the mesh (and their own
-    shape): marks ``bad`` (m,) in place; returns the indices of the mesh points
-    found outside and of the mesh edges found crossing a moved face."""
+    the clearance (used for the mesh tests); moved: (m,) bool, the faces that
+    moved; changed: (m,) bool, the faces whose corners changed since the last
+    test of this proposal (None: all of them) — only their own shape, their
+    edges against the mesh and their crossings are tested again; near_points /
+    near_edges: indices of the mesh points / edges close enough to be reached
+    (always tested against every moved face)."""
     import open3d as o3d
 
     from .distance_scene import distance_scene, outside_mask
 
-    out_pts = hit_edges = np.zeros(0, dtype=np.int64)
-    n_new, area2 = face_normals(new, f[mf])
-    bad[mf] |= area2 <= eps * eps
-    bad[mf] |= np.einsum("kd,kd->k", n_new, normals_old[mf]) < cos_turn
-    scene = distance_scene(test, f[mf])
-    # mesh points in the swept region: inside the old cage (all of them), outside the new one;
-    # each goes to the moved face nearest to it
-    if len(near_points):
-        pts = mesh.points32[near_points]
-        outside = outside_mask(distance_scene(test, f), pts)
-        out_pts = near_points[outside]
-        if np.any(outside):
-            # a few hundred are enough to find the faces to back off: the others stay in the
-            # retest set (the points found outside) until a face near them backs off too
-            out = pts[outside][:: max(1, int(np.count_nonzero(outside)) // _MAX_ASSIGNED)]
-            near = scene.compute_closest_points(o3d.core.Tensor(out))["primitive_ids"].numpy()
-            bad[mf[np.unique(near.astype(np.int64))]] = True
-    # mesh edges through the moved faces, moved faces' edges through mesh triangles
-    if len(near_edges):
-        e = mesh.edges[near_edges]
-        seg, prim = segment_first_hits(scene, mesh.vertices[e[:, 0]], mesh.vertices[e[:, 1]])
-        hit_edges = near_edges[seg]
-        bad[mf[np.unique(prim)]] = True
-    sub = f[mf]
-    seg2, _ = segment_first_hits(mesh.scene, test[sub].reshape(-1, 3), test[np.roll(sub, -1, axis=1)].reshape(-1, 3))
-    bad[mf[np.unique(seg2 // 3)]] = True
-    return out_pts, hit_edges
+    bad = np.zeros(len(f), dtype=bool)
+    mf = np.flatnonzero(moved)
+    own = mf if changed is None else np.flatnonzero(moved & changed)
+    if len(mf):
+        scene = distance_scene(test, f[mf])
+        # mesh points in the swept region: inside the old cage (all of them), outside the new one;
+        # each goes to the moved face nearest to it
+        if len(near_points):
+            pts = mesh.points32[near_points]
+            outside = outside_mask(distance_scene(test, f), pts)
+            if np.any(outside):
+                # a few hundred find the faces to back off; the others are found again by the next test
+                count = int(np.count_nonzero(outside))
+                out = pts[outside][:: -(-count // _MAX_ASSIGNED)]
+                near = scene.compute_closest_points(o3d.core.Tensor(out))["primitive_ids"].numpy()
+                bad[mf[np.unique(near.astype(np.int64))]] = True
+        # mesh edges through the moved faces
+        if len(near_edges):
+            e = mesh.edges[near_edges]
+            _, prim = segment_first_hits(scene, mesh.vertices[e[:, 0]], mesh.vertices[e[:, 1]])
+            bad[mf[np.unique(prim)]] = True
+    if len(own):
+        # the faces' own shape, and their edges through mesh triangles
+        n_new, area2 = face_normals(new, f[own])
+        bad[own] |= area2 <= eps * eps
+        bad[own] |= np.einsum("kd,kd->k", n_new, normals_old[own]) < cos_turn
+        sub = f[own]
+        seg2, _ = segment_first_hits(mesh.scene, test[sub].reshape(-1, 3), test[np.roll(sub, -1, axis=1)].reshape(-1, 3))
+        bad[own[np.unique(seg2 // 3)]] = True
+    # crossings with the rest of the cage (new positions); a changed face that no longer
+    # moves is back at its old position, which the moved faces were not tested against
+    tri = new[f]
+    ci, cj = box_pairs(tri, eps, moved if changed is None else changed)
+    if len(ci):
+        hit = triangle_pairs_intersect(tri[ci], tri[cj], eps)
+        bad[ci[hit]] = True
+        bad[cj[hit]] = True
+    return bad
 
 
 def shrink_cage(
@@ -211,15 +198,9 @@ def shrink_cage(
             new = v - s[:, None] * nv
             test = v - (s + np.where(s > 0, clearance, 0.0))[:, None] * nv
             moved = (s[f] > 0).any(axis=1)
-            if changed is None:
-                near_pts = np.flatnonzero(d_pts <= reach_max)
-                near_edges = np.flatnonzero(d_edges <= reach_max)
-            # after a failed test only the faces whose corners backed off are tested again
-            # (and their crossings with the rest); backing off moves them outward, so only the
-            # mesh points and edges the last test found outside / crossing can still be
-            bad, near_pts, near_edges = _bad_faces(
-                mesh, new, test, f, moved if changed is None else changed & moved, normals_old, cos_turn, eps,
-                near_pts, near_edges, marked=None if changed is None else changed,
+            bad = _bad_faces(
+                mesh, new, test, f, moved, normals_old, cos_turn, eps,
+                np.flatnonzero(d_pts <= reach_max), np.flatnonzero(d_edges <= reach_max), changed,
             )
             if not np.any(bad):
                 moved_total += s

@@ -115,18 +115,25 @@ def outside_points(
     mesh_vertices: np.ndarray, mesh_faces: np.ndarray, cage_vertices: np.ndarray, cage_faces: np.ndarray,
     mesh_manifold=None,
 ) -> np.ndarray:
-    """(k, 3) float64 vertices of the parts of the mesh outside a closed cage
-    (the manifold3d difference ``mesh - cage``; empty when it encloses or the
-    cage is not a valid manifold).  Where a repair should look."""
+    """(k, 3) float64 points where the mesh is outside a closed cage: the
+    vertices of the manifold3d difference ``mesh - cage`` and the mesh vertices
+    outside the cage (majority of 5 rays, as the verification counts them);
+    empty when it encloses or the cage is not a valid manifold.  Where a repair
+    should look."""
+    import open3d as o3d
+
     from .manifold_ops import from_manifold
 
     cage_m = to_manifold(cage_vertices, cage_faces)
     if status_name(cage_m) != "NoError":
         return np.zeros((0, 3))
     rest = (to_manifold(mesh_vertices, mesh_faces) if mesh_manifold is None else mesh_manifold) - cage_m
-    if rest.is_empty():
-        return np.zeros((0, 3))
-    return from_manifold(rest)[0]
+    found = [np.zeros((0, 3)) if rest.is_empty() else from_manifold(rest)[0]]
+    mv = np.asarray(mesh_vertices, dtype=np.float64)
+    query = o3d.core.Tensor(np.array(mv, dtype=np.float32))
+    inside = distance_scene(cage_vertices, cage_faces).compute_occupancy(query, nsamples=5).numpy() > 0.5
+    found.append(mv[~inside])
+    return np.concatenate(found)
 
 
 def _outside_distance(

@@ -28,6 +28,10 @@ def test_bad_config_raises_config_error():
         compose(["sampling.points=lots"])
     with pytest.raises(ConfigError, match="cage.offset"):
         to_object(compose(["cage.offset=-1"]))
+    with pytest.raises(ConfigError, match="mesh_collapse_level"):
+        to_object(compose(["inflate.mesh_collapse_level=9"]))  # above decimate_cap_levels: never reached
+    with pytest.raises(ConfigError, match="decimate_cap_growth"):
+        to_object(compose(["inflate.decimate_cap_growth=0.5"]))
 
 
 def test_input_glob_rewrite(tmp_path):

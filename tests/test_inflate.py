@@ -375,6 +375,7 @@ def test_a_leaking_shrink_is_put_back_only_near_the_leak(dumbbell):
     # the far vertex goes back, the other side keeps its move
     v_new = v_bad.copy()
     left = v_old[:, 0] < -0.5 * np.abs(v_old[:, 0]).max()
+    assert left.any()
     v_new[left] += 1e-4 * (v_old.mean(axis=0) - v_old[left])
     fixed = revert_near(v_new, v_old, f, leaks, rings=1)
     np.testing.assert_array_equal(fixed[far], v_old[far])
