@@ -32,7 +32,7 @@ from .decimate import (
 )
 from .shrink import MeshSide
 from .topology import undirected_edges
-from .untangle import segment_first_hits
+from .untangle import faces_with_edge_hits, segment_first_hits
 
 
 def _mesh_refusals(
@@ -58,9 +58,7 @@ def _mesh_refusals(
     bad[owner[near[outside | (dist < gap)]]] = True
     _, prim = segment_first_hits(new_scene, mesh.vertices[mesh.edges[:, 0]], mesh.vertices[mesh.edges[:, 1]])
     bad[owner[prim]] = True
-    sub = f[ids]
-    seg, _ = segment_first_hits(mesh.scene, v[sub].reshape(-1, 3), v[np.roll(sub, -1, axis=1)].reshape(-1, 3))
-    bad[owner[seg // 3]] = True
+    bad[owner[faces_with_edge_hits(mesh.scene, v, f[ids])]] = True
     return bad
 
 

@@ -40,7 +40,7 @@ import numpy as np
 from .decimate import box_pairs, face_normals
 from .intersect import triangle_pairs_intersect
 from .topology import undirected_edges
-from .untangle import segment_first_hits
+from .untangle import faces_with_edge_hits, segment_first_hits
 
 _MAX_ASSIGNED = 256  # outside points given to their nearest moved face per test
 
@@ -115,9 +115,7 @@ def _bad_faces(
         n_new, area2 = face_normals(new, f[own])
         bad[own] |= area2 <= eps * eps
         bad[own] |= np.einsum("kd,kd->k", n_new, normals_old[own]) < cos_turn
-        sub = f[own]
-        seg2, _ = segment_first_hits(mesh.scene, test[sub].reshape(-1, 3), test[np.roll(sub, -1, axis=1)].reshape(-1, 3))
-        bad[own[np.unique(seg2 // 3)]] = True
+        bad[own[np.unique(faces_with_edge_hits(mesh.scene, test, f[own]))]] = True
     # crossings with the rest of the cage (new positions); a changed face that no longer
     # moves is back at its old position, which the moved faces were not tested against
     tri = new[f]

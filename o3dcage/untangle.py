@@ -73,6 +73,15 @@ def segment_first_hits(scene, starts: np.ndarray, ends: np.ndarray) -> tuple[np.
     return ids, prims
 
 
+def faces_with_edge_hits(scene, vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Indices into ``faces`` (k, 3) of the triangles (over ``vertices`` (n, 3))
+    one of whose three edges crosses the surface of ``scene`` strictly inside
+    (:func:`segment_first_hits`); repeats possible."""
+    ends = np.roll(faces, -1, axis=1)
+    seg, _ = segment_first_hits(scene, vertices[faces].reshape(-1, 3), vertices[ends].reshape(-1, 3))
+    return seg // 3
+
+
 def edge_faces(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Undirected edges (u, 2) of a closed mesh and their two faces (u, 2) (-1 if absent)."""
     f = np.asarray(faces, dtype=np.int64)
