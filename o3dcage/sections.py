@@ -364,7 +364,7 @@ def _drop_leaf_sections(
     # still over budget: two neighbouring joint sections of a branch whose origins are
     # within 2 x joint_cover become one, halfway along the branch between them, when
     # it covers both (and every joint given up so far stays covered)
-    merged: list[tuple[_Plan, Section]] = []
+    merged = False
     while recut is not None and cfg.joint_cover > 0 and over_budget():
         alive_steady = [k for k in steady if k not in dropped]
         pairs = []
@@ -374,7 +374,6 @@ def _drop_leaf_sections(
                     d = float(np.linalg.norm(origins[k1] - origins[k2]))
                     if d <= 2.0 * cfg.joint_cover:
                         pairs.append((d, k1, k2))
-        done = False
         for _, k1, k2 in sorted(pairs):
             p1 = cut[k1][0]
             s_mid = 0.5 * (p1.s + cut[k2][0].s)
@@ -394,11 +393,10 @@ def _drop_leaf_sections(
                 steady.add(k_new)
                 dropped.update((k1, k2))
                 gone_joints.extend([k1, k2])
-                merged.append((plan, sec))
-                done = True
+                merged = True
                 break
-        if not done:
-            break
+        else:
+            break  # no pair could merge
     out = [(k, c) for k, c in enumerate(cut) if k not in dropped]
     if merged:  # back to branch order, then arc length; isolated nodes last
         out.sort(key=lambda kc: (kc[1][0].branch < 0, kc[1][0].branch, kc[1][0].s, kc[0]))
