@@ -387,7 +387,7 @@ def _inflate_mesh(
 
 class _Checker:
     """Exact verification of cages against one mesh (its manifold3d object and
-    Open3D scene built once): ``check(v, f) -> Verification``."""
+    Open3D scene built once): ``checker(v, f) -> Verification``."""
 
     def __init__(self, mv: np.ndarray, mf: np.ndarray, verify_cfg: VerifyConfig, scene) -> None:
         from .manifold_ops import to_manifold
