@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .box_pairs import overlapping_pairs
 from .cage_solve import incident_table
 from .intersect import triangle_pairs_intersect
 from .topology import undirected_edges
@@ -362,14 +363,7 @@ def _bad_collapses(
 
 
 def box_pairs(tri: np.ndarray, eps: float, marked: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Face pairs (i, j), i != j, with overlapping boxes and at least one marked face."""
-    lo = tri.min(axis=1) - eps
-    hi = tri.max(axis=1) + eps
-    order = np.argsort(lo[:, 0], kind="stable")
-    lo_s, hi_s, mk = lo[order], hi[order], marked[order]
-    ends = np.searchsorted(lo_s[:, 0], hi_s[:, 0], side="right")
-    counts = np.maximum(ends - np.arange(len(tri)) - 1, 0)
-    i = np.repeat(np.arange(len(tri)), counts)
-    j = i + 1 + np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
-    keep = (mk[i] | mk[j]) & np.all((lo_s[i] <= hi_s[j]) & (lo_s[j] <= hi_s[i]), axis=1)
-    return order[i[keep]], order[j[keep]]
+    """Face pairs (i, j), i < j, of triangles tri (m, 3, 3) whose boxes (grown
+    by eps) overlap, with at least one ``marked`` face: ((c,), (c,)) int64."""
+    pairs = overlapping_pairs(tri.min(axis=1) - eps, tri.max(axis=1) + eps, marked)
+    return pairs[:, 0], pairs[:, 1]

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .box_pairs import overlapping_pairs
+
 
 def _unit(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     n = np.linalg.norm(v, axis=-1, keepdims=True)
@@ -98,19 +100,5 @@ def self_intersecting_pairs(
 
 
 def _aabb_pairs(tri: np.ndarray, eps: float) -> np.ndarray:
-    """(c, 2) face pairs i < j whose axis-aligned boxes overlap (sweep on x)."""
-    lo = tri.min(axis=1) - eps
-    hi = tri.max(axis=1) + eps
-    m = len(tri)
-    order = np.argsort(lo[:, 0], kind="stable")
-    lo, hi = lo[order], hi[order]
-    # for each box, the range of later boxes whose x-start is before its x-end
-    ends = np.searchsorted(lo[:, 0], hi[:, 0], side="right")
-    counts = ends - np.arange(m) - 1
-    counts = np.maximum(counts, 0)
-    i = np.repeat(np.arange(m), counts)
-    offsets = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
-    j = i + 1 + offsets
-    keep = np.all((lo[i] <= hi[j]) & (lo[j] <= hi[i]), axis=1)
-    pairs = np.stack([order[i[keep]], order[j[keep]]], axis=1)
-    return np.sort(pairs, axis=1)
+    """(c, 2) face pairs i < j whose axis-aligned boxes (grown by eps) overlap."""
+    return overlapping_pairs(tri.min(axis=1) - eps, tri.max(axis=1) + eps)

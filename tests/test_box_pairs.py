@@ -1,0 +1,41 @@
+"""The grid broad phase finds exactly the overlapping box pairs."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from o3dcage.box_pairs import overlapping_pairs
+
+
+def _brute(lo: np.ndarray, hi: np.ndarray, marked: np.ndarray) -> set[tuple[int, int]]:
+    hit = np.all((lo[:, None] <= hi[None]) & (lo[None] <= hi[:, None]), axis=2)
+    i, j = np.nonzero(np.triu(hit, 1))
+    keep = marked[i] | marked[j]
+    return set(zip(i[keep].tolist(), j[keep].tolist()))
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_grid_pairs_equal_the_brute_force_pairs(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    m = 400
+    lo = rng.uniform(-1, 1, (m, 3))
+    size = rng.exponential(0.05, (m, 3))
+    size[rng.random(m) < 0.05] *= 20.0  # a few long boxes (tested directly)
+    size[rng.random(m) < 0.05] = 0.0  # points
+    hi = lo + size
+    hi[:7] = lo[:7]  # duplicates of one box
+    lo[1:7], hi[1:7] = lo[0], hi[0]
+    marked = rng.random(m) < (0.3 if seed % 2 else 1.0)
+    got = overlapping_pairs(lo, hi, marked)
+    assert got.dtype == np.int64 and np.all(got[:, 0] < got[:, 1])
+    assert len(np.unique(got, axis=0)) == len(got)  # each pair once
+    assert set(map(tuple, got.tolist())) == _brute(lo, hi, marked)
+    assert np.array_equal(got, got[np.lexsort((got[:, 1], got[:, 0]))])
+
+
+def test_touching_boxes_overlap_and_nothing_marked_gives_no_pairs() -> None:
+    lo = np.array([[0.0, 0, 0], [1.0, 0, 0], [2.0, 0.5, 0], [3.5, 0, 0]])
+    hi = lo + 1.0
+    assert overlapping_pairs(lo, hi).tolist() == [[0, 1], [1, 2]]
+    assert len(overlapping_pairs(lo, hi, np.zeros(4, dtype=bool))) == 0
+    assert len(overlapping_pairs(lo[:1], hi[:1])) == 0
