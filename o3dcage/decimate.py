@@ -92,6 +92,26 @@ def _candidates(
     return best, cost - old
 
 
+def _candidates_by_degree(
+    v: np.ndarray, f: np.ndarray, edges: np.ndarray, table: np.ndarray, normals: np.ndarray, clearance: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_candidates` on groups of edges of similar endpoint degree, each
+    with the incident table cut to its largest degree: a few high-degree
+    vertices would otherwise pad every edge's star to twice the maximum."""
+    degree = (table >= 0).sum(axis=1)
+    need = np.maximum(degree[edges[:, 0]], degree[edges[:, 1]])
+    pos = np.empty((len(edges), 3))
+    cost = np.empty(len(edges))
+    limits = sorted({min(k, table.shape[1]) for k in (6, 8, 12)} | {table.shape[1]})
+    lower = 0
+    for k in limits:
+        ids = np.flatnonzero((need > lower) & (need <= k))
+        lower = k
+        if len(ids):
+            pos[ids], cost[ids] = _candidates(v, f, edges[ids], table[:, :k], normals, clearance)
+    return pos, cost
+
+
 def star_faces(table: np.ndarray, edges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(e, S) distinct face ids of each edge's star, valid ones first (0 where
     padded), and (e, S) their validity; table: (n, K) incident faces per vertex."""
@@ -235,7 +255,7 @@ def decimate_enclosing(
             pos[known], cost[known] = cache_pos[slot[known]], cache_cost[slot[known]]
         fresh = ~known
         if np.any(fresh):
-            pos[fresh], cost[fresh] = _candidates(v, f, edges[fresh], table, normals, clearance)
+            pos[fresh], cost[fresh] = _candidates_by_degree(v, f, edges[fresh], table, normals, clearance)
         if lp_planes > 0 and len(f) <= lp_faces_factor * target_faces:
             # exact placement for the cheapest candidates not refined yet
             refined = np.zeros(len(edges), dtype=bool)

@@ -11,7 +11,9 @@ changes the volume least, the others when that one was refused), and the
 collapse is kept only when:
 
 - no mesh point (vertices and dense surface points) is outside the new cage,
-  and none is closer than half the ``clearance`` to a new face;
+  and none is closer than half the ``clearance`` to a new face (only the
+  points and edges near the changed stars are tested: elsewhere nothing
+  changed);
 - no mesh edge crosses a new face, no edge of a new face crosses a mesh
   triangle (a mesh triangle crossing the cage crosses it along an edge of one
   of the two);
@@ -36,10 +38,17 @@ from .untangle import faces_with_edge_hits, segment_first_hits
 
 
 def _mesh_refusals(
-    mesh: MeshSide, v: np.ndarray, f: np.ndarray, changed: list[np.ndarray], gap: float
+    mesh: MeshSide, v: np.ndarray, f: np.ndarray, changed: list[np.ndarray], gap: float,
+    v_old: np.ndarray, f_old: np.ndarray,
 ) -> np.ndarray:
     """(k,) True where collapse k lets the mesh out of the cage or brings a new
-    face closer than ``gap`` to a mesh point (see module doc)."""
+    face closer than ``gap`` to a mesh point (see module doc).
+
+    v, f: the cage after the collapses; v_old, f_old: before; changed: per
+    collapse, (new face, old face) ids of its star.  Only the mesh points and
+    edges near the stars are tested: a point changes sides only inside the
+    region between a star's old and new faces, which lies in the bounding box
+    of their corners."""
     import open3d as o3d
 
     from .distance_scene import distance_scene, outside_mask
@@ -49,15 +58,25 @@ def _mesh_refusals(
         return bad
     ids = np.concatenate([c[:, 0] for c in changed])
     owner = np.repeat(np.arange(len(changed)), [len(c) for c in changed])
+    # per collapse: the box of its old and new star corners, grown by the gap
+    corners = np.concatenate([v_old[f_old[np.concatenate([c[:, 1] for c in changed])]], v[f[ids]]], axis=1)
+    lo = np.full((len(changed), 3), np.inf)
+    hi = np.full((len(changed), 3), -np.inf)
+    np.minimum.at(lo, owner, corners.min(axis=1))
+    np.maximum.at(hi, owner, corners.max(axis=1))
+    points, edges = mesh.near_boxes(lo - gap, hi + gap)
     new_scene = distance_scene(v, f[ids])
-    query = o3d.core.Tensor(mesh.points32)
-    outside = outside_mask(distance_scene(v, f), mesh.points32)
-    closest = new_scene.compute_closest_points(query)
-    near = closest["primitive_ids"].numpy().astype(np.int64)
-    dist = np.linalg.norm(closest["points"].numpy().astype(np.float64) - mesh.points, axis=1)
-    bad[owner[near[outside | (dist < gap)]]] = True
-    _, prim = segment_first_hits(new_scene, mesh.vertices[mesh.edges[:, 0]], mesh.vertices[mesh.edges[:, 1]])
-    bad[owner[prim]] = True
+    if len(points):
+        pts32 = mesh.points32[points]
+        outside = outside_mask(distance_scene(v, f), pts32)
+        closest = new_scene.compute_closest_points(o3d.core.Tensor(pts32))
+        near = closest["primitive_ids"].numpy().astype(np.int64)
+        dist = np.linalg.norm(closest["points"].numpy().astype(np.float64) - mesh.points[points], axis=1)
+        bad[owner[near[outside | (dist < gap)]]] = True
+    if len(edges):
+        e = mesh.edges[edges]
+        _, prim = segment_first_hits(new_scene, mesh.vertices[e[:, 0]], mesh.vertices[e[:, 1]])
+        bad[owner[prim]] = True
     bad[owner[faces_with_edge_hits(mesh.scene, v, f[ids])]] = True
     return bad
 
@@ -126,7 +145,7 @@ def collapse_against_mesh(
             pos = cands[chosen, pick[chosen]]
             f_new, v_new, changed = _apply(f, v, edges[chosen], pos, table)
             bad_cage = _bad_collapses(v_new, f_new, changed, normals, eps)
-            bad_mesh = _mesh_refusals(mesh, v_new, f_new, changed, 0.5 * clearance)
+            bad_mesh = _mesh_refusals(mesh, v_new, f_new, changed, 0.5 * clearance, v, f)
             bad = bad_cage | bad_mesh
             if not np.any(bad):
                 break

@@ -69,6 +69,22 @@ class MeshSide:
         self.edge_mid32 = (0.5 * (a + b)).astype(np.float32)
         self.edge_half = 0.5 * np.linalg.norm(b - a, axis=1)
         self.scene = scene if scene is not None else distance_scene(self.vertices, self.faces)
+        self._grid = None
+
+    def near_boxes(self, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Indices of the mesh points and of the mesh edges that may lie in
+        (points) or meet (edges) any box (b, 3) lo..hi: a superset, from a
+        :class:`o3dcage.cell_grid.CellGrid` built on first use."""
+        from .cell_grid import CellGrid
+
+        if self._grid is None:
+            grid = CellGrid(np.concatenate([self.points, self.vertices]))
+            self._grid = (grid, grid.cell_of(self.points), grid.cell_of(self.edge_mid32.astype(np.float64)))
+        grid, point_cell, edge_cell = self._grid
+        pad = float(self.edge_half.max(initial=0.0))  # an edge meeting a box has its midpoint this near
+        points = np.flatnonzero(grid.touched(lo, hi)[point_cell])
+        edges = np.flatnonzero(grid.touched(lo - pad, hi + pad)[edge_cell])
+        return points, edges
 
 
 def _bad_faces(

@@ -39,3 +39,18 @@ def test_touching_boxes_overlap_and_nothing_marked_gives_no_pairs() -> None:
     assert overlapping_pairs(lo, hi).tolist() == [[0, 1], [1, 2]]
     assert len(overlapping_pairs(lo, hi, np.zeros(4, dtype=bool))) == 0
     assert len(overlapping_pairs(lo[:1], hi[:1])) == 0
+
+
+def test_cell_grid_marks_every_point_inside_a_box() -> None:
+    from o3dcage.cell_grid import CellGrid
+
+    rng = np.random.default_rng(3)
+    pts = rng.uniform(-1, 1, (5000, 3))
+    grid = CellGrid(pts, 24)
+    lo = rng.uniform(-1.2, 0.9, (40, 3))
+    hi = lo + rng.uniform(0, 0.3, (40, 3))
+    picked = grid.touched(lo, hi)[grid.cell_of(pts)]
+    inside = np.any(np.all((pts[:, None] >= lo[None]) & (pts[:, None] <= hi[None]), axis=2), axis=1)
+    assert inside.sum() > 0 and np.all(picked[inside])
+    assert picked.sum() < 0.5 * len(pts)  # local: far fewer than all points
+    assert not grid.touched(lo[:0], hi[:0]).any()
