@@ -352,6 +352,9 @@ class InflateConfig:
     shrink_rounds: int = 1
     #: shrink sweeps after every decimation (vertices moved back towards the mesh; 0 = off)
     shrink_sweeps: int = 4
+    #: ... but only this many while the cage is still above max_faces (its next decimation
+    #: undoes part of it; measured: same c/v on the shared meshes at ~10 % less time)
+    shrink_sweeps_between: int = 1
     #: mesh: only for meshes with at most this many faces (offsets of finer meshes cross
     #: themselves at creases and thin parts too often to be worth the decimation)
     mesh_max_faces: int = 160
@@ -496,6 +499,10 @@ def validate(cfg: Any) -> None:
              f"inflate.mesh_collapse_level must be in 0..decimate_cap_levels ({cfg.inflate.decimate_cap_levels}), "
              f"got {cfg.inflate.mesh_collapse_level}"),
             (cfg.inflate.shrink_repairs >= 0, f"inflate.shrink_repairs must be >= 0, got {cfg.inflate.shrink_repairs}"),
+            (0 <= cfg.inflate.shrink_sweeps_between <= max(cfg.inflate.shrink_sweeps, 0)
+             or cfg.inflate.shrink_sweeps <= 0,
+             f"inflate.shrink_sweeps_between must be in 0..shrink_sweeps ({cfg.inflate.shrink_sweeps}), "
+             f"got {cfg.inflate.shrink_sweeps_between}"),
             (cfg.skeleton.band_width > 0, f"skeleton.band_width must be > 0, got {cfg.skeleton.band_width}"),
         ]
     inp = cfg.input

@@ -44,7 +44,8 @@ cage, the cheapest collapses placed exactly by a small LP, each collapse
 capped at ``cfg.decimate_max_cost`` × the mesh volume, the cap growing when
 the collapses stall above the target) each followed by a shrink
 (:mod:`o3dcage.shrink`: vertices moved back towards the mesh while the swept
-region stays free of it).  Every round's cage is verified with
+region stays free of it; ``cfg.shrink_sweeps`` sweeps, ``cfg.shrink_sweeps_between``
+while the cage is still above the target).  Every round's cage is verified with
 :func:`o3dcage.verify.verify_arrays`; a shrunk cage the mesh pokes out of
 gets the vertices around the leak (the parts of ``mesh - cage``) put back
 and is verified again (``cfg.shrink_repairs`` times), after that the
@@ -433,12 +434,15 @@ def _decimate(
     side = MeshSide(mv, mf, probe.points, probe.scene)  # the mesh side of the shrink / mesh-collapse tests
 
     def shrink_and_verify(v2: np.ndarray, f2: np.ndarray) -> tuple[np.ndarray, Verification, bool]:
-        """Shrink (cfg.shrink_sweeps) and verify; the shrink's tests are local (float32
-        rays), so when its cage fails the unshrunk one is verified instead (then True)."""
+        """Shrink (cfg.shrink_sweeps; cfg.shrink_sweeps_between while above max_faces) and
+        verify; the shrink's tests are local (float32 rays), so when its cage fails the
+        unshrunk one is verified instead (then True)."""
         if cfg.shrink_sweeps <= 0:
             return v2, verify(v2, f2), False
-        v3, sfacts = shrink_cage(v2, f2, mv, mf, probe.points, clearance, sweeps=cfg.shrink_sweeps,
-                                 mesh_side=side)
+        sweeps = cfg.shrink_sweeps if len(f2) <= cfg.max_faces else cfg.shrink_sweeps_between
+        if sweeps <= 0:
+            return v2, verify(v2, f2), False
+        v3, sfacts = shrink_cage(v2, f2, mv, mf, probe.points, clearance, sweeps=sweeps, mesh_side=side)
         facts["shrink"].append(sfacts)
         ver = verify(v3, f2)
         for _ in range(cfg.shrink_repairs):

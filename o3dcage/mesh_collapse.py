@@ -11,9 +11,10 @@ changes the volume least, the others when that one was refused), and the
 collapse is kept only when:
 
 - no mesh point (vertices and dense surface points) is outside the new cage,
-  and none is closer than half the ``clearance`` to a new face (only the
-  points and edges near the changed stars are tested: elsewhere nothing
-  changed);
+  and none is closer than half the ``clearance`` to a new face: none is
+  outside the cage whose new stars' vertices are moved in by that much along
+  their normals (only the points and edges near the changed stars are
+  tested: elsewhere nothing changed);
 - no mesh edge crosses a new face, no edge of a new face crosses a mesh
   triangle (a mesh triangle crossing the cage crosses it along an edge of one
   of the two);
@@ -32,7 +33,7 @@ from .cage_solve import incident_table
 from .decimate import (
     _apply, _bad_collapses, _candidates, _independent, _star_volume, _volume_gradient, face_normals, star_faces,
 )
-from .shrink import MeshSide
+from .shrink import MeshSide, vertex_normals
 from .topology import undirected_edges
 from .untangle import faces_with_edge_hits, segment_first_hits
 
@@ -67,12 +68,15 @@ def _mesh_refusals(
     points, edges = mesh.near_boxes(lo - gap, hi + gap)
     new_scene = distance_scene(v, f[ids])
     if len(points):
-        pts32 = mesh.points32[points]
-        outside = outside_mask(distance_scene(v, f), pts32)
-        closest = new_scene.compute_closest_points(o3d.core.Tensor(pts32))
-        near = closest["primitive_ids"].numpy().astype(np.int64)
-        dist = np.linalg.norm(closest["points"].numpy().astype(np.float64) - mesh.points[points], axis=1)
-        bad[owner[near[outside | (dist < gap)]]] = True
+        # outside, or within the gap of a new face: outside the cage whose new stars are
+        # moved in by the gap (along their vertex normals); those go to their nearest new face
+        inner = np.array(v, copy=True)
+        star = np.unique(f[ids])
+        inner[star] -= gap * vertex_normals(v, f)[star]
+        outside = outside_mask(distance_scene(inner, f), mesh.points32[points])
+        if np.any(outside):
+            near = new_scene.compute_closest_points(o3d.core.Tensor(mesh.points32[points[outside]]))
+            bad[owner[near["primitive_ids"].numpy().astype(np.int64)]] = True
     if len(edges):
         e = mesh.edges[edges]
         _, prim = segment_first_hits(new_scene, mesh.vertices[e[:, 0]], mesh.vertices[e[:, 1]])

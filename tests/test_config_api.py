@@ -32,6 +32,9 @@ def test_bad_config_raises_config_error():
         to_object(compose(["inflate.mesh_collapse_level=9"]))  # above decimate_cap_levels: never reached
     with pytest.raises(ConfigError, match="decimate_cap_growth"):
         to_object(compose(["inflate.decimate_cap_growth=0.5"]))
+    with pytest.raises(ConfigError, match="shrink_sweeps_between"):
+        to_object(compose(["inflate.shrink_sweeps_between=5"]))  # more than shrink_sweeps (4)
+    assert to_object(compose(["inflate.shrink_sweeps_between=0"])).inflate.shrink_sweeps_between == 0
 
 
 def test_input_glob_rewrite(tmp_path):

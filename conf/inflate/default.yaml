@@ -32,5 +32,6 @@ mesh_collapse: true     # a cage left above max_faces gets collapses tested agai
 mesh_collapse_level: 1  # ... from this cap level on, before the cap is raised
 shrink_rounds: 1        # decimate-then-shrink rounds (capped collapses)
 shrink_sweeps: 4        # shrink sweeps after every decimation (0 = off)
+shrink_sweeps_between: 1 # ... only this many while the cage is still above max_faces
 shrink_repairs: 2       # a leaking shrunk cage: vertices near the leak put back, at most this often
 mesh_max_faces: 160     # mesh: only for meshes with at most this many faces
