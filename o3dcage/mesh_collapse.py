@@ -145,24 +145,28 @@ def collapse_against_mesh(
         chosen = _independent(order, edges, f, table, want)
         if not chosen:
             break
-        for _attempt in range(3):
+        # re-tested without the refused ones: the cage tests first, the (costlier) mesh
+        # tests only on a set the cage tests pass, at most three times a round
+        mesh_tests = 0
+        accepted = False
+        while chosen and mesh_tests < 3:
             pos = cands[chosen, pick[chosen]]
             f_new, v_new, changed = _apply(f, v, edges[chosen], pos, table)
             bad_cage = _bad_collapses(v_new, f_new, changed, normals, eps)
-            bad_mesh = _mesh_refusals(mesh, v_new, f_new, changed, 0.5 * clearance, v, f)
+            bad_mesh = np.zeros_like(bad_cage)
+            if not np.any(bad_cage):
+                bad_mesh = _mesh_refusals(mesh, v_new, f_new, changed, 0.5 * clearance, v, f)
+                mesh_tests += 1
             bad = bad_cage | bad_mesh
             if not np.any(bad):
+                accepted = True
                 break
             undone += int(bad.sum())
             refused_cage += int(bad_cage.sum())
-            refused_mesh += int((bad_mesh & ~bad_cage).sum())
+            refused_mesh += int(bad_mesh.sum())
             refused.update((int(edges[c, 0]), int(edges[c, 1]), int(pick[c])) for c, b in zip(chosen, bad) if b)
             chosen = [c for c, b in zip(chosen, bad) if not b]
-            if not chosen:
-                break
-        else:
-            chosen = []
-        if not chosen or np.any(bad):
+        if not accepted:
             idle += 1
             continue
         idle = 0
