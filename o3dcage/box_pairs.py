@@ -121,7 +121,8 @@ def _direct_pairs(lo: np.ndarray, hi: np.ndarray, mk: np.ndarray, big: np.ndarra
         last = np.searchsorted(sorted_lo[ax], hi[b, ax], side="right")
         counts = last - first
         bi = np.repeat(np.arange(len(b)), counts)
-        j = orders[ax][np.repeat(first, counts) + np.arange(int(counts.sum())) - np.repeat(np.cumsum(counts) - counts, counts)]
+        within = np.arange(int(counts.sum())) - np.repeat(np.cumsum(counts) - counts, counts)
+        j = orders[ax][np.repeat(first, counts) + within]
         i = b[bi]
         # not with itself; a big-big pair only from its smaller index
         keep = (i != j) & (~big[j] | (i < j)) & (mk[i] | mk[j])

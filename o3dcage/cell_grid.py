@@ -23,7 +23,8 @@ class CellGrid:
         self.dims = np.maximum(np.ceil(span / self.h).astype(np.int64), 1)
 
     def _index(self, x: np.ndarray) -> np.ndarray:
-        return np.clip(np.floor((np.asarray(x, dtype=np.float64) - self.lo) / self.h).astype(np.int64), 0, self.dims - 1)
+        cell = np.floor((np.asarray(x, dtype=np.float64) - self.lo) / self.h).astype(np.int64)
+        return np.clip(cell, 0, self.dims - 1)
 
     def cell_of(self, points: np.ndarray) -> np.ndarray:
         """(k,) int64 flat cell of points (k, 3); points off the grid go to its border cells."""

@@ -88,11 +88,11 @@ def _candidates(
             best[better], cost[better] = x[better], vol[better]
     # cost relative to the volume of the star before (its c . a + c . b parts are constant per edge,
     # so ordering by c . v alone is not comparable across edges): subtract the old star volume
-    old = _star_volume(v, f, sid, valid)
+    old = star_volume(v, f, sid, valid)
     return best, cost - old
 
 
-def _candidates_by_degree(
+def collapse_candidates(
     v: np.ndarray, f: np.ndarray, edges: np.ndarray, table: np.ndarray, normals: np.ndarray, clearance: float
 ) -> tuple[np.ndarray, np.ndarray]:
     """:func:`_candidates` on groups of edges of similar endpoint degree, each
@@ -123,7 +123,7 @@ def star_faces(table: np.ndarray, edges: np.ndarray) -> tuple[np.ndarray, np.nda
     return np.where(valid, srt, 0), valid
 
 
-def _star_volume(v: np.ndarray, f: np.ndarray, sid: np.ndarray, valid: np.ndarray) -> np.ndarray:
+def star_volume(v: np.ndarray, f: np.ndarray, sid: np.ndarray, valid: np.ndarray) -> np.ndarray:
     """(e,) signed volume (origin cones) of the distinct faces of each star."""
     tri = v[f[sid]]  # (e, S, 3, 3)
     vol = np.einsum("esd,esd->es", tri[:, :, 0], np.cross(tri[:, :, 1], tri[:, :, 2])) / 6.0
@@ -166,7 +166,7 @@ def _lp_refine(
         sid0, valid = star_ids[ids, :s_max], star_valid[ids, :s_max]
         n = normals[sid0]  # (e, S, 3)
         d = np.einsum("esd,esd->es", n, v[f[sid0, 0]]) + clearance
-        c = _volume_gradient(v, f, edges[ids], sid0, valid)
+        c = volume_gradient(v, f, edges[ids], sid0, valid)
         combos = np.array(list(combinations(range(s_max), 3)), dtype=np.int64)  # (T, 3)
         ok3 = valid[:, combos].all(axis=2)  # (e, T)
         n1, n2, n3 = n[:, combos[:, 0]], n[:, combos[:, 1]], n[:, combos[:, 2]]  # (e, T, 3)
@@ -191,7 +191,7 @@ def _lp_refine(
     return pos, cost
 
 
-def _volume_gradient(v: np.ndarray, f: np.ndarray, edges: np.ndarray, sid: np.ndarray, valid: np.ndarray) -> np.ndarray:
+def volume_gradient(v: np.ndarray, f: np.ndarray, edges: np.ndarray, sid: np.ndarray, valid: np.ndarray) -> np.ndarray:
     """(e, 3) c with c·x the signed volume (origin cones) of the faces a collapse
     into x leaves (the star faces not on the edge, a / b replaced by x); each
     face once in ``sid`` (e, S) where ``valid``."""
@@ -255,7 +255,7 @@ def decimate_enclosing(
             pos[known], cost[known] = cache_pos[slot[known]], cache_cost[slot[known]]
         fresh = ~known
         if np.any(fresh):
-            pos[fresh], cost[fresh] = _candidates_by_degree(v, f, edges[fresh], table, normals, clearance)
+            pos[fresh], cost[fresh] = collapse_candidates(v, f, edges[fresh], table, normals, clearance)
         if lp_planes > 0 and len(f) <= lp_faces_factor * target_faces:
             # exact placement for the cheapest candidates not refined yet
             refined = np.zeros(len(edges), dtype=bool)
@@ -278,18 +278,18 @@ def decimate_enclosing(
         order = np.argsort(cost, kind="stable")
         order = order[np.isfinite(cost[order]) & (cost[order] <= max_cost)]
         want = max(1, min(int(batch_fraction * len(f) / 2), (len(f) - target_faces + 1) // 2))
-        chosen = _independent(order, edges, f, table, want)
+        chosen = independent_collapses(order, edges, f, table, want)
         if not chosen:
             break
-        f_new, v_new, changed = _apply(f, v, edges[chosen], pos[chosen], table)
-        bad = _bad_collapses(v_new, f_new, changed, normals, eps)
+        f_new, v_new, changed = apply_collapses(f, v, edges[chosen], pos[chosen], table)
+        bad = bad_collapses(v_new, f_new, changed, normals, eps)
         if np.any(bad):
             keep = [c for c, b in zip(chosen, bad) if not b]
             undone += int(np.sum(bad))
             failed.update((int(edges[c, 0]), int(edges[c, 1])) for c, b in zip(chosen, bad) if b)
             if not keep:
                 continue
-            f_new, v_new, _ = _apply(f, v, edges[keep], pos[keep], table)
+            f_new, v_new, _ = apply_collapses(f, v, edges[keep], pos[keep], table)
             chosen = keep
         collapses += len(chosen)
         star = np.concatenate([table[edges[chosen, 0]].ravel(), table[edges[chosen, 1]].ravel()])
@@ -304,7 +304,9 @@ def decimate_enclosing(
     return v[used], remap[f], {"rounds": rounds, "collapses": collapses, "undone": undone}
 
 
-def _independent(order: np.ndarray, edges: np.ndarray, f: np.ndarray, table: np.ndarray, want: int) -> list[int]:
+def independent_collapses(
+    order: np.ndarray, edges: np.ndarray, f: np.ndarray, table: np.ndarray, want: int
+) -> list[int]:
     """Greedy set of cheapest collapses whose stars share no face, each passing
     the link condition (a and b share exactly the two opposite vertices).
 
@@ -334,7 +336,7 @@ def _independent(order: np.ndarray, edges: np.ndarray, f: np.ndarray, table: np.
     return chosen
 
 
-def _apply(
+def apply_collapses(
     f: np.ndarray, v: np.ndarray, edges: np.ndarray, pos: np.ndarray, table: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
     """Collapse every edge (b into a, a moved to pos); returns new faces, new
@@ -355,7 +357,7 @@ def _apply(
     return g[alive], v2, changed
 
 
-def _bad_collapses(
+def bad_collapses(
     v: np.ndarray, f: np.ndarray, changed: list[np.ndarray], normals_old: np.ndarray, eps: float
 ) -> np.ndarray:
     """(k,) True where a collapse's new faces degenerate, turn over against the

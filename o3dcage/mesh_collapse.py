@@ -19,7 +19,7 @@ collapse is kept only when:
   triangle (a mesh triangle crossing the cage crosses it along an edge of one
   of the two);
 - the new faces neither degenerate, turn over against the faces they replace,
-  nor cross any other cage face (the tests of :func:`o3dcage.decimate._bad_collapses`).
+  nor cross any other cage face (the tests of :func:`o3dcage.decimate.bad_collapses`).
 
 Collapses of one round have disjoint stars; a round whose tests refuse some
 collapses is re-tested without them.  The tests are in float32 ray precision
@@ -31,7 +31,8 @@ import numpy as np
 
 from .cage_solve import incident_table
 from .decimate import (
-    _apply, _bad_collapses, _candidates, _independent, _star_volume, _volume_gradient, face_normals, star_faces,
+    apply_collapses, bad_collapses, collapse_candidates, face_normals, independent_collapses, star_faces, star_volume,
+    volume_gradient,
 )
 from .shrink import MeshSide, vertex_normals
 from .topology import undirected_edges
@@ -121,11 +122,11 @@ def collapse_against_mesh(
         normals, _ = face_normals(v, f)
         edges, _, _ = undirected_edges(f)
         sid, valid = star_faces(table, edges)
-        grad = _volume_gradient(v, f, edges, sid, valid)
-        before = _star_volume(v, f, sid, valid)
+        grad = volume_gradient(v, f, edges, sid, valid)
+        before = star_volume(v, f, sid, valid)
         # candidates: a, b, the midpoint and the enclosing decimation's own position
         # (outside every plane of the star; inf cost where there is none)
-        hull_pos, hull_cost = _candidates(v, f, edges, table, normals, 0.0)
+        hull_pos, hull_cost = collapse_candidates(v, f, edges, table, normals, 0.0)
         cands = np.stack([v[edges[:, 0]], v[edges[:, 1]], 0.5 * (v[edges[:, 0]] + v[edges[:, 1]]),
                           np.where(np.isfinite(hull_cost)[:, None], hull_pos, 0.0)], axis=1)
         dv = np.einsum("ed,ekd->ek", grad, cands) - before[:, None]  # (e, 4) volume change
@@ -142,7 +143,7 @@ def collapse_against_mesh(
         order = np.argsort(np.abs(cost), kind="stable")
         order = order[np.isfinite(cost[order]) & (cost[order] <= max_cost)]
         want = max(1, min(int(batch_fraction * len(f) / 2), (len(f) - target_faces + 1) // 2))
-        chosen = _independent(order, edges, f, table, want)
+        chosen = independent_collapses(order, edges, f, table, want)
         if not chosen:
             break
         # re-tested without the refused ones: the cage tests first, the (costlier) mesh
@@ -151,8 +152,8 @@ def collapse_against_mesh(
         accepted = False
         while chosen and mesh_tests < 3:
             pos = cands[chosen, pick[chosen]]
-            f_new, v_new, changed = _apply(f, v, edges[chosen], pos, table)
-            bad_cage = _bad_collapses(v_new, f_new, changed, normals, eps)
+            f_new, v_new, changed = apply_collapses(f, v, edges[chosen], pos, table)
+            bad_cage = bad_collapses(v_new, f_new, changed, normals, eps)
             bad_mesh = np.zeros_like(bad_cage)
             if not np.any(bad_cage):
                 bad_mesh = _mesh_refusals(mesh, v_new, f_new, changed, 0.5 * clearance, v, f)

@@ -293,7 +293,7 @@ def test_deterministic(blob):
 def test_lp_placement_is_feasible_exact_and_never_dearer(dumbbell):
     from scipy.optimize import linprog
 
-    from o3dcage.decimate import _candidates, _lp_refine, _volume_gradient, face_normals
+    from o3dcage.decimate import _candidates, _lp_refine, volume_gradient, face_normals
     from o3dcage.topology import undirected_edges
 
     labels = (dumbbell.vertices[:, 0] > 0).astype(np.int32)
@@ -318,7 +318,7 @@ def test_lp_placement_is_feasible_exact_and_never_dearer(dumbbell):
         d = np.einsum("sd,sd->s", n, v[f[star, 0]])
         assert np.all(n @ pos2[e] >= d - 1e-7)  # outside every plane of the star: enclosing
         valid = np.ones((1, len(star)), dtype=bool)
-        c = _volume_gradient(v, f, edges[e : e + 1], star[None, :], valid)[0]
+        c = volume_gradient(v, f, edges[e : e + 1], star[None, :], valid)[0]
         mid, length = 0.5 * (v[a] + v[b]), np.linalg.norm(v[a] - v[b])
         box = [(m - 4 * length / np.sqrt(3), m + 4 * length / np.sqrt(3)) for m in mid]  # inside the 4L ball
         ref = linprog(c, A_ub=-n, b_ub=-d, bounds=box)
