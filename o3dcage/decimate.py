@@ -73,10 +73,10 @@ def _candidates(
     dirs = [u] + [x / np.maximum(np.linalg.norm(x, axis=1, keepdims=True), 1e-300) for x in (ua, ub)]
     best = np.full((len(edges), 3), np.nan)
     cost = np.full(len(edges), np.inf)
+    slacks = [d - np.einsum("esd,ed->es", n, x0) for x0 in starts]  # > 0: violated by that much
     for uu in dirs:
         nu = np.einsum("esd,ed->es", n, uu)  # (e, S)
-        for x0 in starts:
-            slack = d - np.einsum("esd,ed->es", n, x0)  # > 0: violated by that much
+        for x0, slack in zip(starts, slacks):
             viol = valid & (slack > 0)
             blocked = np.any(viol & (nu <= 1e-6), axis=1)
             need = np.where(viol & (nu > 1e-6), slack / np.where(nu > 1e-6, nu, 1.0), 0.0)
