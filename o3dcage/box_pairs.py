@@ -7,7 +7,8 @@ overlap in 3-D.  Here every box is entered into the grid cells it covers
 (cell size: twice the 80th percentile of the box extents); pairs are formed within each cell
 and kept in the one cell holding the low corner of their overlap, so each
 overlapping pair comes out once.  Boxes spanning more than a few cells per
-axis (long slivers, big faces) are tested against all boxes directly.
+axis (long slivers, big faces) are tested against the boxes whose interval
+on the big box's narrowest axis can meet its own (a sorted range).
 """
 from __future__ import annotations
 
@@ -26,6 +27,8 @@ def overlapping_pairs(lo: np.ndarray, hi: np.ndarray, marked: np.ndarray | None 
     Rows come sorted (lexicographically), so the output is deterministic."""
     lo = np.asarray(lo, dtype=np.float64)
     hi = np.asarray(hi, dtype=np.float64)
+    if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(np.abs(np.r_[lo, hi]) < 1e300)):
+        raise ValueError("box corners must be finite (and below 1e300 in magnitude)")
     m = len(lo)
     mk = np.ones(m, dtype=bool) if marked is None else np.asarray(marked, dtype=bool)
     if m < 2 or not np.any(mk):
@@ -117,7 +120,10 @@ def _direct_pairs(lo: np.ndarray, hi: np.ndarray, mk: np.ndarray, big: np.ndarra
             continue
         # boxes j with lo_j <= hi_b and hi_j >= lo_b: lo_j in [lo_b - widest box, hi_b]
         reach = max(float(small_width[ax]), float(max_width[ax]))
-        first = np.searchsorted(sorted_lo[ax], lo[b, ax] - reach, side="left")
+        # widened by a few ulps: lo_b - reach rounded up must not pass a box that touches b
+        start = lo[b, ax] - reach
+        start -= 4.0 * np.spacing(np.maximum(np.abs(start), np.abs(lo[b, ax])) + reach)
+        first = np.searchsorted(sorted_lo[ax], start, side="left")
         last = np.searchsorted(sorted_lo[ax], hi[b, ax], side="right")
         counts = last - first
         bi = np.repeat(np.arange(len(b)), counts)

@@ -33,8 +33,10 @@ class CellGrid:
 
     def touched(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
         """(cells,) bool: the cells that any box (b, 3) lo..hi overlaps (boxes off the grid
-        are clamped to it, so a point is marked whenever its clamped cell is)."""
+        are clamped to it, so a point is marked whenever its clamped cell is); a box with
+        lo > hi on an axis is read as the box between the two."""
         d = self.dims
+        lo, hi = np.minimum(lo, hi), np.maximum(lo, hi)
         a, b = self._index(lo), self._index(hi) + 1
         acc = np.zeros((d[0] + 1, d[1] + 1, d[2] + 1), dtype=np.int64)
         for corner in range(8):  # +1 / -1 at the eight corners of every box

@@ -54,7 +54,8 @@ is kept.  A cage stuck above ``cfg.max_faces`` at a cap level (from
 ``cfg.mesh_collapse_level`` on) first gets collapses tested against the mesh
 rather than the old cage (:mod:`o3dcage.mesh_collapse`, ``cfg.mesh_collapse``;
 they may cut into the old cage, so they cost far less volume), a shrink and
-a verification of its own, before the cap is raised.
+a verification of its own, before the cap is raised; a cage still above the
+target after the last level gets the full ``cfg.shrink_sweeps`` shrink too.
 When none does, the cage as built is verified instead.  The first method
 whose cage verifies is kept; the methods of ``cfg.compete`` (cheap ones:
 the decimated hull wins on blobby shapes) then run too — one whose cage as
@@ -433,13 +434,16 @@ def _decimate(
     facts: dict[str, Any] = {"rounds": [], "shrink": []}
     side = MeshSide(mv, mf, probe.points, probe.scene)  # the mesh side of the shrink / mesh-collapse tests
 
-    def shrink_and_verify(v2: np.ndarray, f2: np.ndarray) -> tuple[np.ndarray, Verification, bool]:
-        """Shrink (cfg.shrink_sweeps; cfg.shrink_sweeps_between while above max_faces) and
-        verify; the shrink's tests are local (float32 rays), so when its cage fails the
-        unshrunk one is verified instead (then True)."""
+    def shrink_and_verify(
+        v2: np.ndarray, f2: np.ndarray, sweeps: int | None = None
+    ) -> tuple[np.ndarray, Verification, bool]:
+        """Shrink (``sweeps``; by default cfg.shrink_sweeps, cfg.shrink_sweeps_between while
+        above max_faces) and verify; the shrink's tests are local (float32 rays), so when
+        its cage fails the unshrunk one is verified instead (then True)."""
         if cfg.shrink_sweeps <= 0:
             return v2, verify(v2, f2), False
-        sweeps = cfg.shrink_sweeps if len(f2) <= cfg.max_faces else cfg.shrink_sweeps_between
+        if sweeps is None:
+            sweeps = cfg.shrink_sweeps if len(f2) <= cfg.max_faces else cfg.shrink_sweeps_between
         if sweeps <= 0:
             return v2, verify(v2, f2), False
         v3, sfacts = shrink_cage(v2, f2, mv, mf, probe.points, clearance, sweeps=sweeps, mesh_side=side)
@@ -521,6 +525,12 @@ def _decimate(
     if best is None:
         return cage, None, facts
     v, f, ver = best
+    if len(f) > cfg.max_faces and cfg.shrink_sweeps > cfg.shrink_sweeps_between:
+        # stalled above the target: the last cage gets the full shrink too
+        v3, ver3, rejected = shrink_and_verify(v, f, sweeps=cfg.shrink_sweeps)
+        facts["final_shrink"] = {"ok": ver3.ok, "rejected": rejected, "volume_ratio": ver3.volume_ratio}
+        if ver3.ok:
+            v, ver = v3, ver3
     _, nearest = cKDTree(np.asarray(cage.vertices)[np.asarray(cage.faces)].mean(axis=1)).query(v[f].mean(axis=1))
     return Cage(vertices=v, faces=f, face_part=np.asarray(cage.face_part)[nearest]), ver, facts
 

@@ -11,10 +11,13 @@ changes the volume least, the others when that one was refused), and the
 collapse is kept only when:
 
 - no mesh point (vertices and dense surface points) is outside the new cage,
-  and none is closer than half the ``clearance`` to a new face: none is
-  outside the cage whose new stars' vertices are moved in by that much along
-  their normals (only the points and edges near the changed stars are
-  tested: elsewhere nothing changed);
+  and none is within about half the ``clearance`` of a new face: none is
+  outside the cage whose new stars' vertices (the link's too) are moved in by
+  that gap along their vertex normals — a face then moves in by the gap times
+  the cosine between its normal and its corners' (the gap itself on smooth
+  stars, gap/√3 at a box corner; a heuristic margin: the caller's exact
+  verification is the guarantee).  Only the points and edges near the changed
+  stars are tested: elsewhere nothing changed;
 - no mesh edge crosses a new face, no edge of a new face crosses a mesh
   triangle (a mesh triangle crossing the cage crosses it along an edge of one
   of the two);
@@ -44,7 +47,7 @@ def _mesh_refusals(
     v_old: np.ndarray, f_old: np.ndarray,
 ) -> np.ndarray:
     """(k,) True where collapse k lets the mesh out of the cage or brings a new
-    face closer than ``gap`` to a mesh point (see module doc).
+    face within about ``gap`` of a mesh point (the moved-in cage of the module doc).
 
     v, f: the cage after the collapses; v_old, f_old: before; changed: per
     collapse, (new face, old face) ids of its star.  Only the mesh points and
@@ -102,7 +105,7 @@ def collapse_against_mesh(
 
     cage_vertices: (c, 3) float64; cage_faces: (g, 3) int, closed, outward,
     enclosing the mesh; ``mesh``: its mesh side (points, edges, scene);
-    ``clearance``: new faces keep at least half of it from every mesh point;
+    ``clearance``: new faces keep about half of it from every mesh point (module doc);
     ``max_cost``: no collapse may add more volume than this (one that removes
     volume is always welcome); it stops after ``patience`` rounds in a row
     without a collapse.  Returns (vertices (k, 3), faces (h, 3) int64, facts:

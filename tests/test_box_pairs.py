@@ -33,6 +33,17 @@ def test_grid_pairs_equal_the_brute_force_pairs(seed: int) -> None:
     assert np.array_equal(got, got[np.lexsort((got[:, 1], got[:, 0]))])
 
 
+def test_a_long_box_finds_a_box_that_touches_it_to_the_last_bit() -> None:
+    # lo_b - width_j rounds above lo_j in floats: the range search must still reach j
+    lo = np.array([[1.0, 0, 0], [-1e-20, 0, 0]] + [[0.0, 0, 0]] * 4)
+    hi = np.array([[2.0, 9, 9], [1.0, 1, 1]] + [[0.01] * 3] * 4)
+    got = set(map(tuple, overlapping_pairs(lo, hi).tolist()))
+    assert got == _brute(lo, hi, np.ones(len(lo), dtype=bool))
+    assert (0, 1) in got
+    with pytest.raises(ValueError, match="finite"):
+        overlapping_pairs(np.array([[0.0, 0, np.nan]] * 2), np.ones((2, 3)))
+
+
 def test_touching_boxes_overlap_and_nothing_marked_gives_no_pairs() -> None:
     lo = np.array([[0.0, 0, 0], [1.0, 0, 0], [2.0, 0.5, 0], [3.5, 0, 0]])
     hi = lo + 1.0
