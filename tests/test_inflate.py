@@ -290,6 +290,51 @@ def test_deterministic(blob):
 # ------------------------------------------------------- decimation, shrink, weld
 
 
+def test_degree_grouped_candidates_equal_the_full_table_ones():
+    """collapse_candidates cuts the incident table per degree group: same positions and
+    costs as one call on the full table, on a cage with vertices of degree 3 to 20."""
+    import open3d as o3d
+
+    from o3dcage.decimate import _candidates, collapse_candidates, face_normals
+    from o3dcage.topology import undirected_edges
+
+    sphere = o3d.geometry.TriangleMesh.create_sphere(radius=1.0, resolution=10)  # poles of degree 20
+    v = np.asarray(sphere.vertices, dtype=np.float64) * np.array([1.0, 0.7, 1.3])
+    f = np.asarray(sphere.triangles, dtype=np.int64)
+    table = incident_table(f, len(v))
+    degree = (table >= 0).sum(axis=1)
+    assert degree.min() <= 6 and degree.max() >= 13  # several groups
+    normals, _ = face_normals(v, f)
+    edges, _, _ = undirected_edges(f)
+    pos, cost = collapse_candidates(v, f, edges, table, normals, 1e-4)
+    ref_pos, ref_cost = _candidates(v, f, edges, table, normals, 1e-4)
+    assert np.array_equal(np.isfinite(cost), np.isfinite(ref_cost)) and np.isfinite(cost).sum() > len(edges) // 2
+    ok = np.isfinite(cost)
+    assert np.allclose(pos[ok], ref_pos[ok], rtol=0, atol=1e-12)
+    assert np.allclose(cost[ok], ref_cost[ok], rtol=0, atol=1e-12)
+
+
+def test_mesh_side_near_boxes_holds_every_point_and_edge_in_the_boxes(dumbbell):
+    from o3dcage.shrink import MeshSide
+
+    mv, mf = np.asarray(dumbbell.vertices), np.asarray(dumbbell.faces)
+    side = MeshSide(mv, mf, mv)
+    rng = np.random.default_rng(5)
+    lo = rng.uniform(mv.min(axis=0), mv.max(axis=0), (6, 3))
+    hi = lo + 0.1
+    points, edges = side.near_boxes(lo, hi)
+    inside = np.any(np.all((mv[:, None] >= lo[None]) & (mv[:, None] <= hi[None]), axis=2), axis=1)
+    assert inside.sum() > 0 and set(np.flatnonzero(inside)) <= set(points.tolist())
+    assert len(points) < len(mv)  # local
+    # an edge with a sample point in a box is among the edges
+    a, b = mv[side.edges[:, 0]], mv[side.edges[:, 1]]
+    t = np.linspace(0, 1, 9)[None, :, None]
+    samples = a[:, None] + t * (b - a)[:, None]  # (e, 9, 3)
+    meets = np.any(np.all((samples[:, :, None] >= lo[None, None]) & (samples[:, :, None] <= hi[None, None]), axis=3),
+                   axis=(1, 2))
+    assert meets.sum() > 0 and set(np.flatnonzero(meets)) <= set(edges.tolist())
+
+
 def test_lp_placement_is_feasible_exact_and_never_dearer(dumbbell):
     from scipy.optimize import linprog
 
