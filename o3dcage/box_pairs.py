@@ -53,6 +53,13 @@ def overlapping_pairs(lo: np.ndarray, hi: np.ndarray, marked: np.ndarray | None 
     return pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
 
 
+def _rank_in_run(counts: np.ndarray) -> np.ndarray:
+    """(sum(counts),) int64: 0, 1, ..., counts[0] - 1, 0, 1, ..., counts[1] - 1, ...
+    (the position of each repeated element within its run)."""
+    counts = np.asarray(counts, dtype=np.int64)
+    return np.arange(int(counts.sum())) - np.repeat(np.cumsum(counts) - counts, counts)
+
+
 def _grid_pairs(
     lo: np.ndarray, hi: np.ndarray, mk: np.ndarray, c0: np.ndarray, span: np.ndarray, small: np.ndarray,
     origin: np.ndarray, h: float,
@@ -65,7 +72,7 @@ def _grid_pairs(
     ncell = sp.prod(axis=1)
     # every (box, cell) entry: entry r of a box is its cell (r // (sy sz), r // sz mod sy, r mod sz)
     box = np.repeat(np.arange(len(ids)), ncell)
-    r = np.arange(len(box)) - np.repeat(np.cumsum(ncell) - ncell, ncell)
+    r = _rank_in_run(ncell)
     sy, sz = sp[box, 1], sp[box, 2]
     cell = c0[ids][box] + np.stack([r // (sy * sz), (r // sz) % sy, r % sz], axis=1)
     dims = c0[ids].max(axis=0) + _MAX_SPAN + 1
@@ -77,7 +84,7 @@ def _grid_pairs(
     ends = np.r_[starts[1:], len(key)]
     counts = np.repeat(ends, ends - starts) - np.arange(len(key)) - 1
     first = np.repeat(np.arange(len(key)), counts)
-    second = first + 1 + np.arange(int(counts.sum())) - np.repeat(np.cumsum(counts) - counts, counts)
+    second = first + 1 + _rank_in_run(counts)
     i, j = member[first], member[second]
     keep = mk[i] | mk[j]
     i, j, cell_key = i[keep], j[keep], key[first[keep]]
@@ -127,8 +134,7 @@ def _direct_pairs(lo: np.ndarray, hi: np.ndarray, mk: np.ndarray, big: np.ndarra
         last = np.searchsorted(sorted_lo[ax], hi[b, ax], side="right")
         counts = last - first
         bi = np.repeat(np.arange(len(b)), counts)
-        within = np.arange(int(counts.sum())) - np.repeat(np.cumsum(counts) - counts, counts)
-        j = orders[ax][np.repeat(first, counts) + within]
+        j = orders[ax][np.repeat(first, counts) + _rank_in_run(counts)]
         i = b[bi]
         # not with itself; a big-big pair only from its smaller index
         keep = (i != j) & (~big[j] | (i < j)) & (mk[i] | mk[j])
