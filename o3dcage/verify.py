@@ -131,8 +131,7 @@ def outside_points(
     found = [np.zeros((0, 3)) if rest.is_empty() else from_manifold(rest)[0]]
     mv = np.asarray(mesh_vertices, dtype=np.float64)
     query = o3d.core.Tensor(np.array(mv, dtype=np.float32))
-    inside = distance_scene(cage_vertices, cage_faces).compute_occupancy(query, nsamples=5).numpy() > 0.5
-    found.append(mv[~inside])
+    found.append(mv[~_inside(distance_scene(cage_vertices, cage_faces), query)])
     return np.concatenate(found)
 
 
@@ -148,10 +147,15 @@ def _outside_distance(
     scene = distance_scene(cage_vertices, cage_faces)
     query = o3d.core.Tensor(np.array(points, dtype=np.float32, copy=True))
     distance = scene.compute_distance(query).numpy().astype(np.float64)
-    inside = scene.compute_occupancy(query, nsamples=5).numpy() > 0.5
-    outside = ~inside
+    outside = ~_inside(scene, query)
     worst = float(distance[outside].max()) if np.any(outside) else 0.0
     return worst, float(distance.min())
+
+
+def _inside(scene, query) -> np.ndarray:
+    """(k,) bool: the query points (an Open3D float32 tensor (k, 3)) inside the closed
+    surface of ``scene`` — a majority of 5 ray parities, the verification's count."""
+    return scene.compute_occupancy(query, nsamples=5).numpy() > 0.5
 
 
 def _min_distance(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray, scene=None) -> float:
