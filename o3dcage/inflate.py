@@ -440,11 +440,9 @@ def _decimate(
         """Shrink (``sweeps``; by default cfg.shrink_sweeps, cfg.shrink_sweeps_between while
         above max_faces) and verify; the shrink's tests are local (float32 rays), so when
         its cage fails the unshrunk one is verified instead (then True)."""
-        if cfg.shrink_sweeps <= 0:
-            return v2, verify(v2, f2), False
         if sweeps is None:
             sweeps = cfg.shrink_sweeps if len(f2) <= cfg.max_faces else cfg.shrink_sweeps_between
-        if sweeps <= 0:
+        if cfg.shrink_sweeps <= 0 or sweeps <= 0:
             return v2, verify(v2, f2), False
         v3, sfacts = shrink_cage(v2, f2, mv, mf, probe.points, clearance, sweeps=sweeps, mesh_side=side)
         facts["shrink"].append(sfacts)
