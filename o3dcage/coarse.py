@@ -9,7 +9,13 @@ Parts (each a small closed triangle mesh whose border quads are faces):
   hull has both quads as faces, and otherwise (sharp bends, a quad crossing
   its neighbour's plane) stays attached to both quads instead of bulging over
   them.  A branch with ``k`` sections has ``k - 1`` tubes (``k`` on a cycle).
-  If a loft is invalid (twisted into itself) the convex hull is used.
+  If a loft is invalid (twisted into itself) the convex hull is used.  A leaf
+  branch left with one section (the face budget of :mod:`o3dcage.sections`
+  gave its leaf section up) has one *tapered* tube: the pyramid from that
+  quad to the tip apex (:func:`o3dcage.tip_apex.tip_apex`; without a shape, or
+  with ``cap_height > 0``, the pyramid apex of a cap), which is also its cap.
+  Where the union swallows the quad, the cage faces at the apex still take
+  the tube's label (an apex belongs to one part).
 - **junction**: at a branch node — or a cluster of branch nodes joined by
   branches too short to carry a tube — spanned by the extremal quad of every
   incident branch.  The paper's convex hull of those quads often swallows
@@ -30,7 +36,7 @@ Parts (each a small closed triangle mesh whose border quads are faces):
   leaf section the face budget of :mod:`o3dcage.sections` gave up ends at a
   joint (or bend) quad short of the leaf: a *tip pyramid* closes it, its apex
   on the quad's axis one smaller half-size of the quad inside the surface
-  (:func:`_tip_apex`; from the mesh, not the skeleton, so mirror-image
+  (:func:`o3dcage.tip_apex.tip_apex`; from the mesh, not the skeleton, so mirror-image
   sections of a symmetric mesh get mirror-image apexes; a flat cap when that
   apex would hardly clear the quad).
 
@@ -77,6 +83,7 @@ from .records import Cage, CoarseCage, Section, Shape, Skeleton
 from .skelpath import branch_paths, locate, node_branch_index
 from .slicing import loop_around
 from .topology import undirected_edges
+from .tip_apex import tip_apex
 from .tridist import point_triangle_distance
 
 Mesh = tuple[np.ndarray, np.ndarray]
@@ -159,6 +166,7 @@ def build_coarse_cage(
     surfaces = _part_surfaces(parts, meshes, sections)
     flat = np.array([p.flat for p in parts])
     face_part = _nearest_part(vertices[faces].mean(axis=1), surfaces, flat)
+    _claim_apex_faces(face_part, vertices, faces, parts)
     alive = set(np.unique(face_part).tolist())
     vertex_part = _vertex_parts(shape, sections, parts, surfaces, alive)
     cage = Cage(vertices=vertices, faces=faces, face_part=face_part.astype(np.int32))
@@ -228,7 +236,7 @@ def plan_parts(
     node), caps (by leaf node), then the double caps of isolated sections.
     With ``shape``, a leaf branch whose last section stops short of its leaf
     (the section budget gave the leaf section up) is closed by a tip pyramid
-    (:func:`_tip_apex`) instead of a flat cap; the part list is the same.
+    (:func:`o3dcage.tip_apex.tip_apex`) instead of a flat cap; the part list is the same.
     """
     paths = branch_paths(skeleton)
     by_node = node_branch_index(paths, len(skeleton.nodes))
@@ -251,6 +259,14 @@ def plan_parts(
             x = parent[x]
         return x
 
+    edge_cache: list[np.ndarray] = []
+
+    def mesh_edges() -> np.ndarray:
+        """The shape's undirected edges, for the tip apexes (computed once)."""
+        if not edge_cache:
+            edge_cache.append(undirected_edges(np.asarray(shape.faces))[0])
+        return edge_cache[0]
+
     tubes: list[Part] = []
     ends: list[tuple[int, int, int]] = []  # (node, section, side toward the node)
     for path in paths:
@@ -262,6 +278,23 @@ def plan_parts(
                 ra, rz = find(a), find(z)
                 if ra != rz:
                     parent[max(ra, rz)] = min(ra, rz)
+            continue
+        leaf_ends = [n for n in (path.start, path.end) if degree[n] <= 1]
+        if not cycle and len(lst) == 1 and len(leaf_ends) == 1:
+            # a leaf branch left with one section (the face budget gave its leaf section up):
+            # one tapered tube from that quad to a tip apex, which is also the branch's cap
+            i = lst[0][1]
+            leaf = leaf_ends[0]
+            side = -inc[i] if leaf == path.start else inc[i]
+            tip = None
+            if cap_height <= 0 and shape is not None:
+                tip = tip_apex(shape, sections[i], side, np.asarray(skeleton.nodes[leaf]), edges=mesh_edges())
+            if tip is None:  # no shape, pyramid caps asked for, or no room for the tip apex
+                tip = _apex(sections[i], side, cap_height if cap_height > 0 else 0.5)
+            tubes.append(Part("tube", np.concatenate([sections[i].quad, tip[None]]), ((i, side),),
+                              branch=path.index, nodes=(int(leaf),), apexes=(((i, side), tip),)))
+            other = path.end if leaf == path.start else path.start
+            ends.append((other, i, -side))
             continue
         pairs = list(zip(lst[:-1], lst[1:]))
         if cycle and len(lst) >= 2:
@@ -303,7 +336,7 @@ def plan_parts(
     for node, i, side in sorted(caps):
         tip = None
         if cap_height <= 0 and i in solid_borders and shape is not None:
-            tip = _tip_apex(shape, sections[i], side, np.asarray(skeleton.nodes[node]))
+            tip = tip_apex(shape, sections[i], side, np.asarray(skeleton.nodes[node]), edges=mesh_edges())
         if tip is not None:
             cap_parts.append(
                 Part("cap", np.concatenate([sections[i].quad, tip[None]]), ((i, side),), nodes=(node,),
@@ -345,66 +378,6 @@ def _increasing_sides(paths, on_branch, sections) -> dict[int, int]:
     return inc
 
 
-def _tip_apex(shape: Shape, section: Section, side: int, leaf: np.ndarray) -> np.ndarray | None:
-    """(3,) apex of a tip pyramid over a section that stops short of its leaf, or None.
-
-    Used when the leaf node (3,) lies beyond the quad on side ``side`` by more
-    than the quad's smaller half-size.  The mesh piece beyond the section is
-    the component of the mesh, cut along the section's contour loop, on that
-    side; the apex sits on the quad's axis, that half-size short of where the
-    axis leaves the piece (inside the tip, as a leaf section would be; the
-    inflation pushes it out), found by an exact float64 ray test.  Depends on the mesh and the section only,
-    so mirror-image sections of a symmetric mesh get mirror-image apexes.
-    None when the leaf is not beyond the quad, the loop does not cut a piece
-    off (the piece reaches the other side of the plane), or the apex would be
-    less than half that half-size above the quad.
-    """
-    q = np.asarray(section.quad)
-    n = side * np.asarray(section.normal, dtype=np.float64)
-    centre = q.mean(axis=0)
-    half = 0.5 * min(np.linalg.norm(q[1] - q[0]), np.linalg.norm(q[3] - q[0]))
-    if float((leaf - centre) @ n) <= max(half, 1e-4):
-        return None
-    v, f = np.asarray(shape.vertices), np.asarray(shape.faces)
-    loop = loop_around(v, f, section.origin, section.normal)
-    if loop is None:
-        return None
-    e = loop.edges
-    cut = np.minimum(e[:, 0], e[:, 1]) * len(v) + np.maximum(e[:, 0], e[:, 1])
-    edges, _, _ = undirected_edges(f)
-    keep = ~np.isin(edges[:, 0] * len(v) + edges[:, 1], cut)
-    graph = coo_matrix((np.ones(int(keep.sum())), (edges[keep, 0], edges[keep, 1])), shape=(len(v), len(v)))
-    _, comp = connected_components(graph, directed=False)
-    start = e[:, 1] if side > 0 else e[:, 0]  # loop-edge ends on the cap's side
-    piece = np.isin(comp, np.unique(comp[start]))
-    if float(((v[piece] - centre) @ n).min()) < -1e-9:
-        return None  # the loop does not cut the tip off
-    tri = v[f[piece[f].all(axis=1)]]
-    t = _ray_hits(centre, n, tri)
-    if len(t) == 0:
-        return None
-    h = float(t.min()) - half  # one half-size inside the surface, along the quad's axis
-    if h <= max(0.5 * half, 1e-4):
-        return None  # hardly beyond the quad: a flat cap does as well with one vertex less
-    return centre + h * n
-
-
-def _ray_hits(origin: np.ndarray, direction: np.ndarray, tri: np.ndarray) -> np.ndarray:
-    """(k,) distances t > 0 at which the ray origin + t direction meets triangles (t, 3, 3) (float64)."""
-    e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
-    p = np.cross(direction, e2)
-    det = np.einsum("kd,kd->k", e1, p)
-    ok = np.abs(det) > 1e-18
-    inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
-    s = origin - tri[:, 0]
-    u = np.einsum("kd,kd->k", s, p) * inv
-    q = np.cross(s, e1)
-    w = np.einsum("d,kd->k", direction, q) * inv
-    t = np.einsum("kd,kd->k", e2, q) * inv
-    hit = ok & (u >= 0) & (w >= 0) & (u + w <= 1) & (t > 0)
-    return t[hit]
-
-
 def _apex(section: Section, side: int, cap_height: float) -> np.ndarray:
     """(3,) pyramid apex over the quad of ``section`` on side ``side`` of its plane."""
     q = np.asarray(section.quad)
@@ -429,7 +402,7 @@ def _part_mesh(part: Part, sections: tuple[Section, ...], convex: bool = False) 
     mesh = None
     if convex:
         pass
-    elif part.kind == "tube":
+    elif part.kind == "tube" and not part.apexes:
         mesh = _loft(part, sections)
     elif part.kind == "junction" and not part.apexes:
         mesh = _star_junction(part, sections)
@@ -677,6 +650,21 @@ def _surface_distance(points: np.ndarray, surfaces: list[np.ndarray]) -> np.ndar
         if len(tri):
             out[:, p] = point_triangle_distance(points, tri).min(axis=1)
     return out
+
+
+def _claim_apex_faces(face_part: np.ndarray, vertices: np.ndarray, faces: np.ndarray, parts: list[Part]) -> None:
+    """Faces at a part's apex take that part (in place on ``face_part`` (f,)).
+
+    An apex belongs to one part only, but where a junction hull swallows the
+    quad under a tip pyramid the triangles of the union around the apex run to
+    the junction's corners, and their centroids lie nearer the junction."""
+    scale = float(np.linalg.norm(vertices.max(axis=0) - vertices.min(axis=0))) or 1.0
+    for pid, part in enumerate(parts):
+        for _, apex in part.apexes:
+            d = np.linalg.norm(vertices - np.asarray(apex), axis=1)
+            k = int(np.argmin(d))
+            if d[k] <= 1e-9 * scale:
+                face_part[(faces == k).any(axis=1)] = pid
 
 
 def _nearest_part(points: np.ndarray, surfaces: list[np.ndarray], flat: np.ndarray) -> np.ndarray:

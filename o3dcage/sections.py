@@ -40,7 +40,8 @@ a branch keeps two sections (a cycle three).  Sections closer than
 joints over bends).
 
 One tube per branch.  Every branch of the skeleton keeps at least two
-sections, so :mod:`o3dcage.coarse` gives it a tube.  A leaf branch too short
+sections (or, under the face budget, a leaf branch one section and a tip
+apex), so :mod:`o3dcage.coarse` gives it a tube.  A leaf branch too short
 for its junction-arm section gets a *short tube* at its tip (the arm section
 moves out to at most one gap before the leaf, never closer to the junction than
 ``1 - short_tube_fraction`` of the branch); a branch between two junctions
@@ -57,7 +58,11 @@ averages 156) the bend sections are given up, then leaf sections of branches
 that keep a tube without them and whose previous section lies within
 ``leaf_drop_ratio`` of its quad half-sizes (:func:`_drop_leaf_sections`;
 mirror-image limbs go together); the coarse cage closes such a branch with a
-tip pyramid (one vertex instead of four); then joint sections that another
+tip pyramid (one vertex instead of four).  A leaf branch left with its
+junction section only becomes one *tapered tube* from that quad to the tip
+apex; its leaf section goes only when the mesh gives the tip an apex
+(:func:`o3dcage.tip_apex.tip_apex`) outside the hull of the junction's quads,
+so the tube keeps faces of its own.  Then joint sections that another
 joint or leaf section of their branch covers (origins within
 ``joint_cover``, the acceptance distance 0.05: every joint given up still has
 a section that close); then two neighbouring joint sections of a branch
@@ -144,8 +149,19 @@ def cut_sections(shape: Shape, skeleton: Skeleton, joints: Joints, cfg: Sections
         section = _cut(vertices, faces, skeleton, paths, plan, cfg)
         if section is not None:
             cut.append((plan, section))
+    from .tip_apex import tip_apex
+    from .topology import undirected_edges
+
+    mesh_edges: list[np.ndarray] = []  # computed on the first tip test
+
+    def tip(sec: Section, side: int, leaf: np.ndarray) -> np.ndarray | None:
+        if not mesh_edges:
+            mesh_edges.append(undirected_edges(faces)[0])
+        return tip_apex(shape, sec, side, leaf, edges=mesh_edges[0])
+
     cut = _drop_leaf_sections(cut, paths, eff, cfg, joint_arcs,
-                              recut=lambda plan: _cut(vertices, faces, skeleton, paths, plan, cfg), node_degree=degree)
+                              recut=lambda plan: _cut(vertices, faces, skeleton, paths, plan, cfg), node_degree=degree,
+                              tip=tip)
     cut = _untangle(cut, paths, degree)
     sections = [sec for _, sec in cut]
     if not sections:
@@ -260,6 +276,7 @@ def estimated_faces(n_sections: int) -> int:
 def _drop_leaf_sections(
     cut: list[tuple[_Plan, Section]], paths: list[BranchPath], degree: np.ndarray, cfg: SectionsConfig,
     joint_arcs: list[list[float]] | None = None, recut=None, node_degree: np.ndarray | None = None,
+    tip=None,
 ) -> list[tuple[_Plan, Section]]:
     """Give up leaf sections while the estimated coarse faces exceed ``max_faces``.
 
@@ -286,6 +303,33 @@ def _drop_leaf_sections(
         q = np.asarray(sec.quad)
         return max(0.5 * min(np.linalg.norm(q[1] - q[0]), np.linalg.norm(q[3] - q[0])), 1e-6)
 
+    tips: dict[int, bool] = {}
+
+    def tapered_ok(b: int, k: int, nb: int) -> bool:
+        """Whether leaf section k of branch b (whose one other section is nb, at its junction)
+        can go: the tip has an apex (:func:`o3dcage.tip_apex.tip_apex`) that stands clear of
+        the hull of the junction's quads (one per incident branch), so the tapered tube
+        of :mod:`o3dcage.coarse` keeps faces of its own."""
+        if k not in tips:
+            path, plan, other = paths[b], cut[k][0], cut[nb][1]
+            leaf = path.point_at(plan.s)
+            side = 1 if float((leaf - np.asarray(other.origin)) @ np.asarray(other.normal)) >= 0 else -1
+            apex = tip(other, side, leaf)
+            tips[k] = apex is not None and not _inside_hull(apex, junction_quads(path.end if plan.s <= 0 else path.start))
+        return tips[k]
+
+    def junction_quads(node: int) -> np.ndarray:
+        """(4 m, 3) corners of the sections nearest to ``node`` on every branch that ends there."""
+        quads = []
+        for b2, ks in by_branch.items():
+            p2 = paths[b2]
+            for end, pick in ((p2.start, 0), (p2.end, -1)):
+                if end == node and not p2.closed:
+                    alive2 = sorted((j for j in ks if j not in dropped), key=lambda j: cut[j][0].s)
+                    if alive2:
+                        quads.append(np.asarray(cut[alive2[pick]][1].quad))
+        return np.concatenate(quads) if quads else np.zeros((0, 3))
+
     dropped: set[int] = set()
     leaves_dropped = 0  # each closes its branch with a tip pyramid: 2 faces more than the estimate
 
@@ -293,13 +337,15 @@ def _drop_leaf_sections(
         return estimated_faces(len(cut) - len(dropped)) + 2 * leaves_dropped > cfg.max_faces
 
     while over_budget():
-        cands: list[tuple[float, int]] = []
+        cands: list[tuple[float, int, tuple[int, int] | None]] = []
         for b, ks in by_branch.items():
             path = paths[b]
             if path.closed:
                 continue
             alive = sorted((k for k in ks if k not in dropped), key=lambda k: cut[k][0].s)
-            if len(alive) < 3:
+            # a branch keeps a tube: two more sections, or one more (its junction's) and a tip apex
+            tapered = len(alive) == 2 and tip is not None and (degree[path.start] >= 3 or degree[path.end] >= 3)
+            if len(alive) < 3 and not tapered:
                 continue
             for k, nb in ((alive[0], alive[1]), (alive[-1], alive[-2])):
                 plan, sec = cut[k]
@@ -310,12 +356,21 @@ def _drop_leaf_sections(
                 if plan.kind == NodeKind.LEAF and at_leaf and not between:  # no joint the leaf section stands for
                     other = cut[nb][1]
                     ratio = float(np.linalg.norm(np.asarray(sec.origin) - np.asarray(other.origin))) / half(other)
-                    if ratio <= cfg.leaf_drop_ratio and _straight_tip(path, cut[nb][0].s, plan.s, other, 2.0 * half(other)):
-                        cands.append((ratio, k))
-        if not cands:
+                    if ratio > cfg.leaf_drop_ratio or not _straight_tip(path, cut[nb][0].s, plan.s, other, 2.0 * half(other)):
+                        continue
+                    cands.append((ratio, k, (b, nb) if tapered else None))
+        # the tip test of a tapered tube (a mesh cut) only for the candidates that would go
+        group: set[int] = set()
+        best = np.inf
+        for ratio, k, bn in sorted(cands, key=lambda c: (c[0], c[1])):
+            if ratio > 1.15 * best + 1e-12:
+                break
+            if bn is not None and not tapered_ok(bn[0], k, bn[1]):
+                continue
+            best = min(best, ratio)
+            group.add(k)
+        if not group:
             break
-        best = min(cands)[0]
-        group = {k for ratio, k in cands if ratio <= 1.15 * best + 1e-12}
         dropped.update(group)
         leaves_dropped += len(group)
     # still over budget: joints that another section of their branch already
@@ -401,6 +456,18 @@ def _drop_leaf_sections(
     if merged:  # back to branch order, then arc length; isolated nodes last
         out.sort(key=lambda kc: (kc[1][0].branch < 0, kc[1][0].branch, kc[1][0].s, kc[0]))
     return [c for _, c in out]
+
+
+def _inside_hull(point: np.ndarray, corners: np.ndarray) -> bool:
+    """Whether point (3,) lies in the convex hull of corners (k, 3) (False for a flat or empty set)."""
+    from scipy.spatial import Delaunay, QhullError
+
+    if len(corners) < 4:
+        return False
+    try:
+        return bool(Delaunay(corners).find_simplex(np.asarray(point)[None])[0] >= 0)
+    except QhullError:
+        return False
 
 
 def _straight_tip(path: BranchPath, s_from: float, s_leaf: float, section: Section, tolerance: float) -> bool:

@@ -84,16 +84,18 @@ def test_tpose_face_budget_and_parts(tpose):
     sections = cut_sections(shape, skel, joints, SectionsConfig())
     coarse = build_coarse_cage(shape, skel, sections)
     assert len(coarse.cage.faces) <= 150
-    kinds = np.array(coarse.part_kind)
-    assert (kinds == "cap").sum() == len(skel.leaf_nodes)
-    assert (kinds == "junction").sum() >= 1
+    parts = plan_parts(skel, sections, shape=shape)
+    # every leaf is closed once: by a cap, or by the tip of a tapered tube (a leaf branch left with one section)
+    tapered = [p for p in parts if p.kind == "tube" and p.apexes]
+    assert sum(p.kind == "cap" for p in parts) + len(tapered) == len(skel.leaf_nodes)
+    assert sum(p.kind == "junction" for p in parts) >= 1
     tube_branches = _check_cage(shape, skel, sections, coarse, 0)
     # every branch has its own tube (the torso included)
     assert tube_branches == {p.index for p in branch_paths(skel)}
     # the face budget gave up leaf sections: those branches end in tip pyramids inside the shape
     from data_synth.labels import winding_numbers
 
-    tips = [p for p in plan_parts(skel, sections, shape=shape) if p.kind == "cap" and p.apexes]
+    tips = [p for p in parts if p.apexes and p.kind in ("cap", "tube")]
     assert len(tips) == len(skel.leaf_nodes) - sum(s.kind == NodeKind.LEAF for s in sections) > 0
     apexes = np.array([p.apexes[0][1] for p in tips])
     assert np.all(winding_numbers(shape.vertices, shape.faces, apexes) > 0.5)
@@ -206,3 +208,34 @@ def test_collapse_removes_union_vertices_and_keeps_protected_ones():
     assert len(cf) < len(f)
     kept = (np.linalg.norm(v[protected][:, None] - cv[None], axis=2) < 1e-15).any(axis=1)
     assert kept.all()  # every protected vertex survives, unmoved
+
+
+def test_tapered_tubes_when_the_budget_takes_two_section_leaf_sections():
+    """A star whose arms carry only their junction and leaf sections: under a tight face
+    budget the leaf sections go, and every arm becomes one tapered tube (its junction quad
+    up to a tip apex inside the arm) that keeps faces of its own in the welded cage."""
+    from dataclasses import replace as dc_replace
+
+    from data_synth.labels import winding_numbers
+    from o3dcage.records import Joints
+
+    shape, skel, _ = star_case(5)
+    none = Joints.empty("manual")
+    full = cut_sections(shape, skel, none, SectionsConfig(max_faces=0))
+    tight = cut_sections(shape, skel, none, dc_replace(SectionsConfig(), max_faces=60))
+    assert sum(s.kind == NodeKind.LEAF for s in full) == 5
+    assert sum(s.kind == NodeKind.LEAF for s in tight) < 5
+    coarse = build_coarse_cage(shape, skel, tight)
+    tube_branches = _check_cage(shape, skel, tight, coarse, 0)
+    assert tube_branches == {p.index for p in branch_paths(skel)}  # every arm keeps a tube
+    assert len(coarse.cage.faces) < len(build_coarse_cage(shape, skel, full).cage.faces)
+    parts = plan_parts(skel, tight, shape=shape)
+    tapered = [(pid, p) for pid, p in enumerate(parts) if p.kind == "tube" and p.apexes]
+    assert len(tapered) == 5 - sum(s.kind == NodeKind.LEAF for s in tight)
+    v, f = np.asarray(coarse.cage.vertices), np.asarray(coarse.cage.faces)
+    for pid, p in tapered:
+        apex = p.apexes[0][1]
+        k = int(np.argmin(np.linalg.norm(v - apex, axis=1)))
+        assert np.linalg.norm(v[k] - apex) < 1e-9  # the tip is a cage vertex
+        assert np.all(coarse.cage.face_part[(f == k).any(axis=1)] == pid)  # and its faces are the tube's
+        assert winding_numbers(shape.vertices, shape.faces, apex[None])[0] > 0.5  # inside the arm

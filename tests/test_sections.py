@@ -136,9 +136,15 @@ def test_face_budget_gives_up_leaf_sections_but_no_joint_or_tube(tpose):
     d = np.linalg.norm(joints.centers[:, None] - origins[None], axis=2).min(axis=1)
     assert d.max() <= 0.05  # every joint keeps its section
     dropped = {s.node for s in full if s.kind == NodeKind.LEAF} - {s.node for s in sections if s.kind == NodeKind.LEAF}
-    assert len(dropped) in (2, 4)  # mirror-image limbs go together
-    for p in branch_paths(skel):  # every branch keeps a tube: two sections at least
-        assert sum(p.project(np.asarray(s.origin)[None])[1][0] < 1e-9 for s in sections) >= 2
+    assert dropped
+    # mirror-image limbs go together: the dropped leaves mirrored in x = 0 are the dropped leaves
+    leaf_pos = np.asarray(skel.nodes)[sorted(dropped)]
+    mirrored = leaf_pos * np.array([-1.0, 1.0, 1.0])
+    assert np.linalg.norm(mirrored[:, None] - leaf_pos[None], axis=2).min(axis=1).max() < 0.02
+    for p in branch_paths(skel):
+        # every branch keeps a tube: two sections, or one and a leaf given up (a tapered tube to its tip)
+        on = sum(p.project(np.asarray(s.origin)[None])[1][0] < 1e-9 for s in sections)
+        assert on >= 2 or (on == 1 and ({p.start, p.end} & dropped))
 
 
 def test_close_joint_pairs_merge_into_one_section_within_budget(tpose):
@@ -158,8 +164,11 @@ def test_close_joint_pairs_merge_into_one_section_within_budget(tpose):
     origins = np.array([s.origin for s in sections])
     d = np.linalg.norm(more[:, None] - origins[None], axis=2).min(axis=1)
     assert d.max() <= cfg.joint_cover + 1e-9  # every joint, twins included, keeps a section that close
-    for p in branch_paths(skel):
-        assert sum(p.project(np.asarray(s.origin)[None])[1][0] < 1e-9 for s in sections) >= 2
+    leaves_kept = {s.node for s in sections if s.kind == NodeKind.LEAF}
+    for p in branch_paths(skel):  # two sections, or one and a leaf given up (a tapered tube)
+        on = sum(p.project(np.asarray(s.origin)[None])[1][0] < 1e-9 for s in sections)
+        ends = {p.start, p.end} & set(np.asarray(skel.leaf_nodes).tolist())
+        assert on >= 2 or (on == 1 and ends and not ends & leaves_kept)
 
 
 def test_short_branches_get_a_short_tube_not_absorbed():
