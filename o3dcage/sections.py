@@ -61,8 +61,9 @@ mirror-image limbs go together); the coarse cage closes such a branch with a
 tip pyramid (one vertex instead of four).  A leaf branch left with its
 junction section only becomes one *tapered tube* from that quad to the tip
 apex; its leaf section goes only when the mesh gives the tip an apex
-(:func:`o3dcage.tip_apex.tip_apex`) outside the hull of the junction's quads,
-so the tube keeps faces of its own.  Then joint sections that another
+(:func:`o3dcage.tip_apex.tip_apex`) at least a quarter of the quad's
+half-size outside the hull of the junction's quads, so the tube keeps faces
+of its own.  Then joint sections that another
 joint or leaf section of their branch covers (origins within
 ``joint_cover``, the acceptance distance 0.05: every joint given up still has
 a section that close); then two neighbouring joint sections of a branch
@@ -308,14 +309,15 @@ def _drop_leaf_sections(
     def tapered_ok(b: int, k: int, nb: int) -> bool:
         """Whether leaf section k of branch b (whose one other section is nb, at its junction)
         can go: the tip has an apex (:func:`o3dcage.tip_apex.tip_apex`) that stands clear of
-        the hull of the junction's quads (one per incident branch), so the tapered tube
-        of :mod:`o3dcage.coarse` keeps faces of its own."""
+        the hull of the junction's quads (one per incident branch) by a quarter of nb's
+        half-size, so the tapered tube of :mod:`o3dcage.coarse` keeps faces of its own."""
         if k not in tips:
             path, plan, other = paths[b], cut[k][0], cut[nb][1]
             leaf = path.point_at(plan.s)
             side = 1 if float((leaf - np.asarray(other.origin)) @ np.asarray(other.normal)) >= 0 else -1
             apex = tip(other, side, leaf)
-            tips[k] = apex is not None and not _inside_hull(apex, junction_quads(path.end if plan.s <= 0 else path.start))
+            junction = junction_quads(path.end if plan.s <= 0 else path.start)
+            tips[k] = apex is not None and not _near_hull(apex, junction, 0.25 * half(other))
         return tips[k]
 
     def junction_quads(node: int) -> np.ndarray:
@@ -458,16 +460,18 @@ def _drop_leaf_sections(
     return [c for _, c in out]
 
 
-def _inside_hull(point: np.ndarray, corners: np.ndarray) -> bool:
-    """Whether point (3,) lies in the convex hull of corners (k, 3) (False for a flat or empty set)."""
-    from scipy.spatial import Delaunay, QhullError
+def _near_hull(point: np.ndarray, corners: np.ndarray, margin: float) -> bool:
+    """Whether point (3,) lies in the convex hull of corners (k, 3) or within ``margin``
+    outside its facet planes (False for a flat or empty set)."""
+    from scipy.spatial import ConvexHull, QhullError
 
     if len(corners) < 4:
         return False
     try:
-        return bool(Delaunay(corners).find_simplex(np.asarray(point)[None])[0] >= 0)
+        eq = ConvexHull(corners).equations  # unit outward normals, offsets
     except QhullError:
         return False
+    return bool((eq[:, :3] @ np.asarray(point, dtype=np.float64) + eq[:, 3]).max() < margin)
 
 
 def _straight_tip(path: BranchPath, s_from: float, s_leaf: float, section: Section, tolerance: float) -> bool:

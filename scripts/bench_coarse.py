@@ -11,7 +11,8 @@ stages.  ``--cache DIR`` keeps those skeletons (pickles) between runs.
 Counted per shape: ``branches`` = the paths of ``Skeleton.branches()`` of the
 skeleton the sections are cut on (between leaf / branch nodes, or a cycle),
 ``branches_with_tube`` = those with a tube part (between two consecutive
-sections of that branch) that owns at least one face of the coarse cage;
+sections of that branch, or the tapered tube of a leaf branch the face budget
+left with one section) that owns at least one face of the coarse cage;
 ``joints_within_0.05`` = fraction of ground-truth joints with a section origin
 within 0.05 (unit space).  Prints one JSON object (per-shape rows and
 summaries) and markdown tables.
