@@ -54,7 +54,9 @@ cage is rebuilt from the paper's plain convex hulls (glued the same way), and
 if that fails too, from the first solids each scaled by a hair (1e-6, then
 1e-5 relative) to break exact coincidences between non-neighbouring parts.
 Finally the vertices the union created along intersection curves are removed
-by corner-preserving half-edge collapses (:mod:`o3dcage.collapse`): the cage's
+by corner-preserving half-edge collapses (:mod:`o3dcage.collapse`; a union
+whose only crossings are slivers along such a curve, which manifold3d
+accepts, is kept when the collapses leave it free of them): the cage's
 vertices are then (almost) only the section-quad corners, about ``8 × sections``
 triangles for a genus-0 cage, whatever the overlaps between parts were.  Each final triangle takes the part
 whose surface it lies on (nearest part triangle; on a leaf quad the flat cap).
@@ -82,8 +84,8 @@ from .manifold_ops import from_manifold, status_name, to_manifold
 from .records import Cage, CoarseCage, Section, Shape, Skeleton
 from .skelpath import branch_paths, locate, node_branch_index
 from .slicing import loop_around
-from .topology import undirected_edges
 from .tip_apex import tip_apex
+from .topology import undirected_edges
 from .tridist import point_triangle_distance
 
 Mesh = tuple[np.ndarray, np.ndarray]
@@ -108,7 +110,7 @@ class Part:
     nodes: tuple[int, ...] = ()
     center: np.ndarray | None = None
     flat: bool = False
-    #: a pyramid apex per side for caps / single-quad junctions: ((section, side), apex (3,))
+    #: a pyramid apex per side for caps / single-quad junctions / tapered tubes: ((section, side), apex (3,))
     apexes: tuple = field(default=())
 
 
@@ -197,6 +199,7 @@ def _assemble(
         # parts that close around an empty pocket leave an inner, inverted shell: fill it
         union = m3d.Manifold.compose([sh for sh in shells if sh.volume() > 0])
     vertices, faces = from_manifold(union)
+    crossing = len(self_intersecting_pairs(vertices, faces, eps=1e-9)) > 0
     if merge_tolerance > 0:
         merged = union.as_original().simplify(merge_tolerance)
         mv, mf = from_manifold(merged)
@@ -206,11 +209,11 @@ def _assemble(
             and len(mf) <= len(faces)
             and len(self_intersecting_pairs(mv, mf, eps=1e-9)) == 0
         ):
-            vertices, faces = mv, mf
-        elif len(self_intersecting_pairs(vertices, faces, eps=1e-9)):
-            return None
-    elif len(self_intersecting_pairs(vertices, faces, eps=1e-9)):
+            vertices, faces, crossing = mv, mf, False
+    if crossing and not collapse:
         return None
+    # a union that still crosses (slivers with coincident corners along an intersection
+    # curve, which manifold3d accepts) may lose them with the union's own vertices below
     if collapse:
         corners = np.concatenate(
             [np.asarray(s.quad) for s in sections] + [np.asarray(a)[None] for p in parts for _, a in p.apexes]
@@ -220,7 +223,9 @@ def _assemble(
         protected = near <= 1e-5 * max(scale, 1e-12) + 10 * jitter * scale
         cv, cf = collapse_unprotected(vertices, faces, protected)
         if len(cf) < len(faces) and _valid((cv, cf)):
-            vertices, faces = cv, cf
+            vertices, faces, crossing = cv, cf, False
+    if crossing:
+        return None
     return vertices, faces
 
 

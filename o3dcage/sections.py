@@ -62,8 +62,9 @@ tip pyramid (one vertex instead of four).  A leaf branch left with its
 junction section only becomes one *tapered tube* from that quad to the tip
 apex; its leaf section goes only when the mesh gives the tip an apex
 (:func:`o3dcage.tip_apex.tip_apex`) at least a quarter of the quad's
-half-size outside the hull of the junction's quads, so the tube keeps faces
-of its own.  Then joint sections that another
+half-size outside the hulls the other parts will roughly fill (consecutive
+quads of the other branches, the quads around each junction), so the tube
+keeps faces of its own.  Then joint sections that another
 joint or leaf section of their branch covers (origins within
 ``joint_cover``, the acceptance distance 0.05: every joint given up still has
 a section that close); then two neighbouring joint sections of a branch
@@ -308,29 +309,37 @@ def _drop_leaf_sections(
 
     def tapered_ok(b: int, k: int, nb: int) -> bool:
         """Whether leaf section k of branch b (whose one other section is nb, at its junction)
-        can go: the tip has an apex (:func:`o3dcage.tip_apex.tip_apex`) that stands clear of
-        the hull of the junction's quads (one per incident branch) by a quarter of nb's
-        half-size, so the tapered tube of :mod:`o3dcage.coarse` keeps faces of its own."""
+        can go: the tip has an apex (:func:`o3dcage.tip_apex.tip_apex`) that stands clear,
+        by a quarter of nb's half-size, of the hulls the other parts of the coarse cage
+        will roughly fill (each pair of consecutive quads of another branch; the quads
+        around every junction node), so the tapered tube of :mod:`o3dcage.coarse` keeps
+        faces of its own."""
         if k not in tips:
             path, plan, other = paths[b], cut[k][0], cut[nb][1]
             leaf = path.point_at(plan.s)
             side = 1 if float((leaf - np.asarray(other.origin)) @ np.asarray(other.normal)) >= 0 else -1
             apex = tip(other, side, leaf)
-            junction = junction_quads(path.end if plan.s <= 0 else path.start)
-            tips[k] = apex is not None and not _near_hull(apex, junction, 0.25 * half(other))
+            margin = 0.25 * half(other)
+            tips[k] = apex is not None and not any(_near_hull(apex, pts, margin) for pts in part_hulls(b))
         return tips[k]
 
-    def junction_quads(node: int) -> np.ndarray:
-        """(4 m, 3) corners of the sections nearest to ``node`` on every branch that ends there."""
-        quads = []
+    def part_hulls(skip: int):
+        """Corner sets (m, 3) of the parts other than branch ``skip``'s own: consecutive
+        quads of every other branch, and the nearest quads of the branches at each node."""
+        ends: dict[int, list[np.ndarray]] = {}
         for b2, ks in by_branch.items():
-            p2 = paths[b2]
-            for end, pick in ((p2.start, 0), (p2.end, -1)):
-                if end == node and not p2.closed:
-                    alive2 = sorted((j for j in ks if j not in dropped), key=lambda j: cut[j][0].s)
-                    if alive2:
-                        quads.append(np.asarray(cut[alive2[pick]][1].quad))
-        return np.concatenate(quads) if quads else np.zeros((0, 3))
+            alive2 = sorted((j for j in ks if j not in dropped), key=lambda j: cut[j][0].s)
+            quads = [np.asarray(cut[j][1].quad) for j in alive2]
+            if b2 != skip:
+                pairs = list(zip(quads[:-1], quads[1:])) + ([(quads[-1], quads[0])] if paths[b2].closed else [])
+                for qa, qb in pairs:
+                    yield np.concatenate([qa, qb])
+            if quads and not paths[b2].closed:
+                ends.setdefault(paths[b2].start, []).append(quads[0])
+                ends.setdefault(paths[b2].end, []).append(quads[-1])
+        for node, quads in ends.items():
+            if degree[node] >= 3 and len(quads) >= 2:
+                yield np.concatenate(quads)
 
     dropped: set[int] = set()
     leaves_dropped = 0  # each closes its branch with a tip pyramid: 2 faces more than the estimate

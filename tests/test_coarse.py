@@ -239,3 +239,31 @@ def test_tapered_tubes_when_the_budget_takes_two_section_leaf_sections():
         assert np.linalg.norm(v[k] - apex) < 1e-9  # the tip is a cage vertex
         assert np.all(coarse.cage.face_part[(f == k).any(axis=1)] == pid)  # and its faces are the tube's
         assert winding_numbers(shape.vertices, shape.faces, apex[None])[0] > 0.5  # inside the arm
+
+
+def test_union_slivers_on_an_intersection_curve_are_collapsed_away():
+    """A synthetic table (seed 332) through the pipeline's own stages: the union of its
+    parts has zero-length-edge slivers along an intersection curve that manifold3d accepts
+    but that cross (exact test); the corner-preserving collapses remove them, so the coarse
+    cage is built instead of failing."""
+    from data_synth.families import make_shape as synth_shape
+    from o3dcage.config import compose, to_object
+    from o3dcage.joints import predict_joints
+    from o3dcage.medial import compute_medial_axis
+    from o3dcage.sampling import sample_surface
+    from o3dcage.shape import make_shape
+    from o3dcage.skeleton import build_skeleton
+    from o3dcage.symmetry import detect_plane, symmetrize
+
+    cfg = to_object(compose([]))
+    synth = synth_shape("table", 332)
+    shape = make_shape(synth.vertices, synth.faces, cfg.input, name=synth.name)
+    medial = compute_medial_axis(shape, sample_surface(shape, cfg.sampling, cfg.seed), cfg.medial)
+    skel = build_skeleton(medial, shape, cfg.skeleton, cfg.seed)
+    joints, skel = predict_joints(shape, skel, medial, cfg.joints, cfg.seed)
+    sections = cut_sections(shape, skel, joints, cfg.sections)
+    plane = detect_plane(shape, cfg.symmetry, cfg.seed)
+    if plane is not None:
+        sections = symmetrize(sections, plane)
+    coarse = build_coarse_cage(shape, skel, sections, cfg.cage)
+    _check_cage(shape, skel, sections, coarse, 0)
