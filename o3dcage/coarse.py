@@ -12,8 +12,10 @@ Parts (each a small closed triangle mesh whose border quads are faces):
   If a loft is invalid (twisted into itself) the convex hull is used.  A leaf
   branch left with one section (the face budget of :mod:`o3dcage.sections`
   gave its leaf section up) has one *tapered* tube: the pyramid from that
-  quad to the tip apex (:func:`o3dcage.tip_apex.tip_apex`; without a shape, or
-  with ``cap_height > 0``, the pyramid apex of a cap), which is also its cap.
+  quad to the tip apex (:func:`o3dcage.tip_apex.tip_apex`; without a shape,
+  with ``cap_height > 0``, or when the mesh gives no tip apex, the pyramid apex
+  of a cap), which is also its cap (a branch whose one section is its leaf
+  section keeps the flat cap).
   Where the union swallows the quad, the cage faces at the apex still take
   the tube's label (an apex belongs to one part).
 - **junction**: at a branch node — or a cluster of branch nodes joined by
@@ -81,7 +83,7 @@ from .errors import ConfigError, StageError
 from .collapse import collapse_unprotected
 from .intersect import self_intersecting_pairs
 from .manifold_ops import from_manifold, status_name, to_manifold
-from .records import Cage, CoarseCage, Section, Shape, Skeleton
+from .records import Cage, CoarseCage, NodeKind, Section, Shape, Skeleton
 from .skelpath import branch_paths, locate, node_branch_index
 from .slicing import loop_around
 from .tip_apex import tip_apex
@@ -99,7 +101,7 @@ class Part:
     corners (plus apexes) it is made of; borders: (section index, side) pairs —
     the part lies on side ``side`` (+1: (x - origin) . normal >= 0) of each of
     those sections; branch: the skeleton branch of a tube (-1 otherwise);
-    nodes: the skeleton node(s) of a junction / cap; center: (3,) the junction
+    nodes: the skeleton node(s) of a junction / cap (the leaf of a tapered tube); center: (3,) the junction
     node (cluster mean); flat: a flat cap (no solid of its own).
     """
 
@@ -168,7 +170,7 @@ def build_coarse_cage(
     surfaces = _part_surfaces(parts, meshes, sections)
     flat = np.array([p.flat for p in parts])
     face_part = _nearest_part(vertices[faces].mean(axis=1), surfaces, flat)
-    _claim_apex_faces(face_part, vertices, faces, parts)
+    _claim_apex_faces(face_part, vertices, faces, parts, 1e-5 + 10 * jitter)
     alive = set(np.unique(face_part).tolist())
     vertex_part = _vertex_parts(shape, sections, parts, surfaces, alive)
     cage = Cage(vertices=vertices, faces=faces, face_part=face_part.astype(np.int32))
@@ -199,7 +201,7 @@ def _assemble(
         # parts that close around an empty pocket leave an inner, inverted shell: fill it
         union = m3d.Manifold.compose([sh for sh in shells if sh.volume() > 0])
     vertices, faces = from_manifold(union)
-    crossing = len(self_intersecting_pairs(vertices, faces, eps=1e-9)) > 0
+    crossing = None  # of the union: tested only when its merged copy is not taken
     if merge_tolerance > 0:
         merged = union.as_original().simplify(merge_tolerance)
         mv, mf = from_manifold(merged)
@@ -210,6 +212,8 @@ def _assemble(
             and len(self_intersecting_pairs(mv, mf, eps=1e-9)) == 0
         ):
             vertices, faces, crossing = mv, mf, False
+    if crossing is None:
+        crossing = len(self_intersecting_pairs(vertices, faces, eps=1e-9)) > 0
     if crossing and not collapse:
         return None
     # a union that still crosses (slivers with coincident corners along an intersection
@@ -285,7 +289,7 @@ def plan_parts(
                     parent[max(ra, rz)] = min(ra, rz)
             continue
         leaf_ends = [n for n in (path.start, path.end) if degree[n] <= 1]
-        if not cycle and len(lst) == 1 and len(leaf_ends) == 1:
+        if not cycle and len(lst) == 1 and len(leaf_ends) == 1 and sections[lst[0][1]].kind != NodeKind.LEAF:
             # a leaf branch left with one section (the face budget gave its leaf section up):
             # one tapered tube from that quad to a tip apex, which is also the branch's cap
             i = lst[0][1]
@@ -657,18 +661,22 @@ def _surface_distance(points: np.ndarray, surfaces: list[np.ndarray]) -> np.ndar
     return out
 
 
-def _claim_apex_faces(face_part: np.ndarray, vertices: np.ndarray, faces: np.ndarray, parts: list[Part]) -> None:
+def _claim_apex_faces(
+    face_part: np.ndarray, vertices: np.ndarray, faces: np.ndarray, parts: list[Part], tolerance: float
+) -> None:
     """Faces at a part's apex take that part (in place on ``face_part`` (f,)).
 
     An apex belongs to one part only, but where a junction hull swallows the
     quad under a tip pyramid the triangles of the union around the apex run to
-    the junction's corners, and their centroids lie nearer the junction."""
+    the junction's corners, and their centroids lie nearer the junction.  The
+    apex is the cage vertex within ``tolerance`` × the cage size of it (the
+    tolerance of the protected corners, jitter included)."""
     scale = float(np.linalg.norm(vertices.max(axis=0) - vertices.min(axis=0))) or 1.0
     for pid, part in enumerate(parts):
         for _, apex in part.apexes:
             d = np.linalg.norm(vertices - np.asarray(apex), axis=1)
             k = int(np.argmin(d))
-            if d[k] <= 1e-9 * scale:
+            if d[k] <= tolerance * scale:
                 face_part[(faces == k).any(axis=1)] = pid
 
 

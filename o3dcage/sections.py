@@ -90,6 +90,8 @@ from .errors import StageError
 from .records import Joints, NodeKind, Section, Shape, Skeleton
 from .skelpath import BranchPath, branch_paths, segment_projection
 from .slicing import fit_quad, loop_around
+from .tip_apex import tip_apex
+from .topology import undirected_edges
 
 
 #: planning-only kinds: sections added for bends / to split a cycle (both reported as BEND)
@@ -151,9 +153,6 @@ def cut_sections(shape: Shape, skeleton: Skeleton, joints: Joints, cfg: Sections
         section = _cut(vertices, faces, skeleton, paths, plan, cfg)
         if section is not None:
             cut.append((plan, section))
-    from .tip_apex import tip_apex
-    from .topology import undirected_edges
-
     mesh_edges: list[np.ndarray] = []  # computed on the first tip test
 
     def tip(sec: Section, side: int, leaf: np.ndarray) -> np.ndarray | None:
@@ -284,7 +283,10 @@ def _drop_leaf_sections(
 
     Candidates: the leaf section of a branch that keeps at least two other
     sections (its tube stays; :mod:`o3dcage.coarse` closes the branch with a
-    tip pyramid over the last one), whose neighbouring section is at most
+    tip pyramid over the last one), or of a leaf branch whose one other
+    section is its junction's (``tip`` given: the branch becomes one tapered
+    tube, when ``tip`` (section, side, leaf) -> apex | None finds an apex that
+    clears the hulls of the other parts, see ``tapered_ok``), whose neighbouring section is at most
     ``leaf_drop_ratio`` times that section's quad half-size away, and whose
     tip beyond it stays within that half-size of its axis (straight, so the
     pyramid follows it); never a leaf section that stands for a joint merged
@@ -292,7 +294,11 @@ def _drop_leaf_sections(
     nearest to its neighbour (distance over half-size) goes first, together
     with every candidate within 15 % of that ratio, so mirror-image limbs are
     treated alike (the ratio comes from the mesh contours, which a slightly
-    asymmetric skeleton hardly changes).  Returns the remaining sections.
+    asymmetric skeleton hardly changes); the best ratio is that of the best
+    candidate that passes its tip test.  ``degree``: node degrees without
+    absorbed branches; ``node_degree``: the skeleton's own (leaf and junction
+    ends of a tapered tube are judged on it, as :mod:`o3dcage.coarse` does).
+    Returns the remaining sections.
     """
     if cfg.max_faces <= 0:
         return cut
@@ -305,27 +311,36 @@ def _drop_leaf_sections(
         q = np.asarray(sec.quad)
         return max(0.5 * min(np.linalg.norm(q[1] - q[0]), np.linalg.norm(q[3] - q[0])), 1e-6)
 
-    tips: dict[int, bool] = {}
+    own_degree = degree if node_degree is None else node_degree
+    apexes: dict[int, np.ndarray | None] = {}  # leaf section k -> its tip apex (a mesh cut: once)
+    pyramids: dict[int, np.ndarray] = {}  # dropped tapered leaf k -> corners of its tube (quad + apex)
 
     def tapered_ok(b: int, k: int, nb: int) -> bool:
         """Whether leaf section k of branch b (whose one other section is nb, at its junction)
         can go: the tip has an apex (:func:`o3dcage.tip_apex.tip_apex`) that stands clear,
         by a quarter of nb's half-size, of the hulls the other parts of the coarse cage
-        will roughly fill (each pair of consecutive quads of another branch; the quads
-        around every junction node), so the tapered tube of :mod:`o3dcage.coarse` keeps
-        faces of its own."""
-        if k not in tips:
-            path, plan, other = paths[b], cut[k][0], cut[nb][1]
+        will roughly fill (each pair of consecutive quads of another branch, the quads
+        around every junction node, the tapered tubes given up before), so the tapered
+        tube of :mod:`o3dcage.coarse` keeps faces of its own.  The hulls are those of this
+        round (they change as sections go)."""
+        path, plan, other = paths[b], cut[k][0], cut[nb][1]
+        if k not in apexes:
             leaf = path.point_at(plan.s)
             side = 1 if float((leaf - np.asarray(other.origin)) @ np.asarray(other.normal)) >= 0 else -1
-            apex = tip(other, side, leaf)
-            margin = 0.25 * half(other)
-            tips[k] = apex is not None and not any(_near_hull(apex, pts, margin) for pts in part_hulls(b))
-        return tips[k]
+            apexes[k] = tip(other, side, leaf)
+        apex = apexes[k]
+        if apex is None:
+            return False
+        margin = 0.25 * half(other)
+        if any(_near_hull(apex, pts, margin) for pts in part_hulls(b)):
+            return False
+        pyramids[k] = np.concatenate([np.asarray(other.quad), apex[None]])
+        return True
 
     def part_hulls(skip: int):
         """Corner sets (m, 3) of the parts other than branch ``skip``'s own: consecutive
-        quads of every other branch, and the nearest quads of the branches at each node."""
+        quads of every other branch, the nearest quads of the branches at each node, and
+        the tapered tubes of the leaf sections given up so far."""
         ends: dict[int, list[np.ndarray]] = {}
         for b2, ks in by_branch.items():
             alive2 = sorted((j for j in ks if j not in dropped), key=lambda j: cut[j][0].s)
@@ -334,11 +349,14 @@ def _drop_leaf_sections(
                 pairs = list(zip(quads[:-1], quads[1:])) + ([(quads[-1], quads[0])] if paths[b2].closed else [])
                 for qa, qb in pairs:
                     yield np.concatenate([qa, qb])
+                for j in ks:
+                    if j in dropped and j in pyramids:
+                        yield pyramids[j]
             if quads and not paths[b2].closed:
                 ends.setdefault(paths[b2].start, []).append(quads[0])
                 ends.setdefault(paths[b2].end, []).append(quads[-1])
         for node, quads in ends.items():
-            if degree[node] >= 3 and len(quads) >= 2:
+            if own_degree[node] >= 3 and len(quads) >= 2:
                 yield np.concatenate(quads)
 
     dropped: set[int] = set()
@@ -355,7 +373,8 @@ def _drop_leaf_sections(
                 continue
             alive = sorted((k for k in ks if k not in dropped), key=lambda k: cut[k][0].s)
             # a branch keeps a tube: two more sections, or one more (its junction's) and a tip apex
-            tapered = len(alive) == 2 and tip is not None and (degree[path.start] >= 3 or degree[path.end] >= 3)
+            ends = sorted(int(own_degree[n]) for n in (path.start, path.end))
+            tapered = len(alive) == 2 and tip is not None and ends[0] <= 1 and ends[1] >= 3
             if len(alive) < 3 and not tapered:
                 continue
             for k, nb in ((alive[0], alive[1]), (alive[-1], alive[-2])):
@@ -471,13 +490,14 @@ def _drop_leaf_sections(
 
 def _near_hull(point: np.ndarray, corners: np.ndarray, margin: float) -> bool:
     """Whether point (3,) lies in the convex hull of corners (k, 3) or within ``margin``
-    outside its facet planes (False for a flat or empty set)."""
+    outside its facet planes (a flat set is joggled into a thin hull; False for fewer
+    than four corners)."""
     from scipy.spatial import ConvexHull, QhullError
 
     if len(corners) < 4:
         return False
     try:
-        eq = ConvexHull(corners).equations  # unit outward normals, offsets
+        eq = ConvexHull(corners, qhull_options="QJ").equations  # unit outward normals (joggled when flat)
     except QhullError:
         return False
     return bool((eq[:, :3] @ np.asarray(point, dtype=np.float64) + eq[:, 3]).max() < margin)
@@ -487,7 +507,7 @@ def _straight_tip(path: BranchPath, s_from: float, s_leaf: float, section: Secti
     """Whether the branch from ``s_from`` to its leaf stays within ``tolerance`` of the section's axis.
 
     The axis is the line through the section's origin along its normal; a
-    tip pyramid over that section (:func:`o3dcage.coarse._tip_apex`) follows
+    tip pyramid over that section (:func:`o3dcage.tip_apex.tip_apex`) follows
     a tip that does not bend away from it.
     """
     lo, hi = sorted((s_from, s_leaf))

@@ -237,8 +237,12 @@ def test_tapered_tubes_when_the_budget_takes_two_section_leaf_sections():
         apex = p.apexes[0][1]
         k = int(np.argmin(np.linalg.norm(v - apex, axis=1)))
         assert np.linalg.norm(v[k] - apex) < 1e-9  # the tip is a cage vertex
-        assert np.all(coarse.cage.face_part[(f == k).any(axis=1)] == pid)  # and its faces are the tube's
         assert winding_numbers(shape.vertices, shape.faces, apex[None])[0] > 0.5  # inside the arm
+        # the tube's faces lie beyond its junction quad, towards the tip
+        (i, side), _ = p.apexes[0]
+        mine = v[f[coarse.cage.face_part == pid]].mean(axis=1)
+        assert len(mine) >= 3
+        assert np.all(side * ((mine - tight[i].origin) @ tight[i].normal) > -1e-9)
 
 
 def test_union_slivers_on_an_intersection_curve_are_collapsed_away():
