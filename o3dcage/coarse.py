@@ -75,8 +75,6 @@ from dataclasses import dataclass, field
 
 import manifold3d as m3d
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 
 from .config import CageConfig
 from .errors import ConfigError, StageError
@@ -86,8 +84,8 @@ from .manifold_ops import from_manifold, status_name, to_manifold
 from .records import Cage, CoarseCage, NodeKind, Section, Shape, Skeleton
 from .skelpath import branch_paths, locate, node_branch_index
 from .slicing import loop_around
-from .tip_apex import tip_apex
-from .topology import undirected_edges
+from .tip_apex import TipApexes
+from .topology import cut_vertex_components, undirected_edges
 from .tridist import point_triangle_distance
 
 Mesh = tuple[np.ndarray, np.ndarray]
@@ -268,13 +266,7 @@ def plan_parts(
             x = parent[x]
         return x
 
-    edge_cache: list[np.ndarray] = []
-
-    def mesh_edges() -> np.ndarray:
-        """The shape's undirected edges, for the tip apexes (computed once)."""
-        if not edge_cache:
-            edge_cache.append(undirected_edges(np.asarray(shape.faces))[0])
-        return edge_cache[0]
+    tips = None if shape is None else TipApexes(shape)
 
     tubes: list[Part] = []
     ends: list[tuple[int, int, int]] = []  # (node, section, side toward the node)
@@ -297,7 +289,7 @@ def plan_parts(
             side = -inc[i] if leaf == path.start else inc[i]
             tip = None
             if cap_height <= 0 and shape is not None:
-                tip = tip_apex(shape, sections[i], side, np.asarray(skeleton.nodes[leaf]), edges=mesh_edges())
+                tip = tips(sections[i], side, np.asarray(skeleton.nodes[leaf]))
             if tip is None:  # no shape, pyramid caps asked for, or no room for the tip apex
                 tip = _apex(sections[i], side, cap_height if cap_height > 0 else 0.5)
             tubes.append(Part("tube", np.concatenate([sections[i].quad, tip[None]]), ((i, side),),
@@ -345,7 +337,7 @@ def plan_parts(
     for node, i, side in sorted(caps):
         tip = None
         if cap_height <= 0 and i in solid_borders and shape is not None:
-            tip = tip_apex(shape, sections[i], side, np.asarray(skeleton.nodes[node]), edges=mesh_edges())
+            tip = tips(sections[i], side, np.asarray(skeleton.nodes[node]))
         if tip is not None:
             cap_parts.append(
                 Part("cap", np.concatenate([sections[i].quad, tip[None]]), ((i, side),), nodes=(node,),
@@ -390,8 +382,7 @@ def _increasing_sides(paths, on_branch, sections) -> dict[int, int]:
 def _apex(section: Section, side: int, cap_height: float) -> np.ndarray:
     """(3,) pyramid apex over the quad of ``section`` on side ``side`` of its plane."""
     q = np.asarray(section.quad)
-    half = 0.5 * min(np.linalg.norm(q[1] - q[0]), np.linalg.norm(q[3] - q[0]))
-    return q.mean(axis=0) + side * cap_height * max(half, 1e-4) * np.asarray(section.normal)
+    return q.mean(axis=0) + side * cap_height * max(section.half_size, 1e-4) * np.asarray(section.normal)
 
 
 # --------------------------------------------------------------------------- part meshes
@@ -698,20 +689,13 @@ def _vertex_parts(
     f = np.asarray(shape.faces)
     n = len(v)
     used = sorted({i for p in parts for i, _ in p.borders})
-    cut_keys, touch = [], []
+    touch = []
     for i in used:
         loop = loop_around(v, f, sections[i].origin, sections[i].normal)
-        if loop is None:
-            continue
-        e = loop.edges
-        cut_keys.append(np.minimum(e[:, 0], e[:, 1]) * n + np.maximum(e[:, 0], e[:, 1]))
-        touch.append((i, e))
+        if loop is not None:
+            touch.append((i, loop.edges))
     edges, _, _ = undirected_edges(f)
-    keys = edges[:, 0] * n + edges[:, 1]
-    keep = ~np.isin(keys, np.concatenate(cut_keys)) if cut_keys else np.ones(len(keys), dtype=bool)
-    e = edges[keep]
-    graph = coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(n, n))
-    n_comp, comp = connected_components(graph, directed=False)
+    n_comp, comp = cut_vertex_components(edges, n, np.concatenate([e for _, e in touch]) if touch else np.zeros((0, 2)))
 
     triples = []
     for i, e in touch:

@@ -295,6 +295,12 @@ class Section:
         object.__setattr__(self, "quad", _frozen(self.quad, np.float64, (4, 3), "quad"))
         object.__setattr__(self, "kind", NodeKind(self.kind))
 
+    @property
+    def half_size(self) -> float:
+        """Half the quad's shorter side (its sides 0-1 and 0-3)."""
+        q = self.quad
+        return 0.5 * min(float(np.linalg.norm(q[1] - q[0])), float(np.linalg.norm(q[3] - q[0])))
+
 
 @dataclass(frozen=True, eq=False, slots=True)
 class Cage:

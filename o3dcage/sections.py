@@ -90,8 +90,7 @@ from .errors import StageError
 from .records import Joints, NodeKind, Section, Shape, Skeleton
 from .skelpath import BranchPath, branch_paths, segment_projection
 from .slicing import fit_quad, loop_around
-from .tip_apex import tip_apex
-from .topology import undirected_edges
+from .tip_apex import TipApexes
 
 
 #: planning-only kinds: sections added for bends / to split a cycle (both reported as BEND)
@@ -153,16 +152,9 @@ def cut_sections(shape: Shape, skeleton: Skeleton, joints: Joints, cfg: Sections
         section = _cut(vertices, faces, skeleton, paths, plan, cfg)
         if section is not None:
             cut.append((plan, section))
-    mesh_edges: list[np.ndarray] = []  # computed on the first tip test
-
-    def tip(sec: Section, side: int, leaf: np.ndarray) -> np.ndarray | None:
-        if not mesh_edges:
-            mesh_edges.append(undirected_edges(faces)[0])
-        return tip_apex(shape, sec, side, leaf, edges=mesh_edges[0])
-
     cut = _drop_leaf_sections(cut, paths, eff, cfg, joint_arcs,
                               recut=lambda plan: _cut(vertices, faces, skeleton, paths, plan, cfg), node_degree=degree,
-                              tip=tip)
+                              tip=TipApexes(shape))
     cut = _untangle(cut, paths, degree)
     sections = [sec for _, sec in cut]
     if not sections:
@@ -308,8 +300,7 @@ def _drop_leaf_sections(
             by_branch.setdefault(plan.branch, []).append(k)
 
     def half(sec: Section) -> float:
-        q = np.asarray(sec.quad)
-        return max(0.5 * min(np.linalg.norm(q[1] - q[0]), np.linalg.norm(q[3] - q[0])), 1e-6)
+        return max(sec.half_size, 1e-6)
 
     own_degree = degree if node_degree is None else node_degree
     apexes: dict[int, np.ndarray | None] = {}  # leaf section k -> its tip apex (a mesh cut: once)

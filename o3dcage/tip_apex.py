@@ -10,12 +10,10 @@ there is one before it gives a leaf section up; :mod:`o3dcage.coarse` places it.
 from __future__ import annotations
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 
 from .records import Section, Shape
 from .slicing import loop_around
-from .topology import undirected_edges
+from .topology import cut_vertex_components, undirected_edges
 
 
 def tip_apex(
@@ -39,7 +37,7 @@ def tip_apex(
     q = np.asarray(section.quad)
     n = side * np.asarray(section.normal, dtype=np.float64)
     centre = q.mean(axis=0)
-    half = 0.5 * min(np.linalg.norm(q[1] - q[0]), np.linalg.norm(q[3] - q[0]))
+    half = section.half_size
     if float((leaf - centre) @ n) <= max(half, 1e-4):
         return None
     v, f = np.asarray(shape.vertices), np.asarray(shape.faces)
@@ -47,12 +45,9 @@ def tip_apex(
     if loop is None:
         return None
     e = loop.edges
-    cut = np.minimum(e[:, 0], e[:, 1]) * len(v) + np.maximum(e[:, 0], e[:, 1])
     if edges is None:
         edges, _, _ = undirected_edges(f)
-    keep = ~np.isin(edges[:, 0] * len(v) + edges[:, 1], cut)
-    graph = coo_matrix((np.ones(int(keep.sum())), (edges[keep, 0], edges[keep, 1])), shape=(len(v), len(v)))
-    _, comp = connected_components(graph, directed=False)
+    _, comp = cut_vertex_components(edges, len(v), e)
     start = e[:, 1] if side > 0 else e[:, 0]  # loop-edge ends on the cap's side
     piece = np.isin(comp, np.unique(comp[start]))
     if float(((v[piece] - centre) @ n).min()) < -1e-9:
@@ -65,6 +60,20 @@ def tip_apex(
     if h <= max(0.5 * half, 1e-4):
         return None  # hardly beyond the quad: a flat cap does as well with one vertex less
     return centre + h * n
+
+
+class TipApexes:
+    """:func:`tip_apex` for many sections of one shape: ``self(section, side, leaf)``,
+    with the mesh's undirected edges computed on the first call (most shapes need none)."""
+
+    def __init__(self, shape: Shape) -> None:
+        self.shape = shape
+        self._edges: np.ndarray | None = None
+
+    def __call__(self, section: Section, side: int, leaf: np.ndarray) -> np.ndarray | None:
+        if self._edges is None:
+            self._edges = undirected_edges(np.asarray(self.shape.faces))[0]
+        return tip_apex(self.shape, section, side, leaf, edges=self._edges)
 
 
 def ray_hits(origin: np.ndarray, direction: np.ndarray, tri: np.ndarray) -> np.ndarray:

@@ -30,6 +30,19 @@ def undirected_edges(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndar
     return edges, counts, inverse.ravel()
 
 
+def cut_vertex_components(edges: np.ndarray, n_vertices: int, cut: np.ndarray) -> tuple[int, np.ndarray]:
+    """Connected components of the vertex graph of ``edges`` (u, 2) int64 sorted
+    pairs (as from :func:`undirected_edges`) without the edges in ``cut`` (k, 2)
+    (either orientation): ``(count, (n_vertices,) label)``."""
+    n = int(n_vertices)
+    cut = np.asarray(cut, dtype=np.int64).reshape(-1, 2)
+    keys = np.minimum(cut[:, 0], cut[:, 1]) * n + np.maximum(cut[:, 0], cut[:, 1])
+    keep = ~np.isin(edges[:, 0] * n + edges[:, 1], keys)
+    graph = coo_matrix((np.ones(int(keep.sum())), (edges[keep, 0], edges[keep, 1])), shape=(n, n))
+    count, labels = connected_components(graph, directed=False)
+    return int(count), labels
+
+
 def boundary_loops(edges: np.ndarray, counts: np.ndarray) -> int:
     """Number of connected loops formed by boundary edges (edges with one face)."""
     b = edges[counts == 1]
