@@ -27,5 +27,11 @@ def from_manifold(manifold: m3d.Manifold) -> tuple[np.ndarray, np.ndarray]:
 
 
 def status_name(manifold: m3d.Manifold) -> str:
-    """Name of the manifold's status, e.g. ``NoError`` or ``NotManifold``."""
-    return str(manifold.status()).rsplit(".", 1)[-1]
+    """Name of the manifold's status, e.g. ``NoError`` or ``NotManifold``.
+
+    The enum member's name: ``str()`` of the status is ``Error.NoError`` in
+    manifold3d 3.x but the message ``No error`` in 4.x.
+    """
+    status = manifold.status()
+    name = getattr(status, "name", None)
+    return str(name) if name is not None else str(status).rsplit(".", 1)[-1]

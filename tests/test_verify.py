@@ -100,3 +100,13 @@ def test_pair_test_agrees_with_the_full_separating_axis_set():
         nb = np.cross(b[:, 1] - b[:, 0], b[:, 2] - b[:, 0])
         skew = ~flat & (np.abs(np.einsum("kd,kd->k", na, nb)) < 0.999 * np.linalg.norm(na, axis=1) * np.linalg.norm(nb, axis=1))
         assert np.array_equal(got[skew], full(a, b, eps)[skew])
+
+
+def test_status_name_is_the_enum_member_name():
+    """``status_name`` gives the member's name whatever str() of the status
+    spells (manifold3d 3.x: ``Error.NoError``; 4.x: the message ``No error``)."""
+    from o3dcage.manifold_ops import status_name, to_manifold
+
+    cv, cf = box_arrays((1.0, 1.0, 1.0))
+    assert status_name(to_manifold(cv, cf)) == "NoError"
+    assert status_name(to_manifold(cv, cf[1:])) == "NotManifold"  # an open box
