@@ -26,7 +26,13 @@ Parts (each a small closed triangle mesh whose border quads are faces):
   junction node: the connectivity is the convex hull of the corner directions
   seen from the node, the positions are the corners themselves.  Every quad is
   then a face, and the surface follows the gaps between the branches.  Where
-  the node does not see every triangle from inside, the convex hull is used.
+  the node does not see every triangle from inside, the convex hull is used —
+  unless that hull holds a corner of another section (it would swallow a
+  neighbouring tube or junction): then the junction is the union of one convex
+  *cone* per quad, the hull of the quad and a small core about the node (the
+  corners pulled to a quarter, else a tenth, of their distance to it; the core
+  must lie on the junction side of every quad plane), and the convex hull only
+  when no core fits.
 - **cap**: at a leaf.  With ``cap_height = 0`` (default) the leaf quad itself
   closes the last tube — a flat cap whose faces are that quad; the leaf quad
   lies at the leaf node, about one radius inside the tip, so the cap is built
@@ -79,6 +85,7 @@ import numpy as np
 from .config import CageConfig
 from .errors import ConfigError, StageError
 from .collapse import collapse_unprotected
+from .hull_depth import hull_depth
 from .intersect import self_intersecting_pairs
 from .manifold_ops import from_manifold, status_name, to_manifold
 from .records import Cage, CoarseCage, NodeKind, Section, Shape, Skeleton
@@ -406,11 +413,61 @@ def _part_mesh(part: Part, sections: tuple[Section, ...], convex: bool = False) 
         mesh = _loft(part, sections)
     elif part.kind == "junction" and not part.apexes:
         mesh = _star_junction(part, sections)
+        if (mesh is None or not _valid(mesh)) and _swallows(part, sections):
+            mesh = _cone_junction(part, sections)
     elif part.apexes:
         mesh = _pyramids(part, sections)
     if mesh is None or not _valid(mesh):
         mesh = _hull_mesh(part.points)
     return mesh
+
+
+#: a junction hull swallows a section when one of its corners lies this deep inside
+#: (times the junction's smallest quad half-size)
+_SWALLOW_DEPTH = 0.05
+#: core sizes tried by the cone junction (fractions of the corners' distances to the node)
+_CONE_CORES = (0.25, 0.1)
+
+
+def _swallows(part: Part, sections: tuple[Section, ...]) -> bool:
+    """Whether the convex hull of a junction's quads holds a corner of a section
+    that is not one of its own (a neighbouring tube or junction would vanish in it)."""
+    own = {i for i, _ in part.borders}
+    others = [np.asarray(sec.quad) for k, sec in enumerate(sections) if k not in own]
+    if not others:
+        return False
+    depth = min(sections[i].half_size for i in own) * _SWALLOW_DEPTH
+    return bool((hull_depth(np.concatenate(others), part.points) < -depth).any())
+
+
+def _cone_junction(part: Part, sections: tuple[Section, ...]) -> Mesh | None:
+    """Junction as the union of one convex cone per quad: the hull of the quad and a
+    small core about the node (the corners pulled towards it).  Used where the hull
+    of all quads would swallow a neighbouring section; tighter between the branches,
+    and each quad stays on the cone's outside when the core lies on the junction side
+    of every quad plane (else the next smaller core, else None).  The quads need not
+    survive the union as faces: parts that cannot be glued are united by booleans."""
+    secs = list(dict.fromkeys(i for i, _ in part.borders))
+    side = dict(part.borders)
+    center = np.asarray(part.center, dtype=np.float64)
+    quads = [np.asarray(sections[i].quad) for i in secs]
+    corners = np.concatenate(quads)
+    inward = np.array([side[i] * np.asarray(sections[i].normal) for i in secs])  # (k, 3) into the junction
+    origins = np.array([np.asarray(sections[i].origin) for i in secs])
+    margin = 1e-3 * min(sections[i].half_size for i in secs)
+    for size in _CONE_CORES:
+        core = center + size * (corners - center)
+        depth = np.einsum("kd,pkd->pk", inward, core[:, None, :] - origins[None, :, :])  # (p, k)
+        if depth.min() <= margin:
+            continue
+        cones = [m3d.Manifold.hull_points(np.concatenate([q, core])) for q in quads]
+        if any(c.is_empty() for c in cones):
+            return None
+        union = m3d.Manifold.batch_boolean(cones, m3d.OpType.Add)
+        if status_name(union) != "NoError" or union.is_empty():
+            return None
+        return from_manifold(union)
+    return None
 
 
 def _loft(part: Part, sections: tuple[Section, ...]) -> Mesh | None:

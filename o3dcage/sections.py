@@ -87,6 +87,7 @@ import numpy as np
 
 from .config import SectionsConfig
 from .errors import StageError
+from .hull_depth import hull_depth
 from .records import Joints, NodeKind, Section, Shape, Skeleton
 from .skelpath import BranchPath, branch_paths, segment_projection
 from .slicing import fit_quad, loop_around
@@ -483,15 +484,7 @@ def _near_hull(point: np.ndarray, corners: np.ndarray, margin: float) -> bool:
     """Whether point (3,) lies in the convex hull of corners (k, 3) or within ``margin``
     outside its facet planes (a flat set is joggled into a thin hull; False for fewer
     than four corners)."""
-    from scipy.spatial import ConvexHull, QhullError
-
-    if len(corners) < 4:
-        return False
-    try:
-        eq = ConvexHull(corners, qhull_options="QJ").equations  # unit outward normals (joggled when flat)
-    except QhullError:
-        return False
-    return bool((eq[:, :3] @ np.asarray(point, dtype=np.float64) + eq[:, 3]).max() < margin)
+    return bool(hull_depth(point, corners)[0] < margin)
 
 
 def _straight_tip(path: BranchPath, s_from: float, s_leaf: float, section: Section, tolerance: float) -> bool:

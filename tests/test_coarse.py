@@ -271,3 +271,49 @@ def test_union_slivers_on_an_intersection_curve_are_collapsed_away():
         sections = symmetrize(sections, plane)
     coarse = build_coarse_cage(shape, skel, sections, cfg.cage)
     _check_cage(shape, skel, sections, coarse, 0)
+
+
+def _square(center, normal, half):
+    """Section quad (4, 3): a square of half-size ``half`` about ``center`` in the plane of ``normal``."""
+    from o3dcage.records import Section
+
+    n = np.asarray(normal, dtype=np.float64) / np.linalg.norm(normal)
+    a = np.cross(n, [0.0, 0.0, 1.0]) if abs(n[2]) < 0.9 else np.cross(n, [1.0, 0.0, 0.0])
+    a /= np.linalg.norm(a)
+    b = np.cross(n, a)
+    c = np.asarray(center, dtype=np.float64)
+    quad = np.array([c + half * (sa * a + sb * b) for sa, sb in ((-1, -1), (1, -1), (1, 1), (-1, 1))])
+    return Section(node=0, kind=NodeKind.JUNCTION_ARM, origin=c, normal=n, quad=quad)
+
+
+def test_cone_junction_keeps_a_section_the_hull_would_swallow_outside():
+    """A T junction (arms +x, -x, +y) and a small section between the +x and +y arms:
+    the hull of the three quads holds it, the union of cones does not, and keeps each
+    quad's centre on its surface."""
+    import manifold3d as m3d
+
+    from o3dcage.coarse import Part, _cone_junction, _hull_mesh, _swallows, _valid
+
+    arms = [_square((1, 0, 0), (1, 0, 0), 0.2), _square((-1, 0, 0), (-1, 0, 0), 0.2), _square((0, 1, 0), (0, 1, 0), 0.2)]
+    foreign = _square((0.5, 0.5, 0.0), (1, 1, 0), 0.03)
+    sections = (*arms, foreign)
+    part = Part("junction", np.concatenate([s.quad for s in arms]), ((0, -1), (1, -1), (2, -1)),
+                nodes=(0,), center=np.zeros(3))
+    assert _swallows(part, sections)
+    lone = Part("junction", part.points, part.borders, nodes=(0,), center=np.zeros(3))
+    assert not _swallows(lone, arms)  # nothing else to swallow
+
+    def holds(mesh, point) -> bool:
+        probe = m3d.Manifold.cube((1e-3, 1e-3, 1e-3), True).translate(tuple(point))
+        return (to_manifold(*mesh) ^ probe).volume() > 0.5e-9
+
+    hull, cones = _hull_mesh(part.points), _cone_junction(part, sections)
+    assert cones is not None and _valid(cones)
+    assert all(holds(hull, p) for p in foreign.quad)
+    assert not any(holds(cones, p) for p in foreign.quad)
+    # every quad lies on the cones' surface: its centre is within a hair inside and not deeper
+    for s in arms:
+        inner = np.asarray(s.origin) - 2e-3 * np.asarray(s.normal)
+        outer = np.asarray(s.origin) + 2e-3 * np.asarray(s.normal)
+        assert holds(cones, inner) and not holds(cones, outer)
+    assert mesh_volume(*cones) < 0.5 * mesh_volume(*hull)

@@ -1,0 +1,22 @@
+"""How far points lie outside the convex hull of a point set (one test for sections and coarse)."""
+from __future__ import annotations
+
+import numpy as np
+
+
+def hull_depth(points: np.ndarray, corners: np.ndarray) -> np.ndarray:
+    """(p,) float64: for each of points (p, 3), the largest signed distance to the
+    facet planes of the convex hull of corners (k, 3): > 0 outside, < 0 inside
+    (minus the depth below the nearest facet).  A flat corner set is joggled into
+    a thin hull (qhull ``QJ``); +inf everywhere for fewer than four corners or when
+    qhull fails."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    if len(corners) < 4:
+        return np.full(len(pts), np.inf)
+    try:
+        eq = ConvexHull(np.asarray(corners, dtype=np.float64), qhull_options="QJ").equations  # unit outward normals
+    except (QhullError, ValueError):
+        return np.full(len(pts), np.inf)
+    return (pts @ eq[:, :3].T + eq[:, 3]).max(axis=1)
