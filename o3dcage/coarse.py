@@ -402,7 +402,8 @@ def _quad_faces(section: Section, outward_sign: int, offset: int) -> np.ndarray:
 
 
 def _part_mesh(part: Part, sections: tuple[Section, ...], convex: bool = False) -> Mesh | None:
-    """Closed mesh of a part (None when degenerate); border quads are faces unless ``convex``.
+    """Closed mesh of a part (None when degenerate); border quads are faces unless ``convex``
+    (or in a cone junction, whose union may split them).
 
     ``convex`` forces the convex hull of the part's points (the paper's construction).
     """
@@ -413,8 +414,9 @@ def _part_mesh(part: Part, sections: tuple[Section, ...], convex: bool = False) 
         mesh = _loft(part, sections)
     elif part.kind == "junction" and not part.apexes:
         mesh = _star_junction(part, sections)
-        if (mesh is None or not _valid(mesh)) and _swallows(part, sections):
-            mesh = _cone_junction(part, sections)
+        if mesh is not None and _valid(mesh):
+            return mesh
+        mesh = _cone_junction(part, sections) if _swallows(part, sections) else None
     elif part.apexes:
         mesh = _pyramids(part, sections)
     if mesh is None or not _valid(mesh):
