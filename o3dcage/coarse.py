@@ -32,7 +32,8 @@ Parts (each a small closed triangle mesh whose border quads are faces):
   *cone* per quad, the hull of the quad and a small core about the node (the
   corners pulled to a quarter, else a tenth, of their distance to it; the core
   must lie on the junction side of every quad plane), and the convex hull only
-  when no core fits.
+  when no core fits.  A coarse cage whose cone junctions do not assemble (see
+  Welding) is built again without them before anything else is tried.
 - **cap**: at a leaf.  With ``cap_height = 0`` (default) the leaf quad itself
   closes the last tube — a flat cap whose faces are that quad; the leaf quad
   lies at the leaf node, about one radius inside the tip, so the cap is built
@@ -154,12 +155,16 @@ def build_coarse_cage(
     if not parts:
         raise StageError("coarse", f"the {len(sections)} sections form no tube, junction or cap", sections=len(sections))
     result = None
-    # lofts and star junctions first; the paper's convex hulls next; then the
-    # first again with every solid scaled by a hair (1e-6, 1e-5 relative, a
+    # lofts and star (or cone) junctions first; the same without cone junctions
+    # when some junction would take one; the paper's convex hulls next; then the
+    # second again with every solid scaled by a hair (1e-6, 1e-5 relative, a
     # different factor per solid) to break exact coincidences the boolean
     # cannot resolve (touching coplanar faces of non-neighbouring parts)
-    for convex, jitter in ((False, 0.0), (True, 0.0), (False, 1e-6), (False, 1e-5)):
-        meshes = [None if p.flat else _part_mesh(p, sections, convex=convex) for p in parts]
+    attempts = [(False, 0.0, False), (True, 0.0, False), (False, 1e-6, False), (False, 1e-5, False)]
+    if any(p.kind == "junction" and not p.apexes and _swallows(p, sections) for p in parts):
+        attempts.insert(0, (False, 0.0, True))
+    for convex, jitter, cones in attempts:
+        meshes = [None if p.flat else _part_mesh(p, sections, convex=convex, cones=cones) for p in parts]
         if all(m is None for m in meshes):
             raise StageError("coarse", "every part is degenerate (flat)", parts=len(parts))
         result = _assemble(parts, meshes, sections, merge_tolerance, jitter)
@@ -401,11 +406,13 @@ def _quad_faces(section: Section, outward_sign: int, offset: int) -> np.ndarray:
     return f if outward_sign > 0 else f[:, ::-1]
 
 
-def _part_mesh(part: Part, sections: tuple[Section, ...], convex: bool = False) -> Mesh | None:
+def _part_mesh(part: Part, sections: tuple[Section, ...], convex: bool = False, cones: bool = False) -> Mesh | None:
     """Closed mesh of a part (None when degenerate); border quads are faces unless ``convex``
     (or in a cone junction, whose union may split them).
 
-    ``convex`` forces the convex hull of the part's points (the paper's construction).
+    ``convex`` forces the convex hull of the part's points (the paper's construction);
+    ``cones``: a junction whose star fails and whose hull would swallow another
+    section is a cone junction (:func:`_cone_junction`) where one can be built.
     """
     mesh = None
     if convex:
@@ -416,7 +423,7 @@ def _part_mesh(part: Part, sections: tuple[Section, ...], convex: bool = False) 
         mesh = _star_junction(part, sections)
         if mesh is not None and _valid(mesh):
             return mesh
-        mesh = _cone_junction(part, sections) if _swallows(part, sections) else None
+        mesh = _cone_junction(part, sections) if cones and _swallows(part, sections) else None
     elif part.apexes:
         mesh = _pyramids(part, sections)
     if mesh is None or not _valid(mesh):
