@@ -7,7 +7,7 @@ import numpy as np
 def hull_depth(points: np.ndarray, corners: np.ndarray) -> np.ndarray:
     """(p,) float64: for each of points (p, 3), the largest signed distance to the
     facet planes of the convex hull of corners (k, 3): > 0 outside, < 0 inside
-    (minus the depth below the nearest facet).  A flat corner set is joggled into
+    (then minus the distance to the nearest facet plane).  A flat corner set is joggled into
     a thin hull (qhull ``QJ``); +inf everywhere for fewer than four corners or when
     qhull fails."""
     from scipy.spatial import ConvexHull, QhullError
