@@ -160,11 +160,15 @@ def build_coarse_cage(
     # second again with every solid scaled by a hair (1e-6, 1e-5 relative, a
     # different factor per solid) to break exact coincidences the boolean
     # cannot resolve (touching coplanar faces of non-neighbouring parts)
+    swallowing = {k for k, p in enumerate(parts) if p.kind == "junction" and not p.apexes and _swallows(p, sections)}
     attempts = [(False, 0.0, False), (True, 0.0, False), (False, 1e-6, False), (False, 1e-5, False)]
-    if any(p.kind == "junction" and not p.apexes and _swallows(p, sections) for p in parts):
+    if swallowing:
         attempts.insert(0, (False, 0.0, True))
     for convex, jitter, cones in attempts:
-        meshes = [None if p.flat else _part_mesh(p, sections, convex=convex, cones=cones) for p in parts]
+        meshes = [
+            None if p.flat else _part_mesh(p, sections, convex=convex, cone=cones and k in swallowing)
+            for k, p in enumerate(parts)
+        ]
         if all(m is None for m in meshes):
             raise StageError("coarse", "every part is degenerate (flat)", parts=len(parts))
         result = _assemble(parts, meshes, sections, merge_tolerance, jitter)
@@ -406,13 +410,13 @@ def _quad_faces(section: Section, outward_sign: int, offset: int) -> np.ndarray:
     return f if outward_sign > 0 else f[:, ::-1]
 
 
-def _part_mesh(part: Part, sections: tuple[Section, ...], convex: bool = False, cones: bool = False) -> Mesh | None:
+def _part_mesh(part: Part, sections: tuple[Section, ...], convex: bool = False, cone: bool = False) -> Mesh | None:
     """Closed mesh of a part (None when degenerate); border quads are faces unless ``convex``
     (or in a cone junction, whose union may split them).
 
     ``convex`` forces the convex hull of the part's points (the paper's construction);
-    ``cones``: a junction whose star fails and whose hull would swallow another
-    section is a cone junction (:func:`_cone_junction`) where one can be built.
+    ``cone``: a junction whose star fails is a cone junction (:func:`_cone_junction`)
+    where one can be built (the caller asks for it where :func:`_swallows`).
     """
     mesh = None
     if convex:
@@ -423,7 +427,7 @@ def _part_mesh(part: Part, sections: tuple[Section, ...], convex: bool = False, 
         mesh = _star_junction(part, sections)
         if mesh is not None and _valid(mesh):
             return mesh
-        mesh = _cone_junction(part, sections) if cones and _swallows(part, sections) else None
+        mesh = _cone_junction(part, sections) if cone else None
     elif part.apexes:
         mesh = _pyramids(part, sections)
     if mesh is None or not _valid(mesh):

@@ -300,8 +300,7 @@ def test_cone_junction_keeps_a_section_the_hull_would_swallow_outside():
     part = Part("junction", np.concatenate([s.quad for s in arms]), ((0, -1), (1, -1), (2, -1)),
                 nodes=(0,), center=np.zeros(3))
     assert _swallows(part, sections)
-    lone = Part("junction", part.points, part.borders, nodes=(0,), center=np.zeros(3))
-    assert not _swallows(lone, arms)  # nothing else to swallow
+    assert not _swallows(part, tuple(arms))  # nothing else to swallow
 
     def holds(mesh, point) -> bool:
         probe = m3d.Manifold.cube((1e-3, 1e-3, 1e-3), True).translate(tuple(point))
