@@ -33,7 +33,9 @@ Parts (each a small closed triangle mesh whose border quads are faces):
   corners pulled to a quarter, else a tenth, of their distance to it; the core
   must lie on the junction side of every quad plane), and the convex hull only
   when no core fits.  A coarse cage whose cone junctions do not assemble (see
-  Welding) is built again without them before anything else is tried.
+  Welding; a cone cage whose union crosses itself is not handed to the
+  collapses that may rescue other unions) is built again without them before
+  anything else is tried.
 - **cap**: at a leaf.  With ``cap_height = 0`` (default) the leaf quad itself
   closes the last tube — a flat cap whose faces are that quad; the leaf quad
   lies at the leaf node, about one radius inside the tip, so the cap is built
@@ -171,7 +173,10 @@ def build_coarse_cage(
         ]
         if all(m is None for m in meshes):
             raise StageError("coarse", "every part is degenerate (flat)", parts=len(parts))
-        result = _assemble(parts, meshes, sections, merge_tolerance, jitter)
+        # a cone cage whose union crosses itself fails at once: the collapses that may rescue
+        # such a union cost ~1 s on armadillo / elk there and rescued no cone cage on the
+        # shared meshes or synthetic seeds 300-309; the cage without cones comes next
+        result = _assemble(parts, meshes, sections, merge_tolerance, jitter, rescue=not cones)
         if result is not None:
             break
     if result is None:
@@ -193,11 +198,13 @@ def build_coarse_cage(
 
 def _assemble(
     parts: list[Part], meshes: list[Mesh | None], sections: tuple[Section, ...], merge_tolerance: float,
-    jitter: float = 0.0, collapse: bool = True,
+    jitter: float = 0.0, collapse: bool = True, rescue: bool = True,
 ):
     """Weld, unite and merge the part meshes; None when the result is not valid.
 
     ``jitter > 0`` scales solid ``k`` about its centroid by ``1 + jitter (1 + k mod 5)``.
+    ``rescue``: a union that crosses itself may still be kept when the collapses
+    remove the crossings (without it, such a union is None at once).
     """
     solids = _weld(parts, meshes, sections)
     if jitter > 0:
@@ -228,7 +235,7 @@ def _assemble(
             vertices, faces, crossing = mv, mf, False
     if crossing is None:
         crossing = len(self_intersecting_pairs(vertices, faces, eps=1e-9)) > 0
-    if crossing and not collapse:
+    if crossing and not (collapse and rescue):
         return None
     # a union that still crosses (slivers with coincident corners along an intersection
     # curve, which manifold3d accepts) may lose them with the union's own vertices below
