@@ -15,6 +15,7 @@ import numpy as np
 
 from .manifold_ops import from_manifold, status_name, to_manifold
 from .records import Cage
+from .vec3 import cross
 
 
 def triangle_heights(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
@@ -22,7 +23,7 @@ def triangle_heights(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     t = np.asarray(vertices, dtype=np.float64)[np.asarray(faces, dtype=np.int64)]
     e = np.roll(t, -1, axis=1) - t
     longest = np.linalg.norm(e, axis=2).max(axis=1)
-    double_area = np.linalg.norm(np.cross(e[:, 0], e[:, 1]), axis=1)
+    double_area = np.linalg.norm(cross(e[:, 0], e[:, 1]), axis=1)
     return double_area / np.maximum(longest, 1e-300)
 
 
@@ -136,10 +137,10 @@ def flip_caps(
             d = [int(w) for w in f[j] if w != a and w != b][0]
             if (c, d) in edge_face or (d, c) in edge_face or c == d:
                 continue
-            n_old = np.cross(v[b] - v[a], v[c] - v[a]) + np.cross(v[a] - v[b], v[d] - v[b])
+            n_old = cross(v[b] - v[a], v[c] - v[a]) + cross(v[a] - v[b], v[d] - v[b])
             t1, t2 = (a, d, c), (b, c, d)
-            n1 = np.cross(v[t1[1]] - v[t1[0]], v[t1[2]] - v[t1[0]])
-            n2 = np.cross(v[t2[1]] - v[t2[0]], v[t2[2]] - v[t2[0]])
+            n1 = cross(v[t1[1]] - v[t1[0]], v[t1[2]] - v[t1[0]])
+            n2 = cross(v[t2[1]] - v[t2[0]], v[t2[2]] - v[t2[0]])
             if n1 @ n_old <= 0 or n2 @ n_old <= 0:
                 continue
             f[i], f[j] = t1, t2

@@ -35,6 +35,7 @@ from itertools import combinations
 import numpy as np
 from scipy.sparse import coo_matrix, identity, vstack
 from scipy.sparse.linalg import spsolve
+from .vec3 import cross
 
 
 def face_frames(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -46,14 +47,14 @@ def face_frames(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np
     v = np.asarray(vertices, dtype=np.float64)
     f = np.asarray(faces, dtype=np.int64)
     tri = v[f]
-    cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    double_area = np.linalg.norm(cross, axis=1)
+    cprod = cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    double_area = np.linalg.norm(cprod, axis=1)
     scale = float(np.linalg.norm(v.max(axis=0) - v.min(axis=0))) or 1.0
     bad = double_area <= 1e-12 * scale * scale
-    normals = cross / np.maximum(double_area, 1e-300)[:, None]
+    normals = cprod / np.maximum(double_area, 1e-300)[:, None]
     if np.any(bad):
         vertex_n = np.zeros_like(v)
-        np.add.at(vertex_n, f.ravel(), np.repeat(cross, 3, axis=0))
+        np.add.at(vertex_n, f.ravel(), np.repeat(cprod, 3, axis=0))
         repl = vertex_n[f[bad]].sum(axis=1)
         length = np.linalg.norm(repl, axis=1, keepdims=True)
         fallback = np.tile([0.0, 0.0, 1.0], (int(bad.sum()), 1))

@@ -97,6 +97,7 @@ from .slicing import loop_around
 from .tip_apex import TipApexes
 from .topology import cut_vertex_components, undirected_edges
 from .tridist import point_triangle_distance
+from .vec3 import cross
 
 Mesh = tuple[np.ndarray, np.ndarray]
 
@@ -511,7 +512,7 @@ def _loft(part: Part, sections: tuple[Section, ...]) -> Mesh | None:
     faces = [_quad_faces(sections[i], -si, 0), _quad_faces(sections[j], -sj, 4)]
     for m in range(4):
         a0, a1, b0, b1 = A[m], A[(m + 1) % 4], B[m], B[(m + 1) % 4]
-        n1 = np.cross(v[a1] - v[a0], v[b1] - v[a0])
+        n1 = cross(v[a1] - v[a0], v[b1] - v[a0])
         if np.dot(v[b0] - v[a0], n1) <= 0:  # b0 behind (a0, a1, b1): that diagonal is convex
             faces.append(np.array([[a0, a1, b1], [a0, b1, b0]]))
         else:
@@ -546,7 +547,7 @@ def _star_junction(part: Part, sections: tuple[Section, ...]) -> Mesh | None:
         return None
     tri = hull.simplices.copy()
     e = shrunk
-    flip = np.einsum("kd,kd->k", np.cross(e[tri[:, 1]] - e[tri[:, 0]], e[tri[:, 2]] - e[tri[:, 0]]), hull.equations[:, :3]) < 0
+    flip = np.einsum("kd,kd->k", cross(e[tri[:, 1]] - e[tri[:, 0]], e[tri[:, 2]] - e[tri[:, 0]]), hull.equations[:, :3]) < 0
     tri[flip] = tri[flip][:, ::-1]
     quad_of = np.repeat(np.arange(len(secs)), 4)
     own = quad_of[tri]
@@ -557,7 +558,7 @@ def _star_junction(part: Part, sections: tuple[Section, ...]) -> Mesh | None:
     faces = [keep] + [_quad_faces(sections[i], -side[i], 4 * k) for k, i in enumerate(secs)]
     faces = np.concatenate(faces)
     t = v[keep]
-    outward = np.einsum("kd,kd->k", np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), t[:, 0] - c)
+    outward = np.einsum("kd,kd->k", cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), t[:, 0] - c)
     if np.any(outward <= 0):
         return None
     return v, faces

@@ -11,8 +11,9 @@ about 78 degrees), creates no degenerate triangle, no fold onto a neighbour
 and no triangle crossing another one.
 
 Candidates sit in a priority queue; after a collapse only the vertices around
-it are re-evaluated.  The cage has a few hundred triangles; every geometric
-test is vectorised over them.
+it are re-evaluated (in one vectorised batch).  Each vertex keeps the set of
+its faces, and each face its bounding box, so a test touches only the faces
+near the collapse.
 """
 from __future__ import annotations
 
@@ -21,7 +22,8 @@ import heapq
 import numpy as np
 
 from .intersect import triangle_pairs_intersect
-from .tridist import point_triangle_distance
+from .tridist import point_triangle_pairs
+from .vec3 import cross
 
 
 def collapse_unprotected(
@@ -42,47 +44,30 @@ def collapse_unprotected(
     eps = 1e-9 * scale
     version = np.zeros(len(v), dtype=np.int64)
     heap: list[tuple[float, int, int, tuple[tuple[float, int], ...]]] = []
+    fans = _Fans(v, f)
 
-    def push(i: int) -> None:
-        """Queue vertex i with its collapse targets, cheapest first."""
-        fan = f[alive & (f == i).any(axis=1)]
-        ring = np.unique(fan)
-        targets = ring[ring != i]
-        tri, owner = [], []
-        for k, t in enumerate(targets.tolist()):
-            keep = ~(fan == t).any(axis=1)
-            tri.append(np.where(fan[keep] == i, t, fan[keep]))
-            owner.append(np.full(int(keep.sum()), k))
-        if not tri:
-            return
-        d = point_triangle_distance(v[i][None], v[np.concatenate(tri)])[0]
-        cost = np.full(len(targets), np.inf)
-        np.minimum.at(cost, np.concatenate(owner), d)
-        order = [(float(cost[k]), int(targets[k])) for k in np.argsort(cost, kind="stable") if cost[k] <= max_cost]
-        if order:
-            heapq.heappush(heap, (order[0][0], i, int(version[i]), tuple(order)))
+    def push(ids: list[int]) -> None:
+        """Queue vertices ``ids`` with their collapse targets, cheapest first."""
+        for i, order in _collapse_orders(v, f, fans, ids, max_cost):
+            heapq.heappush(heap, (order[0][0], i, int(version[i]), order))
 
-    for i in np.unique(f).tolist():
-        if not prot[i]:
-            push(i)
+    push([i for i in np.unique(f).tolist() if not prot[i]])
     while heap:
         _, i, ver, order = heapq.heappop(heap)
         if ver != version[i]:
             continue  # stale: the neighbourhood changed since it was queued
-        target = next((t for _, t in order if _valid_collapse(v, f, alive, i, t, eps)), None)
+        target = next((t for _, t in order if _valid_collapse(v, f, alive, fans, i, t, eps)), None)
         if target is None:
             continue  # stays until a neighbour's collapse re-queues it
-        around = np.flatnonzero(alive & (f == i).any(axis=1))
+        around = fans.of(i)
         ring = np.unique(f[around])
         both = around[(f[around] == target).any(axis=1)]
         alive[both] = False
         moved = around[~(f[around] == target).any(axis=1)]
         f[moved] = np.where(f[moved] == i, target, f[moved])
-        for k in ring.tolist():
-            version[k] += 1
-        for k in ring.tolist():
-            if k != i and not prot[k]:
-                push(k)
+        fans.collapse(i, target, both, moved)
+        version[ring] += 1
+        push([k for k in ring.tolist() if k != i and not prot[k]])
     f = f[alive]
     used = np.unique(f)
     remap = np.full(len(v), -1, dtype=np.int64)
@@ -90,39 +75,119 @@ def collapse_unprotected(
     return v[used], remap[f]
 
 
-def _valid_collapse(v: np.ndarray, f: np.ndarray, alive: np.ndarray, i: int, t: int, eps: float) -> bool:
+class _Fans:
+    """The live faces around every vertex and every face's bounding box, kept
+    up to date through the collapses (vertices never move: a half-edge
+    collapse only renames one)."""
+
+    def __init__(self, v: np.ndarray, f: np.ndarray) -> None:
+        self.sets: list[set[int]] = [set() for _ in range(len(v))]
+        for face, corners in enumerate(f.tolist()):
+            for x in corners:
+                self.sets[x].add(face)
+        tri = v[f]
+        self.lo, self.hi = tri.min(axis=1), tri.max(axis=1)
+        self._v, self._f = v, f
+
+    def of(self, i: int) -> np.ndarray:
+        """(k,) int64 live faces around vertex i, ascending."""
+        return np.array(sorted(self.sets[i]), dtype=np.int64)
+
+    def collapse(self, i: int, t: int, dead: np.ndarray, moved: np.ndarray) -> None:
+        """Vertex i went into t: faces ``dead`` are gone, faces ``moved`` now use t."""
+        for face in dead.tolist():
+            for x in self._f[face].tolist():
+                self.sets[x].discard(face)
+        self.sets[t].update(moved.tolist())
+        self.sets[i].clear()
+        tri = self._v[self._f[moved]]
+        self.lo[moved], self.hi[moved] = tri.min(axis=1), tri.max(axis=1)
+
+
+def _collapse_orders(
+    v: np.ndarray, f: np.ndarray, fans: _Fans, ids: list[int], max_cost: float
+) -> list[tuple[int, tuple[tuple[float, int], ...]]]:
+    """For each vertex i of ``ids`` with a target within ``max_cost``: (i, its
+    targets as (cost, t), cheapest first, ties by t).  The cost of t is the
+    distance from i to the nearest triangle the collapse of i into t leaves
+    (its fan without the faces on t, i renamed t).  Vectorised over all
+    (vertex, target, fan face) triples."""
+    out: list[tuple[int, tuple[tuple[float, int], ...]]] = []
+    rows, fan_ids = [], []
+    for i in ids:
+        fan = fans.of(i)
+        if len(fan):
+            rows.append(i)
+            fan_ids.append(fan)
+    if not rows:
+        return out
+    k = max(len(x) for x in fan_ids)
+    table = np.full((len(rows), k), -1, dtype=np.int64)
+    for r, fan in enumerate(fan_ids):
+        table[r, : len(fan)] = fan
+    valid = table >= 0
+    fan = np.where(valid[..., None], f[np.where(valid, table, 0)], -1)  # (p, k, 3)
+    me = np.array(rows, dtype=np.int64)
+    # targets: the ring of each vertex, ascending, padded at the end (big)
+    big = np.iinfo(np.int64).max
+    ring = np.sort(np.where((fan < 0) | (fan == me[:, None, None]), big, fan).reshape(len(rows), -1), axis=1)
+    ring[:, 1:][ring[:, 1:] == ring[:, :-1]] = big
+    ring = np.sort(ring, axis=1)
+    has_t = ring < big  # (p, r)
+    width = int(has_t.sum(axis=1).max())
+    ring, has_t = ring[:, :width], has_t[:, :width]
+    targets = np.where(has_t, ring, 0)
+    # (p, r, k): fan face kept by the collapse into that target
+    on_t = (fan[:, None, :, :] == targets[:, :, None, None]).any(axis=3)
+    keep = has_t[:, :, None] & valid[:, None, :] & ~on_t
+    tri_ids = np.where(fan[:, None] == me[:, None, None, None], targets[:, :, None, None], fan[:, None])
+    pi, ri, ki = np.nonzero(keep)
+    d = point_triangle_pairs(v[me[pi]], v[tri_ids[pi, ri, ki]])
+    cost = np.full(has_t.shape, np.inf)
+    np.minimum.at(cost, (pi, ri), d)
+    for r, i in enumerate(rows):
+        n_t = int(has_t[r].sum())
+        c, t = cost[r, :n_t], targets[r, :n_t]
+        order = tuple((float(c[j]), int(t[j])) for j in np.argsort(c, kind="stable") if c[j] <= max_cost)
+        if order:
+            out.append((i, order))
+    return out
+
+
+def _valid_collapse(
+    v: np.ndarray, f: np.ndarray, alive: np.ndarray, fans: _Fans, i: int, t: int, eps: float
+) -> bool:
     """Link condition, no flip, no degenerate triangle, no fold, no crossing."""
-    has_i = alive & (f == i).any(axis=1)
-    has_t = alive & (f == t).any(axis=1)
-    ring_i = np.setdiff1d(np.unique(f[has_i]), [i])
-    ring_t = np.setdiff1d(np.unique(f[has_t]), [t])
-    if t not in ring_i or len(np.setdiff1d(np.intersect1d(ring_i, ring_t), [])) != 2:
+    fan_i, fan_t = fans.sets[i], fans.sets[t]
+    ring_i = {x for face in fan_i for x in f[face].tolist()} - {i}
+    ring_t = {x for face in fan_t for x in f[face].tolist()} - {t}
+    if t not in ring_i or len(ring_i & ring_t) != 2:
         return False
-    moved_mask = has_i & ~has_t
-    old = f[moved_mask]
+    old = f[np.array(sorted(fan_i - fan_t), dtype=np.int64)]
     if len(old) == 0:
         return False
     new = np.where(old == i, t, old)
     a, b, c = v[new[:, 0]], v[new[:, 1]], v[new[:, 2]]
-    n_new = np.cross(b - a, c - a)
+    n_new = cross(b - a, c - a)
     area = np.linalg.norm(n_new, axis=1)
     if np.any(area <= 1e3 * eps * eps):
         return False
     oa, ob, oc = v[old[:, 0]], v[old[:, 1]], v[old[:, 2]]
-    n_old = np.cross(ob - oa, oc - oa)
+    n_old = cross(ob - oa, oc - oa)
     cos = np.einsum("kd,kd->k", n_new, n_old) / (area * np.maximum(np.linalg.norm(n_old, axis=1), 1e-300))
     if np.any(cos <= 0.2):
         return False
-    rest = f[alive & ~has_i]  # triangles that stay as they are
-    # only those within the new fan's bounding box can fold onto or cross it
+    # triangles that stay as they are; only those within the new fan's bounding box
+    # can fold onto or cross it
     pts = v[new].reshape(-1, 3)
     lo, hi = pts.min(axis=0) - eps, pts.max(axis=0) + eps
-    rv = v[rest]
-    rest = rest[np.all((rv.min(axis=1) <= hi) & (rv.max(axis=1) >= lo), axis=1)]
+    near_box = alive & np.all((fans.lo <= hi) & (fans.hi >= lo), axis=1)
+    near_box[list(fan_i)] = False
+    rest = f[np.flatnonzero(near_box)]
     unit = n_new / area[:, None]
     # folds: a new triangle and one sharing an edge with it face nearly opposite ways
     tris = np.concatenate([new, rest])
-    n_all = np.cross(v[tris[:, 1]] - v[tris[:, 0]], v[tris[:, 2]] - v[tris[:, 0]])
+    n_all = cross(v[tris[:, 1]] - v[tris[:, 0]], v[tris[:, 2]] - v[tris[:, 0]])
     n_all /= np.maximum(np.linalg.norm(n_all, axis=1), 1e-300)[:, None]
     shared = (tris[None, :, :, None] == new[:, None, None, :]).any(axis=3).sum(axis=2)  # (k, all)
     shared[np.arange(len(new)), np.arange(len(new))] = 0

@@ -27,13 +27,14 @@ from .box_pairs import overlapping_pairs
 from .cage_solve import incident_table
 from .intersect import triangle_pairs_intersect
 from .topology import undirected_edges
+from .vec3 import cross
 
 
 def face_normals(v: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """((m, 3) unit normals, (m,) twice the areas) of faces f (m, 3) over vertices v (n, 3)."""
-    cross = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
-    area2 = np.linalg.norm(cross, axis=1)
-    return cross / np.maximum(area2, 1e-300)[:, None], area2
+    cprod = cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
+    area2 = np.linalg.norm(cprod, axis=1)
+    return cprod / np.maximum(area2, 1e-300)[:, None], area2
 
 
 def _candidates(
@@ -55,7 +56,7 @@ def _candidates(
     pos = np.argmax((tri == a[:, None, None]) | (tri == b[:, None, None]), axis=2)  # corner of a or b
     p = v[np.take_along_axis(tri, ((pos + 1) % 3)[..., None], axis=2)[..., 0]]
     q = v[np.take_along_axis(tri, ((pos + 2) % 3)[..., None], axis=2)[..., 0]]
-    c = np.where(on_edge[..., None], 0.0, np.cross(p, q)).sum(axis=1) / 6.0  # (e, 3)
+    c = np.where(on_edge[..., None], 0.0, cross(p, q)).sum(axis=1) / 6.0  # (e, 3)
     # starting points: the midpoint and the least-squares point of the star's planes
     # (a quadric-error position); each is pushed along the star's mean normal and along
     # the two vertex normals until it clears every plane
@@ -126,7 +127,7 @@ def star_faces(table: np.ndarray, edges: np.ndarray) -> tuple[np.ndarray, np.nda
 def star_volume(v: np.ndarray, f: np.ndarray, sid: np.ndarray, valid: np.ndarray) -> np.ndarray:
     """(e,) signed volume (origin cones) of the distinct faces of each star."""
     tri = v[f[sid]]  # (e, S, 3, 3)
-    vol = np.einsum("esd,esd->es", tri[:, :, 0], np.cross(tri[:, :, 1], tri[:, :, 2])) / 6.0
+    vol = np.einsum("esd,esd->es", tri[:, :, 0], cross(tri[:, :, 1], tri[:, :, 2])) / 6.0
     # a face around both a and b appears twice in the star: count it once
     s = np.where(valid, sid, -1)
     dup = np.zeros_like(valid)
@@ -170,7 +171,7 @@ def _lp_refine(
         combos = np.array(list(combinations(range(s_max), 3)), dtype=np.int64)  # (T, 3)
         ok3 = valid[:, combos].all(axis=2)  # (e, T)
         n1, n2, n3 = n[:, combos[:, 0]], n[:, combos[:, 1]], n[:, combos[:, 2]]  # (e, T, 3)
-        c23, c31, c12 = np.cross(n2, n3), np.cross(n3, n1), np.cross(n1, n2)
+        c23, c31, c12 = cross(n2, n3), cross(n3, n1), cross(n1, n2)
         det = np.einsum("etd,etd->et", n1, c23)
         ok3 &= np.abs(det) > 1e-9
         # Cramer: the point on the three planes
@@ -201,7 +202,7 @@ def volume_gradient(v: np.ndarray, f: np.ndarray, edges: np.ndarray, sid: np.nda
     pos = np.argmax((tri == a[:, None, None]) | (tri == b[:, None, None]), axis=2)
     p = v[np.take_along_axis(tri, ((pos + 1) % 3)[..., None], axis=2)[..., 0]]
     q = v[np.take_along_axis(tri, ((pos + 2) % 3)[..., None], axis=2)[..., 0]]
-    return np.where(on_edge[..., None], 0.0, np.cross(p, q)).sum(axis=1) / 6.0
+    return np.where(on_edge[..., None], 0.0, cross(p, q)).sum(axis=1) / 6.0
 
 
 def decimate_enclosing(

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from .box_pairs import overlapping_pairs
+from .vec3 import cross
 
 
 def _unit(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -46,15 +47,15 @@ def triangle_pairs_intersect(a: np.ndarray, b: np.ndarray, eps: float) -> np.nda
         return np.zeros(0, dtype=bool)
     ea = np.roll(a, -1, axis=1) - a  # (k, 3, 3) edges
     eb = np.roll(b, -1, axis=1) - b
-    na, va = _unit(np.cross(ea[:, 0], ea[:, 1]))
-    nb, vb = _unit(np.cross(eb[:, 0], eb[:, 1]))
+    na, va = _unit(cross(ea[:, 0], ea[:, 1]))
+    nb, vb = _unit(cross(eb[:, 0], eb[:, 1]))
     # the two face normals first: they separate most pairs (neighbours that share a
     # vertex touch there, overlap 0); only the rest need the nine edge-cross axes
     crossing = _overlap(a, b, np.stack([na, nb], axis=1), np.stack([va, vb], axis=1)).min(axis=1) > eps
     rest = np.flatnonzero(crossing)
     if len(rest):
-        cross = np.cross(ea[rest, :, None, :], eb[rest, None, :, :]).reshape(len(rest), 9, 3)
-        cu, cv = _unit(cross)
+        cprod = cross(ea[rest, :, None, :], eb[rest, None, :, :]).reshape(len(rest), 9, 3)
+        cu, cv = _unit(cprod)
         crossing[rest] = _overlap(a[rest], b[rest], cu, cv).min(axis=1) > eps
 
     # coplanar pairs: 3-D overlap is zero-thickness; test in the common plane
@@ -66,7 +67,7 @@ def triangle_pairs_intersect(a: np.ndarray, b: np.ndarray, eps: float) -> np.nda
         eac = np.roll(ac, -1, axis=1) - ac
         ebc = np.roll(bc, -1, axis=1) - bc
         in_plane = np.concatenate(
-            [np.cross(nc[:, None, :], eac), np.cross(nc[:, None, :], ebc)], axis=1
+            [cross(nc[:, None, :], eac), cross(nc[:, None, :], ebc)], axis=1
         )
         ipu, ipv = _unit(in_plane)
         crossing[coplanar] = _overlap(ac, bc, ipu, ipv).min(axis=1) > eps

@@ -23,6 +23,7 @@ import numpy as np
 
 from .errors import StageError
 from .manifold_ops import status_name
+from .vec3 import cross
 
 
 @dataclass(slots=True)
@@ -90,10 +91,10 @@ def support_planes(points: np.ndarray, angle_deg: float) -> tuple[np.ndarray, np
     hv = np.asarray(mesh.vert_properties, dtype=np.float64)[:, :3]
     ht = np.asarray(mesh.tri_verts, dtype=np.int64).reshape(-1, 3)
     tri = hv[ht]
-    cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    area = np.linalg.norm(cross, axis=1)
+    cprod = cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    area = np.linalg.norm(cprod, axis=1)
     ok = area > 1e-14
-    n, area = cross[ok] / area[ok, None], area[ok]
+    n, area = cprod[ok] / area[ok, None], area[ok]
     cos = np.cos(np.deg2rad(max(angle_deg, 1e-4)))
     order = np.argsort(-area, kind="stable")
     reps: list[int] = []
@@ -169,7 +170,7 @@ def _scaled_hull(points: np.ndarray, margin: float):  # -> m3d.Manifold
         raise StageError("inflate", "a part's points span no volume")
     center = hv.mean(axis=0)
     tri = hv[ht]
-    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    n = cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
     h_min = float(np.min(np.einsum("fd,fd->f", tri[:, 0] - center, n)))
     radius = float(np.max(np.linalg.norm(hv - center, axis=1)))

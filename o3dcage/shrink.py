@@ -41,16 +41,17 @@ from .decimate import box_pairs, face_normals
 from .intersect import triangle_pairs_intersect
 from .topology import undirected_edges
 from .untangle import faces_with_edge_hits, segment_first_hits
+from .vec3 import cross
 
 _MAX_ASSIGNED = 256  # outside points given to their nearest moved face per test
 
 
 def vertex_normals(v: np.ndarray, f: np.ndarray) -> np.ndarray:
     """(n, 3) unit area-weighted vertex normals."""
-    cross = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
+    cprod = cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
     out = np.zeros_like(v)
     for k in range(3):
-        np.add.at(out, f[:, k], cross)
+        np.add.at(out, f[:, k], cprod)
     return out / np.maximum(np.linalg.norm(out, axis=1, keepdims=True), 1e-300)
 
 

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
+from .vec3 import cross
 
 
 @dataclass(frozen=True, slots=True)
@@ -34,9 +35,9 @@ def plane_basis(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Two unit vectors (3,) spanning the plane of unit ``normal`` (u x w = normal)."""
     n = np.asarray(normal, dtype=np.float64)
     helper = np.eye(3)[int(np.argmin(np.abs(n)))]
-    u = np.cross(n, helper)
+    u = cross(n, helper)
     u /= np.linalg.norm(u)
-    w = np.cross(n, u)
+    w = cross(n, u)
     return u, w
 
 
@@ -155,7 +156,7 @@ def fit_quad(points: np.ndarray, origin: np.ndarray, normal: np.ndarray, min_hal
                 u = -u
     if u is None:
         u, _ = plane_basis(n)
-    w = np.cross(n, u)
+    w = cross(n, u)
     rel = points - o
     x, y = rel @ u, rel @ w
     lo = np.array([x.min(), y.min()])

@@ -44,6 +44,7 @@ import os
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
+from .vec3 import cross
 
 SLAB, SPHERE, TUBE = 0, 1, 2
 #: fitted radii above this (unit-sphere space) are treated as flat
@@ -217,8 +218,8 @@ class SurfaceTree:
         _, vecs = np.linalg.eigh(scatter)
         ax = vecs[:, :, 0]
         helper = np.where(np.abs(ax[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
-        e1, _ = _unit(np.cross(ax, helper))
-        e2 = np.cross(ax, e1)
+        e1, _ = _unit(cross(ax, helper))
+        e2 = cross(ax, e1)
         x1, x2 = _dot(x, e1[seg]), _dot(x, e2[seg])
         n1, n2 = _dot(nrm, e1[seg]), _dot(nrm, e2[seg])
         nl = np.maximum(np.hypot(n1, n2), 1e-12)

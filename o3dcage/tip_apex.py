@@ -14,6 +14,7 @@ import numpy as np
 from .records import Section, Shape
 from .slicing import loop_around
 from .topology import cut_vertex_components, undirected_edges
+from .vec3 import cross
 
 
 def tip_apex(
@@ -79,13 +80,13 @@ class TipApexes:
 def ray_hits(origin: np.ndarray, direction: np.ndarray, tri: np.ndarray) -> np.ndarray:
     """(k,) distances t > 0 at which the ray origin + t direction meets triangles (t, 3, 3) (float64)."""
     e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
-    p = np.cross(direction, e2)
+    p = cross(direction, e2)
     det = np.einsum("kd,kd->k", e1, p)
     ok = np.abs(det) > 1e-18
     inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
     s = origin - tri[:, 0]
     u = np.einsum("kd,kd->k", s, p) * inv
-    q = np.cross(s, e1)
+    q = cross(s, e1)
     w = np.einsum("d,kd->k", direction, q) * inv
     t = np.einsum("kd,kd->k", e2, q) * inv
     hit = ok & (u >= 0) & (w >= 0) & (u + w <= 1) & (t > 0)

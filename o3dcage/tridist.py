@@ -24,6 +24,18 @@ def point_triangle_distance(points: np.ndarray, triangles: np.ndarray, chunk: in
     return out
 
 
+def point_triangle_pairs(points: np.ndarray, triangles: np.ndarray) -> np.ndarray:
+    """Euclidean distance from point k to triangle k: points (k, 3), triangles
+    (k, 3, 3) float64; returns (k,) float64 (same method as
+    :func:`point_triangle_distance`)."""
+    q = np.asarray(points, dtype=np.float64)
+    t = np.asarray(triangles, dtype=np.float64)
+    if len(q) == 0:
+        return np.zeros(0)
+    a, b, c = t[:, 0], t[:, 1], t[:, 2]
+    return np.linalg.norm(q - _closest(q, a, b, c, b - a, c - a), axis=-1)
+
+
 def _closest(q, a, b, c, ab, ac):
     """(k, m, 3) closest points of triangles (a, b, c) to points q (k, 1, 3)."""
     dot = lambda u, v: np.einsum("...d,...d->...", u, v)  # noqa: E731

@@ -1,0 +1,34 @@
+"""The small vector helpers: the same numbers as the general numpy / pairwise forms."""
+import numpy as np
+
+from o3dcage.tridist import point_triangle_distance, point_triangle_pairs
+from o3dcage.vec3 import cross
+
+
+def test_cross_is_numpy_cross_bit_for_bit_and_broadcasts():
+    rng = np.random.default_rng(7)
+    for shape in [(1, 3), (50, 3), (4, 9, 3)]:
+        a, b = rng.normal(size=shape), rng.normal(size=shape)
+        assert np.array_equal(cross(a, b), np.cross(a, b))
+    a, b = rng.normal(size=(6, 1, 3)), rng.normal(size=(1, 5, 3))
+    assert cross(a, b).shape == (6, 5, 3)
+    assert np.array_equal(cross(a, b), np.cross(a, b))
+    # orthogonal to both factors, length |a||b| sin
+    c = cross(a, b)
+    assert np.allclose(np.einsum("ijd,ijd->ij", c, np.broadcast_to(a, c.shape)), 0.0, atol=1e-12)
+
+
+def test_point_triangle_pairs_is_the_diagonal_of_the_all_pairs_distance():
+    rng = np.random.default_rng(3)
+    tri = rng.normal(size=(40, 3, 3))
+    tri[5] = [[0, 0, 0], [1, 0, 0], [2, 0, 0]]  # degenerate: a segment
+    pts = rng.normal(size=(40, 3)) * 2.0
+    pts[7] = tri[7].mean(axis=0)  # on the triangle: distance 0
+    pairs = point_triangle_pairs(pts, tri)
+    assert np.allclose(pairs, np.diag(point_triangle_distance(pts, tri)), rtol=0, atol=1e-12)
+    assert pairs[7] < 1e-12
+    # the distance to the segment triangle is the distance to the segment [0, 2] on x
+    p = pts[5]
+    nearest = np.array([np.clip(p[0], 0.0, 2.0), 0.0, 0.0])
+    assert abs(pairs[5] - np.linalg.norm(p - nearest)) < 1e-12
+    assert point_triangle_pairs(np.zeros((0, 3)), np.zeros((0, 3, 3))).shape == (0,)
