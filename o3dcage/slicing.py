@@ -54,9 +54,8 @@ def plane_loops(
     f = np.asarray(faces, dtype=np.int64)
     d = (v - np.asarray(origin, dtype=np.float64)) @ np.asarray(normal, dtype=np.float64)
     pos = d >= 0.0
-    fp = pos[f]
-    count = fp.sum(axis=1)
-    mixed = np.flatnonzero((count == 1) | (count == 2))
+    p0, p1, p2 = pos[f[:, 0]], pos[f[:, 1]], pos[f[:, 2]]
+    mixed = np.flatnonzero((p0 != p1) | (p1 != p2))  # triangles with both sides
     empty = (np.zeros((0, 3)), np.zeros((0, 2), np.int64), np.zeros((0, 2), np.int64), np.zeros(0, np.int64))
     if len(mixed) == 0:
         return empty
