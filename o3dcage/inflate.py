@@ -278,7 +278,8 @@ def _inflate_parts(
     probe: MeshProbe, delta: float, diag: float, cfg: InflateConfig,
 ) -> tuple[Cage, int, dict[str, Any]]:
     """Parts inflation; when manifold3d's simplification of the weld leaves the
-    union crossing itself, the weld is redone without it."""
+    union crossing itself, the weld is redone without it (the same pieces when
+    it is the first weld, else the whole pass)."""
     return _parts(coarse, face_part, points, labels, probe, delta, diag, cfg, split_depth=0)
 
 
@@ -296,7 +297,9 @@ def _parts(
 ) -> tuple[Cage, int, dict[str, Any]]:
     args = (coarse, face_part, points, labels, probe, delta, diag, cfg)
     cage, rounds, stats = _inflate_parts_once(*args, cfg.weld_simplify * diag, split_depth)
-    if cfg.weld_simplify > 0 and len(cage_self_crossings(cage.vertices, cage.faces)):
+    redone = stats.get("weld_simplify") == 0.0  # its first weld crossed: the rest was welded plainly
+    if cfg.weld_simplify > 0 and not redone and len(cage_self_crossings(cage.vertices, cage.faces)):
+        # a later (repair) weld crossed itself: the whole pass again without the simplification
         cage, rounds, stats = _inflate_parts_once(*args, 0.0, split_depth)
         stats["weld_simplify"] = 0.0
     return cage, rounds, stats
@@ -330,6 +333,12 @@ def _inflate_parts_once(
             inflate_piece(piece, piece.points, delta + simplify, cfg.inward)
     support = [piece.points for piece in pieces]
     v, f, fp, fk = weld(pieces, simplify)
+    weld_simplify = simplify
+    if simplify > 0 and len(cage_self_crossings(v, f)):
+        # manifold3d's simplification made the union cross itself: these pieces (inflated
+        # with the simplification's margin too) are welded without it from here on
+        weld_simplify = 0.0
+        v, f, fp, fk = weld(pieces, 0.0)
     history, rounds = [], 0
     for rounds in range(1, cfg.repair_budget + 1):
         faces_o, pts_o, facts = probe.offenders(v, f)
@@ -345,8 +354,10 @@ def _inflate_parts_once(
             touched.append(k)
         if not touched:
             break
-        v, f, fp, fk = weld(pieces, simplify)
+        v, f, fp, fk = weld(pieces, weld_simplify)
     stats = {"repair_history": history, "pieces": len(pieces)}
+    if weld_simplify != simplify:
+        stats["weld_simplify"] = weld_simplify
     return tidy_cage(Cage(vertices=v, faces=f, face_part=fp), cfg.tidy_tolerance * diag), rounds, stats
 
 
