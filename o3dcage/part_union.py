@@ -96,23 +96,40 @@ def support_planes(points: np.ndarray, angle_deg: float) -> tuple[np.ndarray, np
     ok = area > 1e-14
     n, area = cprod[ok] / area[ok, None], area[ok]
     cos = np.cos(np.deg2rad(max(angle_deg, 1e-4)))
-    order = np.argsort(-area, kind="stable")
-    reps: list[int] = []
-    label = np.full(len(n), -1, dtype=np.int64)
-    for i in order.tolist():  # hull facets: tens to hundreds
-        if reps:
-            dots = n[reps] @ n[i]
-            j = int(np.argmax(dots))
-            if dots[j] >= cos:
-                label[i] = j
-                continue
-        label[i] = len(reps)
-        reps.append(i)
-    normals = np.zeros((len(reps), 3))
+    label = _greedy_groups(n, np.argsort(-area, kind="stable"), cos)
+    normals = np.zeros((int(label.max()) + 1, 3))
     np.add.at(normals, label, n * area[:, None])
     normals /= np.linalg.norm(normals, axis=1, keepdims=True)
     offsets = np.max(normals @ hv.T, axis=1)
     return normals, offsets, hv.mean(axis=0)
+
+
+def _greedy_groups(n: np.ndarray, order: np.ndarray, cos: float) -> np.ndarray:
+    """(h,) group of each unit normal n (h, 3): in ``order``, a normal joins the
+    earliest-made group whose first normal is nearest to it (largest dot) when
+    that dot is at least ``cos``, else it starts a new group.  One vectorised
+    step per group (the normals between two new groups take their best group
+    at once)."""
+    h = len(n)
+    on = n[order]
+    best = np.full(h, -np.inf)  # per order position: best dot to a group made before it
+    group = np.full(h, -1, dtype=np.int64)
+    label = np.empty(h, dtype=np.int64)
+    made, pos = 0, 0
+    while pos < h:
+        starts = np.flatnonzero(best[pos:] < cos)
+        q = pos + int(starts[0]) if len(starts) else h
+        label[order[pos:q]] = group[pos:q]
+        if q == h:
+            break
+        label[order[q]] = made
+        d = on[q + 1 :] @ on[q]
+        better = d > best[q + 1 :]  # strict: on a tie the earlier group keeps it
+        best[q + 1 :][better] = d[better]
+        group[q + 1 :][better] = made
+        made += 1
+        pos = q + 1
+    return label
 
 
 def piece_manifold(piece: Piece):  # -> m3d.Manifold

@@ -32,3 +32,32 @@ def test_point_triangle_pairs_is_the_diagonal_of_the_all_pairs_distance():
     nearest = np.array([np.clip(p[0], 0.0, 2.0), 0.0, 0.0])
     assert abs(pairs[5] - np.linalg.norm(p - nearest)) < 1e-12
     assert point_triangle_pairs(np.zeros((0, 3)), np.zeros((0, 3, 3))).shape == (0,)
+
+
+def test_greedy_normal_groups_match_the_one_by_one_greedy():
+    """support_planes' facet grouping, vectorised per group, against the plain loop."""
+    from o3dcage.part_union import _greedy_groups
+
+    rng = np.random.default_rng(11)
+    for trial in range(20):
+        n = rng.normal(size=(int(rng.integers(1, 200)), 3))
+        if trial % 2:  # clustered normals, as on a hull with near-coplanar facets
+            n = np.repeat(n[:8], 25, axis=0)[: len(n)] + 0.05 * rng.normal(size=(len(n), 3))
+        n /= np.linalg.norm(n, axis=1, keepdims=True)
+        order = rng.permutation(len(n))
+        cos = float(np.cos(np.deg2rad(rng.uniform(5.0, 40.0))))
+        reps, expect = [], np.full(len(n), -1)
+        for i in order:
+            if reps:
+                dots = n[reps] @ n[i]
+                j = int(np.argmax(dots))
+                if dots[j] >= cos:
+                    expect[i] = j
+                    continue
+            expect[i] = len(reps)
+            reps.append(i)
+        got = _greedy_groups(n, order, cos)
+        assert np.array_equal(got, expect)
+        # every member is within the angle of its group's first normal
+        first = n[np.array(reps)][got]
+        assert np.all(np.einsum("kd,kd->k", first, n) >= cos - 1e-12)
