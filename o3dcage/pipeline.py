@@ -199,7 +199,7 @@ def _mat_cage(shape: Shape, config: Config, timer: StageTimer) -> MatOutputs:
     with timer.stage("symmetry"):
         plane = detect_plane(shape, config.symmetry, seed)
         if plane is not None:
-            sections = symmetrize(sections, plane)
+            sections = symmetrize(sections, plane, skeleton)
     with timer.stage("coarse"):
         coarse = build_coarse_cage(shape, skeleton, sections, config.cage)
     with timer.stage("inflate"):

@@ -35,7 +35,11 @@ If the nearest-corner matching is not a symmetry of the quad's corner cycle
 quad), the cycle-preserving matching with the smallest total squared
 distance is used instead (first in a fixed order on ties), so the result is
 always a valid quad and deterministic.  Sections that are neither paired nor
-crossed keep their geometry.
+crossed keep their geometry.  Given the skeleton, a pair (a Type I section)
+whose averaging (projection) would move a section off its branch, or past
+another section of it, stays as cut:
+the coarse cage's tubes follow the branches, so such a move would leave a
+branch without a tube.
 """
 from __future__ import annotations
 
@@ -43,7 +47,8 @@ import numpy as np
 
 from .config import SymmetryConfig, SymmetryMode
 from .errors import ConfigError, StageError
-from .records import Section, Shape
+from .records import Section, Shape, Skeleton
+from .skelpath import branch_paths, locate, node_branch_index
 
 #: corner maps k -> perm[k] that preserve a 4-cycle: four rotations, four reflections
 _ROTATIONS = tuple(tuple((k + t) % 4 for k in range(4)) for t in range(4))
@@ -123,22 +128,74 @@ def reflect_vector(v: np.ndarray, plane: np.ndarray) -> np.ndarray:
     return v - 2.0 * (v @ n)[..., None] * n
 
 
-def symmetrize(sections: tuple[Section, ...], plane: np.ndarray | None) -> tuple[Section, ...]:
+def symmetrize(
+    sections: tuple[Section, ...], plane: np.ndarray | None, skeleton: Skeleton | None = None
+) -> tuple[Section, ...]:
     """Type I / Type II symmetric sections about ``plane`` (see module docstring).
 
     sections: as from ``cut_sections``; plane: (4,) [n, d] or None (returns
-    the sections unchanged).  Output has the same order, nodes and kinds.
+    the sections unchanged); skeleton: the skeleton the sections were cut on —
+    with it, a Type II pair (Type I section) is left as it is when the
+    averaging (the projection of its origin onto the plane) would move a
+    section off its branch or past another section of that branch (on a
+    skeleton that is not itself symmetric, the mirror of a section can lie
+    near a section of another branch).  Output has the same order, nodes and
+    kinds.
     """
     if plane is None or len(sections) == 0:
         return tuple(sections)
     plane = _configured_plane(plane)
     pairs, self_sym = _classify(sections, plane)
     out = list(sections)
+    places = None if skeleton is None else _BranchPlaces(skeleton, sections)
     for i, j in pairs:
-        out[i], out[j] = _type_two(sections[i], sections[j], plane)
+        new_i, new_j = _type_two(sections[i], sections[j], plane)
+        if places is not None and not places.accept({i: new_i, j: new_j}):
+            continue
+        out[i], out[j] = new_i, new_j
     for i in self_sym:
-        out[i] = _type_one(sections[i], plane)
+        new_i = _type_one(sections[i], plane)
+        if places is not None and not places.accept({i: new_i}):
+            # the symmetric quad, but the origin where it was (on the new section plane)
+            o = np.asarray(sections[i].origin, dtype=np.float64)
+            o = o - float((o - new_i.origin) @ new_i.normal) * np.asarray(new_i.normal)
+            new_i = Section(node=new_i.node, kind=new_i.kind, origin=o, normal=new_i.normal, quad=new_i.quad)
+            if not places.accept({i: new_i}):
+                continue
+        out[i] = new_i
     return tuple(out)
+
+
+class _BranchPlaces:
+    """Where each section lies on the skeleton: (branch, arc position), kept
+    up to date as pairs are accepted."""
+
+    def __init__(self, skeleton: Skeleton, sections: tuple[Section, ...]) -> None:
+        self.paths = branch_paths(skeleton)
+        self.by_node = node_branch_index(self.paths, len(skeleton.nodes))
+        self.place = [self._locate(sec) for sec in sections]
+
+    def _locate(self, sec: Section) -> tuple[int, float]:
+        b, s, _ = locate(self.paths, self.by_node, int(sec.node), np.asarray(sec.origin))
+        return b, s
+
+    def accept(self, moved: dict[int, Section]) -> bool:
+        """Record and allow the moves when every moved section stays on its
+        branch with the same sections before and after it; else change nothing."""
+        new = {k: self._locate(sec) for k, sec in moved.items()}
+        for k, (b, s) in new.items():
+            b0, s0 = self.place[k]
+            if b != b0:
+                return False
+            for m, (bm, sm) in enumerate(self.place):
+                if m == k or bm != b:
+                    continue
+                bn, sn = new.get(m, (bm, sm))
+                if bn != b or (sm < s0) != (sn < s) or (sm > s0) != (sn > s):
+                    return False
+        for k, place in new.items():
+            self.place[k] = place
+        return True
 
 
 def _classify(sections: tuple[Section, ...], plane: np.ndarray) -> tuple[list[tuple[int, int]], list[int]]:

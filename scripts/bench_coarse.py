@@ -57,7 +57,7 @@ def run_case(name: str, shape, skeleton, joints, gt_joints=None, seed: int = 0,
     sections = cut_sections(shape, skeleton, joints, sections_cfg or SectionsConfig())
     t1 = time.process_time()
     plane = detect_plane(shape, SymmetryConfig(), seed)
-    sections = symmetrize(sections, plane)
+    sections = symmetrize(sections, plane, skeleton)
     t2 = time.process_time()
     coarse = build_coarse_cage(shape, skeleton, sections)
     t3 = time.process_time()

@@ -46,7 +46,7 @@ def coarse_from_mesh(shape, cfg):
     joints, skeleton = predict_joints(shape, skeleton, medial, cfg.joints, cfg.seed)
     sections = cut_sections(shape, skeleton, joints, cfg.sections)
     plane = detect_plane(shape, cfg.symmetry, cfg.seed) if cfg.symmetry.mode.value != "off" else None
-    sections = symmetrize(sections, plane)
+    sections = symmetrize(sections, plane, skeleton)
     times["stages"] = time.perf_counter() - t
     t = time.perf_counter()
     coarse = build_coarse_cage(shape, skeleton, sections)

@@ -268,7 +268,7 @@ def test_union_slivers_on_an_intersection_curve_are_collapsed_away():
     sections = cut_sections(shape, skel, joints, cfg.sections)
     plane = detect_plane(shape, cfg.symmetry, cfg.seed)
     if plane is not None:
-        sections = symmetrize(sections, plane)
+        sections = symmetrize(sections, plane, skel)
     coarse = build_coarse_cage(shape, skel, sections, cfg.cage)
     _check_cage(shape, skel, sections, coarse, 0)
 

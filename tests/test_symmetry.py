@@ -96,9 +96,11 @@ def test_sections_and_coarse_cage_symmetric_with_auto_not_with_off(mirrored, lop
     skel = lopsided_skeleton
     plane = detect_plane(shape, SymmetryConfig(), seed=0)
     raw = cut_sections(shape, skel, joints, SectionsConfig())
-    sym = symmetrize(raw, plane)
+    sym = symmetrize(raw, plane, skel)  # as the pipeline calls it: no section leaves its branch
     assert section_asymmetry(raw, plane) > 1e-3  # symmetry=off: the jittered side shows
     assert section_asymmetry(sym, plane) <= 1e-6
+    without = symmetrize(raw, plane)  # without the skeleton check: the same here
+    assert max(np.abs(a.quad - b.quad).max() for a, b in zip(sym, without)) < 1e-12
     # nodes and kinds kept, order kept
     assert [s.node for s in sym] == [s.node for s in raw] and [s.kind for s in sym] == [s.kind for s in raw]
     cage_off = build_coarse_cage(shape, skel, raw).cage
@@ -194,3 +196,35 @@ def test_refine_ignores_closest_points_without_a_normal():
     assert np.all(np.isfinite(plane))
     assert abs(abs(plane[0]) - 1.0) < 1e-3 and abs(plane[3]) < 1e-3
     assert np.allclose(np.sort(reflect(pts, plane), axis=0), np.sort(pts, axis=0), atol=1e-2)
+
+
+def test_with_the_skeleton_no_section_is_symmetrised_off_its_branch():
+    """A junction J with arms to A (right, up), B (left, slightly down) and D (left, up):
+    the mirror image of A's arm section lies near B's, so Type II pairs them, and the
+    average would put B's section nearer the J-D branch.  Given the skeleton, the pair
+    stays as cut; without it, the sections move (and B's leaves its branch)."""
+    from o3dcage.skelpath import branch_paths, locate, node_branch_index
+
+    nodes = np.array([[0.0, 0.0, 0.0], [0.5, 0.5, 0.0], [-0.5, -0.1, 0.0], [-0.5, 0.4, 0.0]])
+    skel = Skeleton(nodes=nodes, radii=np.full(4, 0.05), edges=np.array([[0, 1], [0, 2], [0, 3]]))
+
+    def arm(origin, direction):
+        n = np.asarray(direction, dtype=np.float64)
+        n /= np.linalg.norm(n)
+        u = np.cross(n, [0.0, 0.0, 1.0])
+        w = np.cross(n, u)
+        o = np.asarray(origin, dtype=np.float64)
+        quad = np.array([o + 0.2 * (a * u + b * w) for a, b in ((1, 1), (-1, 1), (-1, -1), (1, -1))])
+        return Section(node=0, kind=NodeKind.JUNCTION_ARM, origin=o, normal=n, quad=quad)
+
+    raw = (arm([0.2, 0.2, 0.0], [1.0, 1.0, 0.0]), arm([-0.2, -0.04, 0.0], [-0.5, -0.1, 0.0]))
+    paths = branch_paths(skel)
+    by_node = node_branch_index(paths, len(nodes))
+    branch = [locate(paths, by_node, 0, s.origin)[0] for s in raw]
+    loose = symmetrize(raw, X_PLANE)
+    assert np.linalg.norm(loose[1].origin - raw[1].origin) > 0.1  # paired and averaged
+    assert locate(paths, by_node, 0, loose[1].origin)[0] != branch[1]  # ... onto another branch
+    kept = symmetrize(raw, X_PLANE, skel)
+    assert [locate(paths, by_node, 0, s.origin)[0] for s in kept] == branch
+    for a, b in zip(kept, raw):
+        assert np.array_equal(a.quad, b.quad) and np.array_equal(a.origin, b.origin)
