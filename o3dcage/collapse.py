@@ -105,13 +105,13 @@ class _Fans:
 
 
 def _collapse_orders(
-    v: np.ndarray, f: np.ndarray, fans: _Fans, ids: list[int], max_cost: float
+    v: np.ndarray, f: np.ndarray, fans: _Fans, ids: list[int], max_cost: float, chunk: int = 256
 ) -> list[tuple[int, tuple[tuple[float, int], ...]]]:
     """For each vertex i of ``ids`` with a target within ``max_cost``: (i, its
     targets as (cost, t), cheapest first, ties by t).  The cost of t is the
     distance from i to the nearest triangle the collapse of i into t leaves
     (its fan without the faces on t, i renamed t).  Vectorised over all
-    (vertex, target, fan face) triples."""
+    (vertex, target, fan face) triples of ``chunk`` vertices at a time."""
     out: list[tuple[int, tuple[tuple[float, int], ...]]] = []
     rows, fan_ids = [], []
     for i in ids:
@@ -119,8 +119,16 @@ def _collapse_orders(
         if len(fan):
             rows.append(i)
             fan_ids.append(fan)
-    if not rows:
-        return out
+    for start in range(0, len(rows), chunk):
+        out.extend(_orders_of(v, f, rows[start : start + chunk], fan_ids[start : start + chunk], max_cost))
+    return out
+
+
+def _orders_of(
+    v: np.ndarray, f: np.ndarray, rows: list[int], fan_ids: list[np.ndarray], max_cost: float
+) -> list[tuple[int, tuple[tuple[float, int], ...]]]:
+    """:func:`_collapse_orders` of vertices ``rows`` with their live faces ``fan_ids``."""
+    out: list[tuple[int, tuple[tuple[float, int], ...]]] = []
     k = max(len(x) for x in fan_ids)
     table = np.full((len(rows), k), -1, dtype=np.int64)
     for r, fan in enumerate(fan_ids):
