@@ -3,7 +3,7 @@
 Ground-truth skeletons of data_synth shapes (node radii = distance to the
 surface) and small manifold3d shapes with hand-built skeletons, all in unit
 space.  Used by tests/test_sections.py, test_symmetry.py, test_coarse.py and
-scripts/bench_coarse.py.
+scripts/bench_coarse.py and scripts/bench_symmetry.py.
 """
 from __future__ import annotations
 
@@ -149,3 +149,31 @@ def mirror_exact(shape: Shape) -> Shape:
     if status != "NoError":
         raise ValueError(f"mirrored shape is not manifold: {status}")
     return Shape(vertices=vertices, faces=faces, normalization=shape.normalization, name=shape.name + "_sym")
+
+
+def section_asymmetry(sections, plane) -> float:
+    """Largest distance from a mirrored section quad to the nearest section quad (corner sets)."""
+    from o3dcage.symmetry import reflect
+
+    quads = np.array([s.quad for s in sections])
+    worst = 0.0
+    for s in sections:
+        rq = reflect(s.quad, plane)
+        d = np.linalg.norm(rq[None, :, None, :] - quads[:, None, :, :], axis=3)  # (k, 4, 4)
+        set_dist = np.maximum(d.min(axis=2).max(axis=1), d.min(axis=1).max(axis=1))
+        worst = max(worst, float(set_dist.min()))
+    return worst
+
+
+def cage_asymmetry(cage, plane) -> float:
+    """Largest distance of a mirrored cage vertex or face point to the cage surface (and vertex set)."""
+    from o3dcage.symmetry import reflect
+    from o3dcage.tridist import point_triangle_distance
+
+    v, f = np.asarray(cage.vertices), np.asarray(cage.faces)
+    rv = reflect(v, plane)
+    vertex_set = float(np.linalg.norm(rv[:, None] - v[None], axis=2).min(axis=1).max())
+    tri = v[f]
+    probes = np.concatenate([tri.mean(axis=1), (2 * tri[:, 0] + tri[:, 1] + tri[:, 2]) / 4])
+    surface = float(point_triangle_distance(reflect(probes, plane), tri).min(axis=1).max())
+    return max(vertex_set, surface)

@@ -11,7 +11,7 @@ from o3dcage.errors import ConfigError
 from o3dcage.records import NodeKind, Section, Skeleton
 from o3dcage.sections import cut_sections
 from o3dcage.symmetry import _match, _REFLECTIONS, detect_plane, reflect, symmetrize
-from synth_cases import capsule_solid, from_synth, manifold_shape, mirror_exact
+from synth_cases import cage_asymmetry, capsule_solid, from_synth, manifold_shape, mirror_exact, section_asymmetry
 
 X_PLANE = np.array([1.0, 0.0, 0.0, 0.0])
 
@@ -34,31 +34,6 @@ def lopsided_skeleton(mirrored):
     left = nodes[:, 0] > 0.05
     nodes[left] += rng.normal(scale=0.01, size=(int(left.sum()), 3))
     return Skeleton(nodes=nodes, radii=skel.radii, edges=skel.edges)
-
-
-def section_asymmetry(sections, plane) -> float:
-    """Largest distance from a mirrored section quad to the nearest section quad (corner sets)."""
-    quads = np.array([s.quad for s in sections])
-    worst = 0.0
-    for s in sections:
-        rq = reflect(s.quad, plane)
-        d = np.linalg.norm(rq[None, :, None, :] - quads[:, None, :, :], axis=3)  # (k, 4, 4)
-        set_dist = np.maximum(d.min(axis=2).max(axis=1), d.min(axis=1).max(axis=1))
-        worst = max(worst, float(set_dist.min()))
-    return worst
-
-
-def cage_asymmetry(cage, plane) -> float:
-    """Largest distance of a mirrored cage vertex or face point to the cage surface (and vertex set)."""
-    from o3dcage.tridist import point_triangle_distance
-
-    v, f = np.asarray(cage.vertices), np.asarray(cage.faces)
-    rv = reflect(v, plane)
-    vertex_set = float(np.linalg.norm(rv[:, None] - v[None], axis=2).min(axis=1).max())
-    tri = v[f]
-    probes = np.concatenate([tri.mean(axis=1), (2 * tri[:, 0] + tri[:, 1] + tri[:, 2]) / 4])
-    surface = float(point_triangle_distance(reflect(probes, plane), tri).min(axis=1).max())
-    return max(vertex_set, surface)
 
 
 def test_detects_the_mirror_plane_of_an_exactly_symmetric_shape(mirrored):
