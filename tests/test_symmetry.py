@@ -203,3 +203,27 @@ def test_with_the_skeleton_no_section_is_symmetrised_off_its_branch():
     assert [locate(paths, by_node, 0, s.origin)[0] for s in kept] == branch
     for a, b in zip(kept, raw):
         assert np.array_equal(a.quad, b.quad) and np.array_equal(a.origin, b.origin)
+
+
+def test_a_type_one_section_keeps_its_origin_when_the_projection_would_leave_its_branch():
+    """A wide section on the up-branch of a junction J at x = 0.25 crosses the plane x = 0
+    (Type I).  Projecting its origin onto the plane would put it nearer J's branch
+    across the plane; given the skeleton, the quad is still made symmetric but the
+    origin stays on its branch."""
+    from o3dcage.skelpath import branch_paths, locate, node_branch_index
+
+    nodes = np.array([[0.25, 0.0, 0.0], [0.25, 0.6, 0.0], [0.25, -0.6, 0.0], [-0.5, 0.0, 0.0]])
+    skel = Skeleton(nodes=nodes, radii=np.full(4, 0.05), edges=np.array([[0, 1], [0, 2], [0, 3]]))
+    origin = np.array([0.25, 0.15, 0.0])
+    quad = origin + np.array([[0.4, 0.0, 0.1], [-0.35, 0.0, 0.1], [-0.35, 0.0, -0.1], [0.4, 0.0, -0.1]])
+    raw = (Section(node=0, kind=NodeKind.JUNCTION_ARM, origin=origin, normal=np.array([0.0, 1.0, 0.0]), quad=quad),)
+    paths = branch_paths(skel)
+    by_node = node_branch_index(paths, len(nodes))
+    branch = locate(paths, by_node, 0, origin)[0]
+    loose = symmetrize(raw, X_PLANE)[0]
+    assert abs(loose.origin[0]) < 1e-12 and locate(paths, by_node, 0, loose.origin)[0] != branch
+    kept = symmetrize(raw, X_PLANE, skel)[0]
+    assert locate(paths, by_node, 0, kept.origin)[0] == branch
+    assert np.allclose(kept.origin, origin)
+    assert np.array_equal(kept.quad, loose.quad)  # the symmetric quad all the same
+    assert section_asymmetry((kept,), X_PLANE) <= 1e-12
