@@ -97,7 +97,7 @@ def support_planes(points: np.ndarray, angle_deg: float) -> tuple[np.ndarray, np
     n, area = cprod[ok] / area[ok, None], area[ok]
     cos = np.cos(np.deg2rad(max(angle_deg, 1e-4)))
     label = _greedy_groups(n, np.argsort(-area, kind="stable"), cos)
-    normals = np.zeros((int(label.max()) + 1, 3))
+    normals = np.zeros((int(label.max(initial=-1)) + 1, 3))
     np.add.at(normals, label, n * area[:, None])
     normals /= np.linalg.norm(normals, axis=1, keepdims=True)
     offsets = np.max(normals @ hv.T, axis=1)
