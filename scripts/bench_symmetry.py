@@ -33,24 +33,14 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests"))
+sys.path.insert(0, str(ROOT / "scripts"))
 
 from o3dcage.coarse import build_coarse_cage  # noqa: E402
 from o3dcage.pipeline import resolve_config  # noqa: E402
 from o3dcage.sections import cut_sections  # noqa: E402
 from o3dcage.symmetry import detect_plane, symmetrize  # noqa: E402
+from bench_coarse import _skeleton_and_joints  # noqa: E402  (the pipeline's sampling -> joints chain)
 from synth_cases import cage_asymmetry, from_synth, mirror_exact, section_asymmetry  # noqa: E402
-
-
-def _pipeline_skeleton(shape, cfg):
-    from o3dcage.joints import predict_joints
-    from o3dcage.medial import compute_medial_axis
-    from o3dcage.sampling import sample_surface
-    from o3dcage.skeleton import build_skeleton
-
-    medial = compute_medial_axis(shape, sample_surface(shape, cfg.sampling, cfg.seed), cfg.medial)
-    skel = build_skeleton(medial, shape, cfg.skeleton, cfg.seed)
-    joints, skel = predict_joints(shape, skel, medial, cfg.joints, cfg.seed)
-    return skel, joints
 
 
 def measure(name: str, shape, skel, joints, cfg) -> dict:
@@ -87,7 +77,7 @@ def main(argv: list[str] | None = None) -> int:
         for source in sources:
             if source == "gt" and name != "tpose":
                 continue
-            skel, joints = (gt_skel, gt_joints) if source == "gt" else _pipeline_skeleton(shape, cfg)
+            skel, joints = (gt_skel, gt_joints) if source == "gt" else _skeleton_and_joints(shape, cfg, cfg.joints)
             row = measure(name, shape, skel, joints, cfg)
             row["skeleton"] = source
             rows.append(row)
