@@ -177,3 +177,17 @@ def cage_asymmetry(cage, plane) -> float:
     probes = np.concatenate([tri.mean(axis=1), (2 * tri[:, 0] + tri[:, 1] + tri[:, 2]) / 4])
     surface = float(point_triangle_distance(reflect(probes, plane), tri).min(axis=1).max())
     return max(vertex_set, surface)
+
+
+def square_section(center, normal, half: float, node: int = 0):
+    """A junction-arm Section whose quad (4, 3) is a square of half-size ``half``
+    about ``center`` in the plane of ``normal``."""
+    from o3dcage.records import NodeKind, Section
+
+    n = np.asarray(normal, dtype=np.float64) / np.linalg.norm(normal)
+    a = np.cross(n, [0.0, 0.0, 1.0]) if abs(n[2]) < 0.9 else np.cross(n, [1.0, 0.0, 0.0])
+    a /= np.linalg.norm(a)
+    b = np.cross(n, a)
+    c = np.asarray(center, dtype=np.float64)
+    quad = np.array([c + half * (sa * a + sb * b) for sa, sb in ((-1, -1), (1, -1), (1, 1), (-1, 1))])
+    return Section(node=node, kind=NodeKind.JUNCTION_ARM, origin=c, normal=n, quad=quad)

@@ -13,7 +13,7 @@ from o3dcage.records import NodeKind, mesh_volume
 from o3dcage.sections import cut_sections
 from o3dcage.skelpath import branch_paths
 from o3dcage.topology import undirected_edges
-from synth_cases import capsule_case, from_synth, l_case, star_case, torus_case
+from synth_cases import capsule_case, from_synth, l_case, square_section, star_case, torus_case
 from conftest import needs_shared, shared_meshes
 
 CASES = {
@@ -273,19 +273,6 @@ def test_union_slivers_on_an_intersection_curve_are_collapsed_away():
     _check_cage(shape, skel, sections, coarse, 0)
 
 
-def _square(center, normal, half):
-    """Section quad (4, 3): a square of half-size ``half`` about ``center`` in the plane of ``normal``."""
-    from o3dcage.records import Section
-
-    n = np.asarray(normal, dtype=np.float64) / np.linalg.norm(normal)
-    a = np.cross(n, [0.0, 0.0, 1.0]) if abs(n[2]) < 0.9 else np.cross(n, [1.0, 0.0, 0.0])
-    a /= np.linalg.norm(a)
-    b = np.cross(n, a)
-    c = np.asarray(center, dtype=np.float64)
-    quad = np.array([c + half * (sa * a + sb * b) for sa, sb in ((-1, -1), (1, -1), (1, 1), (-1, 1))])
-    return Section(node=0, kind=NodeKind.JUNCTION_ARM, origin=c, normal=n, quad=quad)
-
-
 def test_cone_junction_keeps_a_section_the_hull_would_swallow_outside():
     """A T junction (arms +x, -x, +y) and a small section between the +x and +y arms:
     the hull of the three quads holds it, the union of cones does not, and keeps each
@@ -294,8 +281,8 @@ def test_cone_junction_keeps_a_section_the_hull_would_swallow_outside():
 
     from o3dcage.coarse import Part, _cone_junction, _hull_mesh, _swallows, _valid
 
-    arms = [_square((1, 0, 0), (1, 0, 0), 0.2), _square((-1, 0, 0), (-1, 0, 0), 0.2), _square((0, 1, 0), (0, 1, 0), 0.2)]
-    foreign = _square((0.5, 0.5, 0.0), (1, 1, 0), 0.03)
+    arms = [square_section(c, c, 0.2) for c in ((1, 0, 0), (-1, 0, 0), (0, 1, 0))]  # centre = normal here
+    foreign = square_section((0.5, 0.5, 0.0), (1, 1, 0), 0.03)
     sections = (*arms, foreign)
     part = Part("junction", np.concatenate([s.quad for s in arms]), ((0, -1), (1, -1), (2, -1)),
                 nodes=(0,), center=np.zeros(3))

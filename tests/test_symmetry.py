@@ -11,7 +11,9 @@ from o3dcage.errors import ConfigError
 from o3dcage.records import NodeKind, Section, Skeleton
 from o3dcage.sections import cut_sections
 from o3dcage.symmetry import _match, _REFLECTIONS, detect_plane, reflect, symmetrize
-from synth_cases import cage_asymmetry, capsule_solid, from_synth, manifold_shape, mirror_exact, section_asymmetry
+from synth_cases import (
+    cage_asymmetry, capsule_solid, from_synth, manifold_shape, mirror_exact, section_asymmetry, square_section,
+)
 
 X_PLANE = np.array([1.0, 0.0, 0.0, 0.0])
 
@@ -183,16 +185,10 @@ def test_with_the_skeleton_no_section_is_symmetrised_off_its_branch():
     nodes = np.array([[0.0, 0.0, 0.0], [0.5, 0.5, 0.0], [-0.5, -0.1, 0.0], [-0.5, 0.4, 0.0]])
     skel = Skeleton(nodes=nodes, radii=np.full(4, 0.05), edges=np.array([[0, 1], [0, 2], [0, 3]]))
 
-    def arm(origin, direction):
-        n = np.asarray(direction, dtype=np.float64)
-        n /= np.linalg.norm(n)
-        u = np.cross(n, [0.0, 0.0, 1.0])
-        w = np.cross(n, u)
-        o = np.asarray(origin, dtype=np.float64)
-        quad = np.array([o + 0.2 * (a * u + b * w) for a, b in ((1, 1), (-1, 1), (-1, -1), (1, -1))])
-        return Section(node=0, kind=NodeKind.JUNCTION_ARM, origin=o, normal=n, quad=quad)
-
-    raw = (arm([0.2, 0.2, 0.0], [1.0, 1.0, 0.0]), arm([-0.2, -0.04, 0.0], [-0.5, -0.1, 0.0]))
+    raw = (
+        square_section([0.2, 0.2, 0.0], [1.0, 1.0, 0.0], 0.2),
+        square_section([-0.2, -0.04, 0.0], [-0.5, -0.1, 0.0], 0.2),
+    )
     paths = branch_paths(skel)
     by_node = node_branch_index(paths, len(nodes))
     branch = [locate(paths, by_node, 0, s.origin)[0] for s in raw]
