@@ -35,6 +35,7 @@ from itertools import combinations
 import numpy as np
 from scipy.sparse import coo_matrix, identity, vstack
 from scipy.sparse.linalg import spsolve
+
 from .vec3 import cross
 
 

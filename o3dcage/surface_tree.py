@@ -44,6 +44,7 @@ import os
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
+
 from .vec3 import cross
 
 SLAB, SPHERE, TUBE = 0, 1, 2
