@@ -259,6 +259,10 @@ class SymmetryConfig:
     samples: int = 4000
     #: refinement iterations per candidate plane (reflect, closest points, refit)
     iterations: int = 12
+    #: a plane that maps every mesh vertex within this (unit space) of a mesh vertex (a
+    #: mesh mirror-symmetric vertex for vertex: ~1e-9) makes the skeleton, joints, sections
+    #: and coarse cage one half and its mirror image (:mod:`o3dcage.mirror`); 0 = never
+    exact_tolerance: float = 1e-6
 
 
 @dataclass

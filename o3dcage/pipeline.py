@@ -10,7 +10,7 @@ import time
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterator, Sequence, Union
+from typing import Any, Callable, Iterator, Sequence, Union
 
 import numpy as np
 
@@ -25,18 +25,21 @@ Source = Union[str, os.PathLike, Shape, tuple, None]
 
 
 class StageTimer:
-    """Collects wall-clock seconds per stage name (no global state)."""
+    """Collects seconds per stage name (no global state): wall-clock by
+    default, or of another ``clock`` (e.g. ``time.process_time``); a stage
+    entered again adds to its total."""
 
-    def __init__(self) -> None:
+    def __init__(self, clock: Callable[[], float] = time.perf_counter) -> None:
         self.timings: dict[str, float] = {}
+        self.clock = clock
 
     @contextmanager
     def stage(self, name: str) -> Iterator[None]:
-        start = time.perf_counter()
+        start = self.clock()
         try:
             yield
         finally:
-            self.timings[name] = self.timings.get(name, 0.0) + time.perf_counter() - start
+            self.timings[name] = self.timings.get(name, 0.0) + self.clock() - start
 
 
 def resolve_config(cfg: Any = None, overrides: Sequence[str] = ()) -> Config:
@@ -176,14 +179,12 @@ def _mat_cage(shape: Shape, config: Config, timer: StageTimer) -> MatOutputs:
             f"cage=mat is not available in this build (stages missing: {', '.join(missing)}); "
             "use cage=hull or cage=obb",
         )
-    from .coarse import build_coarse_cage
+    from .cage_plan import sections_and_coarse
     from .inflate import inflate_cage
     from .joints import predict_joints
     from .medial import compute_medial_axis
     from .sampling import sample_surface
-    from .sections import cut_sections
     from .skeleton import build_skeleton
-    from .symmetry import detect_plane, symmetrize
 
     seed = config.seed
     with timer.stage("sampling"):
@@ -194,22 +195,23 @@ def _mat_cage(shape: Shape, config: Config, timer: StageTimer) -> MatOutputs:
         skeleton = build_skeleton(medial, shape, config.skeleton, seed)
     with timer.stage("joints"):
         joints, skeleton = predict_joints(shape, skeleton, medial, config.joints, seed)
-    with timer.stage("sections"):
-        sections = cut_sections(shape, skeleton, joints, config.sections)
-    with timer.stage("symmetry"):
-        plane = detect_plane(shape, config.symmetry, seed)
-        if plane is not None:
-            sections = symmetrize(sections, plane, skeleton)
-    with timer.stage("coarse"):
-        coarse = build_coarse_cage(shape, skeleton, sections, config.cage)
+    plan = sections_and_coarse(
+        shape, skeleton, joints, config.sections, config.symmetry, config.cage, seed, timer
+    )
+    skeleton, joints, sections, plane, coarse = plan.skeleton, plan.joints, plan.sections, plan.plane, plan.coarse
     with timer.stage("inflate"):
         inflation = inflate_cage(shape, coarse, config.inflate, config.verify)
     stats: dict[str, Any] = {
         "sections": {
             "count": len(sections),
             "symmetry_plane": None if plane is None else plane_to_input(plane, shape.normalization).tolist(),
+            "exact_mirror": plan.facts["exact_mirror"],
         },
-        "coarse_cage": {"faces": int(len(coarse.cage.faces)), "vertices": int(len(coarse.cage.vertices))},
+        "coarse_cage": {
+            "faces": int(len(coarse.cage.faces)), "vertices": int(len(coarse.cage.vertices)),
+            "mirrored": plan.facts["coarse_mirrored"],
+            **({"mirror_refused": plan.facts["coarse_mirror_refused"]} if "coarse_mirror_refused" in plan.facts else {}),
+        },
         "inflation": {
             "iterations": int(inflation.iterations),
             "repair_rounds": int(inflation.repair_rounds),

@@ -36,13 +36,13 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests"))
 
-from o3dcage.coarse import build_coarse_cage, plan_parts  # noqa: E402
-from o3dcage.config import SectionsConfig, SymmetryConfig  # noqa: E402
+from o3dcage.cage_plan import sections_and_coarse  # noqa: E402
+from o3dcage.coarse import plan_parts  # noqa: E402
+from o3dcage.config import CageConfig, SectionsConfig, SymmetryConfig  # noqa: E402
 from o3dcage.intersect import self_intersecting_pairs  # noqa: E402
 from o3dcage.manifold_ops import status_name, to_manifold  # noqa: E402
-from o3dcage.sections import cut_sections  # noqa: E402
+from o3dcage.pipeline import StageTimer  # noqa: E402
 from o3dcage.skelpath import branch_paths  # noqa: E402
-from o3dcage.symmetry import detect_plane, symmetrize  # noqa: E402
 
 
 def run_case(name: str, shape, skeleton, joints, gt_joints=None, seed: int = 0,
@@ -53,14 +53,10 @@ def run_case(name: str, shape, skeleton, joints, gt_joints=None, seed: int = 0,
     imported beforehand, as the pipeline's earlier stages have done by then.
     """
     import open3d  # noqa: F401
-    t0 = time.process_time()
-    sections = cut_sections(shape, skeleton, joints, sections_cfg or SectionsConfig())
-    t1 = time.process_time()
-    plane = detect_plane(shape, SymmetryConfig(), seed)
-    sections = symmetrize(sections, plane, skeleton)
-    t2 = time.process_time()
-    coarse = build_coarse_cage(shape, skeleton, sections)
-    t3 = time.process_time()
+    timer = StageTimer(time.process_time)
+    plan = sections_and_coarse(shape, skeleton, joints, sections_cfg or SectionsConfig(), SymmetryConfig(),
+                               CageConfig(), seed, timer)
+    skeleton, sections, plane, coarse = plan.skeleton, plan.sections, plan.plane, plan.coarse
     cage = coarse.cage
     m = to_manifold(cage.vertices, cage.faces)
     pairs = self_intersecting_pairs(cage.vertices, cage.faces, eps=1e-9)
@@ -80,10 +76,11 @@ def run_case(name: str, shape, skeleton, joints, gt_joints=None, seed: int = 0,
         "branches": int(n_branches),
         "branches_with_tube": int(len(tube_branches)),
         "symmetry_plane": None if plane is None else [round(float(x), 6) for x in plane],
-        "t_sections": t1 - t0,
-        "t_symmetry": t2 - t1,
-        "t_coarse": t3 - t2,
-        "t_total": t3 - t0,
+        "exact_mirror": plan.facts["exact_mirror"],
+        "t_sections": timer.timings["sections"],
+        "t_symmetry": timer.timings["symmetry"],
+        "t_coarse": timer.timings["coarse"],
+        "t_total": sum(timer.timings.values()),
     }
     jc = np.asarray(joints.centers).reshape(-1, 3)
     if gt_joints is not None and len(gt_joints):

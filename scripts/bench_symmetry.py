@@ -10,14 +10,17 @@ vertex (``tests/synth_cases.mirror_exact``).  Then, for each skeleton source:
 - ``pipeline``: the project's own sampling -> medial -> skeleton -> joints
   (pointnet2) stages, as the default run chains them;
 
-sections are cut, the plane is detected (``symmetry=auto``), the sections are
-symmetrised (with the skeleton, as the pipeline does) and the coarse cage is
-built.  Measured: ``section_asymmetry`` (largest distance from a mirrored
-section quad to the nearest quad, as corner sets) of the raw and the
-symmetrised sections, ``cage_asymmetry`` (largest distance from a mirrored
-cage vertex / face point to the cage) of the coarse cage, and whether a
-plane was found.  The issue's bound is 1e-6.  Prints a JSON object and a
-markdown table.
+the pipeline's chain of the symmetry, sections and coarse stages runs
+(:func:`o3dcage.cage_plan.sections_and_coarse`: plane detection, for an
+exact mirror the mirrored half skeleton / sections / coarse cage, Type I / II
+symmetrisation) with ``symmetry=auto``, and with ``symmetry=off`` for
+comparison.  Measured: ``section_asymmetry`` (largest distance from a
+mirrored section quad to the nearest quad, as corner sets) of the sections
+cut on the given skeleton before any symmetry step (``raw``) and of the
+chain's sections, ``cage_asymmetry`` (largest distance from a mirrored cage
+vertex / face point to the cage) of the coarse cage, and whether a plane was
+found.  The issue's bound is 1e-6.  Prints a JSON object and a markdown
+table.
 
     .venv/bin/python scripts/bench_symmetry.py --seeds 2
 """
@@ -35,10 +38,11 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests"))
 sys.path.insert(0, str(ROOT / "scripts"))
 
-from o3dcage.coarse import build_coarse_cage  # noqa: E402
+from o3dcage.cage_plan import sections_and_coarse  # noqa: E402
+from o3dcage.config import SymmetryConfig, SymmetryMode  # noqa: E402
 from o3dcage.pipeline import resolve_config  # noqa: E402
 from o3dcage.sections import cut_sections  # noqa: E402
-from o3dcage.symmetry import detect_plane, symmetrize  # noqa: E402
+from o3dcage.symmetry import detect_plane  # noqa: E402
 from bench_coarse import _skeleton_and_joints  # noqa: E402  (the pipeline's sampling -> joints chain)
 from synth_cases import cage_asymmetry, from_synth, mirror_exact, section_asymmetry  # noqa: E402
 
@@ -50,10 +54,15 @@ def measure(name: str, shape, skel, joints, cfg) -> dict:
     row = {"name": name, "plane": None if plane is None else np.round(plane, 9).tolist()}
     if plane is None:
         return row
-    sym = symmetrize(raw, plane, skel)
-    cage = build_coarse_cage(shape, skel, sym, cfg.cage).cage
-    row.update(sections=len(raw), raw=section_asymmetry(raw, plane), sections_sym=section_asymmetry(sym, plane),
-               cage=cage_asymmetry(cage, plane), faces=int(len(cage.faces)))
+    plan = sections_and_coarse(shape, skel, joints, cfg.sections, cfg.symmetry, cfg.cage, cfg.seed)
+    off = sections_and_coarse(shape, skel, joints, cfg.sections, SymmetryConfig(mode=SymmetryMode.off), cfg.cage,
+                              cfg.seed)
+    row.update(sections=len(plan.sections), raw=section_asymmetry(raw, plane),
+               sections_sym=section_asymmetry(plan.sections, plane), cage=cage_asymmetry(plan.coarse.cage, plane),
+               faces=int(len(plan.coarse.cage.faces)), exact_mirror=plan.facts["exact_mirror"],
+               coarse_mirrored=plan.facts["coarse_mirrored"],
+               off_sections=section_asymmetry(off.sections, plane), off_cage=cage_asymmetry(off.coarse.cage, plane),
+               off_faces=int(len(off.coarse.cage.faces)))
     return row
 
 
@@ -90,19 +99,22 @@ def main(argv: list[str] | None = None) -> int:
             "with_plane": len(got),
             "sections_within_1e-6": sum(r["sections_sym"] <= 1e-6 for r in got),
             "cages_within_1e-6": sum(r["cage"] <= 1e-6 for r in got),
+            "off_cages_within_1e-6": sum(r["off_cage"] <= 1e-6 for r in got),
             "median_cage_asymmetry": float(np.median([r["cage"] for r in got])) if got else None,
         }
     print(json.dumps({"rows": rows, "summary": summary}, indent=1))
-    print("\n| shape | skeleton | raw sections | symmetrised sections | coarse cage |")
-    print("| --- | --- | --- | --- | --- |")
+    print("\n| shape | skeleton | raw sections | sections | coarse cage | faces | off: sections | off: cage | off: faces |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for r in rows:
         if r["plane"] is None:
-            print(f"| {r['name']} | {r['skeleton']} | no plane | | |")
+            print(f"| {r['name']} | {r['skeleton']} | no plane | | | | | | |")
         else:
-            print(f"| {r['name']} | {r['skeleton']} | {r['raw']:.2e} | {r['sections_sym']:.2e} | {r['cage']:.2e} |")
+            print(f"| {r['name']} | {r['skeleton']} | {r['raw']:.2e} | {r['sections_sym']:.2e} | {r['cage']:.2e} "
+                  f"| {r['faces']} | {r['off_sections']:.2e} | {r['off_cage']:.2e} | {r['off_faces']} |")
     for source, s in summary.items():
         print(f"\n{source}: {s['cages_within_1e-6']} of {s['with_plane']} coarse cages symmetric to 1e-6 "
-              f"({s['sections_within_1e-6']} section sets); {s['shapes'] - s['with_plane']} without a plane")
+              f"({s['sections_within_1e-6']} section sets), {s['off_cages_within_1e-6']} with symmetry=off; "
+              f"{s['shapes'] - s['with_plane']} without a plane")
     return 0
 
 

@@ -118,36 +118,12 @@ def torus_case(major: float = 1.0, minor: float = 0.25) -> tuple[Shape, Skeleton
 
 
 def mirror_exact(shape: Shape) -> Shape:
-    """A copy of ``shape`` made exactly mirror-symmetric about x = 0, vertex for vertex.
+    """A copy of ``shape`` made exactly mirror-symmetric about x = 0, vertex for
+    vertex: its half x >= 0 glued to that half's mirror image
+    (:func:`o3dcage.mirror.mirror_glue`)."""
+    from o3dcage.mirror import mirror_glue
 
-    The half x >= 0 is kept (manifold3d trim), its cap on x = 0 dropped, the
-    seam snapped to x = 0, and the half is glued to its mirror image along the
-    seam: coordinates and triangulation are mirrored exactly.
-    """
-    from o3dcage.manifold_ops import status_name, to_manifold
-
-    m = to_manifold(shape.vertices, shape.faces)
-    half = m.trim_by_plane((1.0, 0.0, 0.0), 0.0)
-    v, f = from_manifold(half)
-    on_plane = np.abs(v[:, 0]) < 1e-9
-    f = f[~np.all(on_plane[f], axis=1)]
-    used = np.unique(f)
-    remap = np.full(len(v), -1, dtype=np.int64)
-    remap[used] = np.arange(len(used))
-    v, f, on_plane = v[used].copy(), remap[f], on_plane[used]
-    v[on_plane, 0] = 0.0
-    n = len(v)
-    mirror_index = np.where(on_plane, np.arange(n), n + np.arange(n))
-    mv = v * np.array([-1.0, 1.0, 1.0])
-    vertices = np.concatenate([v, mv])
-    faces = np.concatenate([f, mirror_index[f][:, ::-1]])
-    used = np.unique(faces)
-    remap = np.full(len(vertices), -1, dtype=np.int64)
-    remap[used] = np.arange(len(used))
-    vertices, faces = vertices[used], remap[faces]
-    status = status_name(to_manifold(vertices, faces))
-    if status != "NoError":
-        raise ValueError(f"mirrored shape is not manifold: {status}")
+    vertices, faces = mirror_glue(shape.vertices, shape.faces, np.array([1.0, 0.0, 0.0, 0.0]))
     return Shape(vertices=vertices, faces=faces, normalization=shape.normalization, name=shape.name + "_sym")
 
 

@@ -3,3 +3,5 @@ mode: auto
 tolerance: 0.02
 samples: 4000
 iterations: 12
+# a mesh that is its own mirror image vertex for vertex (within this) gets a mirrored skeleton, joints, sections and coarse cage
+exact_tolerance: 1.0e-06
