@@ -344,6 +344,9 @@ class InflateConfig:
     decimate_lp_planes: int = 16
     #: ... once the cage has at most this multiple of max_faces faces (earlier collapses are cheap)
     decimate_lp_faces: float = 4.0
+    #: at most this many rounds of collapses per decimation call: the last rounds of a stalled
+    #: call undo nearly every collapse they try; the next cap level (or the mesh collapses) go on
+    decimate_rounds: int = 30
     #: a cage the decimation leaves above max_faces gets collapses tested against the mesh
     #: (o3dcage/mesh_collapse.py), each adding at most the cap of its level
     mesh_collapse: bool = True
@@ -496,6 +499,8 @@ def validate(cfg: Any) -> None:
             (cfg.cage.offset >= 0, f"cage.offset must be >= 0, got {cfg.cage.offset}"),
             (cfg.inflate.delta >= 0, f"inflate.delta must be >= 0, got {cfg.inflate.delta}"),
             (cfg.inflate.iterations >= 1, f"inflate.iterations must be >= 1, got {cfg.inflate.iterations}"),
+            (cfg.inflate.decimate_rounds >= 1,
+             f"inflate.decimate_rounds must be >= 1, got {cfg.inflate.decimate_rounds}"),
             (cfg.inflate.decimate_cap_levels >= 0 and cfg.inflate.decimate_cap_growth >= 1.0,
              "inflate.decimate_cap_levels must be >= 0 and inflate.decimate_cap_growth >= 1, got "
              f"{cfg.inflate.decimate_cap_levels} and {cfg.inflate.decimate_cap_growth}"),

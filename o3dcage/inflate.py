@@ -501,7 +501,7 @@ def _decimate(
                 v2, f2, dfacts = decimate_enclosing(
                     v, f, cfg.max_faces, clearance=cfg.tidy_tolerance * diag,
                     max_cost=cap * cfg.decimate_cap_growth**level, lp_planes=cfg.decimate_lp_planes,
-                    lp_faces_factor=cfg.decimate_lp_faces,
+                    lp_faces_factor=cfg.decimate_lp_faces, max_rounds=cfg.decimate_rounds,
                 )
                 facts["rounds"].append(dict(dfacts, level=level))
             else:

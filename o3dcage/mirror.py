@@ -16,9 +16,14 @@ in index order).  For a mesh that maps onto itself under the detected plane
   between kept nodes is kept, and so is its mirror image; an edge from a
   positive node to a dropped one (across the plane) becomes the edge between
   that node and its mirror image.
+- :func:`mirror_sections` replaces the sections cut on that skeleton by
+  those of the positive side and their mirror images (cutting alone is not
+  exactly mirror-equivariant).
 - :func:`mirror_coarse_cage` replaces the coarse cage by its half on the
   positive side glued to that half's mirror image (:func:`mirror_glue`):
   coordinates and triangulation are mirrored exactly.
+
+:mod:`o3dcage.cage_plan` chains them.
 """
 from __future__ import annotations
 
@@ -34,8 +39,9 @@ from .topology import undirected_edges
 def mirror_mismatch(shape: Shape, plane: np.ndarray) -> float:
     """Largest distance (unit space) from a mirrored mesh vertex to the
     nearest mesh vertex; plane (4,) [n, d] with unit n.  About 1e-9 for a mesh
-    made mirror-symmetric vertex for vertex; 4e-3 or more for every shared
-    mesh and data_synth shape measured."""
+    made mirror-symmetric vertex for vertex; 3e-3 or more on every shared
+    mesh and data_synth shape (5 seeds per family) that has a plane (least:
+    a data_synth table, 3.1e-3)."""
     from scipy.spatial import cKDTree
 
     v = np.asarray(shape.vertices, dtype=np.float64)
@@ -50,7 +56,7 @@ def mirror_glue(vertices: np.ndarray, faces: np.ndarray, plane: np.ndarray) -> t
     image: ((k, 3) float64, (g, 3) int64), symmetric vertex for vertex.
 
     Raises :class:`StageError` when the half is empty or open anywhere but on
-    the plane, or the glued mesh is not a closed 2-manifold.
+    the plane, or the glued mesh is not one closed 2-manifold shell.
     """
     from .manifold_ops import from_manifold, status_name, to_manifold
 
@@ -84,9 +90,13 @@ def mirror_glue(vertices: np.ndarray, faces: np.ndarray, plane: np.ndarray) -> t
     remap = np.full(len(out_v), -1, dtype=np.int64)
     remap[used] = np.arange(len(used))
     out_v, out_f = out_v[used], remap[out_f]
-    status = status_name(to_manifold(out_v, out_f))
+    glued = to_manifold(out_v, out_f)
+    status = status_name(glued)
     if status != "NoError":
         raise StageError("coarse", f"the cage glued to its mirror image is not a closed 2-manifold ({status})")
+    shells = len(glued.decompose())
+    if shells != 1:
+        raise StageError("coarse", f"the cage glued to its mirror image has {shells} shells, not one")
     return out_v, out_f
 
 

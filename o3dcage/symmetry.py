@@ -65,23 +65,17 @@ def detect_plane(shape: Shape, cfg: SymmetryConfig, seed: int) -> np.ndarray | N
     detected plane when its mean reflection error is below ``cfg.tolerance``.
     Deterministic for a given ``seed``.
     """
-    return detect_plane_error(shape, cfg, seed)[0]
-
-
-def detect_plane_error(shape: Shape, cfg: SymmetryConfig, seed: int) -> tuple[np.ndarray | None, float]:
-    """:func:`detect_plane` and the plane's mean reflection error (unit space;
-    NaN for ``mode=plane`` and ``mode=off``, where nothing is measured)."""
     mode = SymmetryMode(cfg.mode)
     if mode == SymmetryMode.off:
-        return None, float("nan")
+        return None
     if mode == SymmetryMode.plane:
-        return _configured_plane(cfg.plane), float("nan")
+        return _configured_plane(cfg.plane)
     if cfg.samples < 16:
         raise ConfigError(f"symmetry.samples must be >= 16, got {cfg.samples}")
     plane, error = best_plane(shape, cfg.samples, cfg.iterations, seed, cfg.tolerance)
     if plane is None or not error <= cfg.tolerance:
-        return None, error
-    return plane, error
+        return None
+    return plane
 
 
 def best_plane(

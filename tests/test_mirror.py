@@ -34,10 +34,12 @@ def test_glued_half_is_its_own_mirror_image_vertex_for_vertex():
     assert mirror_mismatch(_shape(v, f), TILTED) > 1e-2
 
 
-def test_glue_refuses_a_mesh_with_nothing_on_the_positive_side():
+def test_glue_refuses_a_mesh_off_the_plane():
     v, f = from_manifold(m3d.Manifold.cube((1.0, 1.0, 1.0)).translate((-2.0, 0.0, 0.0)))
     with pytest.raises(StageError, match="empty"):
         mirror_glue(v, f, np.array([1.0, 0.0, 0.0, 0.0]))
+    with pytest.raises(StageError, match="2 shells"):  # all on the positive side: it and its image apart
+        mirror_glue(v, f, np.array([-1.0, 0.0, 0.0, 0.0]))
 
 
 def _shape(v, f):
