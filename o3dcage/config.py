@@ -344,9 +344,9 @@ class InflateConfig:
     decimate_lp_planes: int = 16
     #: ... once the cage has at most this multiple of max_faces faces (earlier collapses are cheap)
     decimate_lp_faces: float = 4.0
-    #: at most this many rounds of collapses per decimation call: the last rounds of a stalled
-    #: call undo nearly every collapse they try; the next cap level (or the mesh collapses) go on
-    decimate_rounds: int = 30
+    #: at most this many rounds of collapses per decimation call (then the next cap level, or the
+    #: mesh collapses, go on); 30 was no faster than 60 over the shared meshes (interleaved runs)
+    decimate_rounds: int = 60
     #: a cage the decimation leaves above max_faces gets collapses tested against the mesh
     #: (o3dcage/mesh_collapse.py), each adding at most the cap of its level
     mesh_collapse: bool = True

@@ -28,7 +28,7 @@ decimate_cap_growth: 2.0 # ... raised by this factor when the collapses stall ab
 decimate_cap_levels: 5  # ... at most this many times
 decimate_lp_planes: 16  # cheapest collapses with stars of at most this many planes get the exact LP position
 decimate_lp_faces: 4.0  # ... once the cage has at most this multiple of max_faces faces
-decimate_rounds: 30     # at most this many rounds of collapses per decimation (a stalled one moves on to the next cap)
+decimate_rounds: 60     # at most this many rounds of collapses per decimation (a stalled one moves on to the next cap)
 mesh_collapse: true     # a cage left above max_faces gets collapses tested against the mesh
 mesh_collapse_level: 1  # ... from this cap level on, before the cap is raised
 shrink_rounds: 1        # decimate-then-shrink rounds (capped collapses)
