@@ -65,8 +65,10 @@ def mirror_glue(vertices: np.ndarray, faces: np.ndarray, plane: np.ndarray) -> t
     scale = float(np.linalg.norm(np.ptp(np.asarray(vertices, dtype=np.float64), axis=0))) or 1.0
     tol = 1e-9 * scale
     half = to_manifold(vertices, faces).trim_by_plane(tuple(n.tolist()), d)
-    if status_name(half) != "NoError" or half.is_empty():
-        raise StageError("coarse", f"the half of the cage on the positive side of the plane is empty ({status_name(half)})")
+    if status_name(half) != "NoError":
+        raise StageError("coarse", f"cutting the mesh by the symmetry plane failed ({status_name(half)})")
+    if half.is_empty():
+        raise StageError("coarse", "the half on the positive side of the symmetry plane is empty")
     v, f = from_manifold(half)
     f = f.astype(np.int64)
     side = v @ n - d
@@ -80,7 +82,7 @@ def mirror_glue(vertices: np.ndarray, faces: np.ndarray, plane: np.ndarray) -> t
     seam = np.zeros(len(v), dtype=bool)
     seam[edges[counts == 1].ravel()] = True
     if np.any(counts > 2) or np.any(np.abs(side[seam]) > tol):
-        raise StageError("coarse", "the half cage is open off the symmetry plane: it cannot be glued to its mirror image")
+        raise StageError("coarse", "the half is open off the symmetry plane: it cannot be glued to its mirror image")
     v = np.where(seam[:, None], v - side[:, None] * n, v)  # the seam exactly on the plane
     k = len(v)
     twin = np.where(seam, np.arange(k), k + np.arange(k))

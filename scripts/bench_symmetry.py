@@ -103,7 +103,8 @@ def main(argv: list[str] | None = None) -> int:
             "median_cage_asymmetry": float(np.median([r["cage"] for r in got])) if got else None,
         }
     print(json.dumps({"rows": rows, "summary": summary}, indent=1))
-    print("\n| shape | skeleton | raw sections | sections | coarse cage | faces | off: sections | off: cage | off: faces |")
+    print("\n| shape | skeleton | raw sections | sections | coarse cage | faces "
+          "| off: sections | off: cage | off: faces |")
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for r in rows:
         if r["plane"] is None:
