@@ -7,15 +7,20 @@ pipeline and by the benchmarks (``scripts/bench_coarse.py``,
 1. the symmetry plane is detected (``symmetry``); when the mesh is its own
    mirror image vertex for vertex under it (:func:`o3dcage.mirror.mirror_mismatch`
    at most ``symmetry.exact_tolerance``), the skeleton and joints become one
-   half and its mirror image (:func:`o3dcage.mirror.mirror_half`);
+   half and its mirror image (:func:`o3dcage.mirror.mirror_half`) — unless
+   that half skeleton has more connected components than the skeleton (an
+   edge to a dropped node linked it to the rest), or the sections or the
+   coarse cage cannot be built on it: then nothing is mirrored and the chain
+   runs on the skeleton as it is (``mirror_refused`` says why);
 2. sections are cut (:func:`o3dcage.sections.cut_sections`); for an exact
    mirror, those of the negative side are replaced by the mirror images of
    the positive side's (:func:`o3dcage.mirror.mirror_sections`);
 3. the sections are symmetrised (Type I / II, :func:`o3dcage.symmetry.symmetrize`);
 4. the coarse cage is built (:func:`o3dcage.coarse.build_coarse_cage`); for an
    exact mirror it is replaced by its positive half glued to that half's
-   mirror image (:func:`o3dcage.mirror.mirror_coarse_cage`) — when that glued
-   cage is not a valid cage, the unmirrored one is kept and the facts say why.
+   mirror image (:func:`o3dcage.mirror.mirror_coarse_cage`).  When that
+   glued cage is not a valid cage (one shell, no crossings) the whole chain
+   runs on the skeleton as it is, as in step 1.
 """
 from __future__ import annotations
 
@@ -35,9 +40,10 @@ class CagePlan:
 
     skeleton, joints: those the sections were cut on (one half mirrored for an
     exact mirror); sections: symmetrised; plane: (4,) [n, d] or None;
-    coarse: the coarse cage; facts: ``exact_mirror``, ``mirror_mismatch``
-    (None without a plane), ``coarse_mirrored`` and, when the glued cage was
-    refused, ``coarse_mirror_refused`` (why).
+    coarse: the coarse cage; facts: ``exact_mirror`` (the mirrored half was
+    used: skeleton, joints, sections), ``coarse_mirrored`` (the same, for the
+    glued coarse cage), ``mirror_mismatch`` (None without a plane) and, for a
+    mirror image the mirroring failed on, ``mirror_refused`` (why).
     """
 
     skeleton: Skeleton
@@ -72,26 +78,40 @@ def sections_and_coarse(
     facts: dict[str, Any] = {"exact_mirror": False, "mirror_mismatch": None, "coarse_mirrored": False}
     with timer.stage("symmetry"):
         plane = detect_plane(shape, symmetry_cfg, seed)
+        exact = False
         if plane is not None:
             mismatch = mirror_mismatch(shape, plane)
             facts["mirror_mismatch"] = mismatch
-            facts["exact_mirror"] = bool(symmetry_cfg.exact_tolerance > 0 and mismatch <= symmetry_cfg.exact_tolerance)
-        if facts["exact_mirror"]:
-            skeleton, joints = mirror_half(skeleton, joints, plane)
-    with timer.stage("sections"):
-        sections = cut_sections(shape, skeleton, joints, sections_cfg)
-    with timer.stage("symmetry"):
-        if facts["exact_mirror"]:
-            sections = mirror_sections(sections, skeleton, plane)
-        if plane is not None:
-            sections = symmetrize(sections, plane, skeleton)
-    with timer.stage("coarse"):
-        coarse = build_coarse_cage(shape, skeleton, sections, cage_cfg)
-        if facts["exact_mirror"]:
-            try:
-                coarse = mirror_coarse_cage(coarse, plane)
-                facts["coarse_mirrored"] = True
-            except StageError as exc:  # the unmirrored cage is still a valid cage
-                facts["coarse_mirror_refused"] = exc.message
+            exact = bool(symmetry_cfg.exact_tolerance > 0 and mismatch <= symmetry_cfg.exact_tolerance)
+        if exact:
+            half_skeleton, half_joints = mirror_half(skeleton, joints, plane)
+            pieces = (int(skeleton.components().max(initial=-1)) + 1,
+                      int(half_skeleton.components().max(initial=-1)) + 1)
+            if pieces[1] > pieces[0]:
+                # an edge to a dropped node on the other side linked this half to the rest (e.g. the
+                # legs to a pelvis node off the plane): the half alone falls apart, so no mirroring
+                exact = False
+                facts["mirror_refused"] = f"the mirrored half skeleton has {pieces[1]} components, not {pieces[0]}"
+    if exact:
+        try:
+            with timer.stage("sections"):
+                sections = cut_sections(shape, half_skeleton, half_joints, sections_cfg)
+            with timer.stage("symmetry"):
+                sections = symmetrize(mirror_sections(sections, half_skeleton, plane), plane, half_skeleton)
+            with timer.stage("coarse"):
+                coarse = mirror_coarse_cage(build_coarse_cage(shape, half_skeleton, sections, cage_cfg), plane)
+            skeleton, joints = half_skeleton, half_joints
+            facts["exact_mirror"] = facts["coarse_mirrored"] = True
+        except StageError as exc:  # the chain on the skeleton as it is
+            exact = False
+            facts["mirror_refused"] = f"on the mirrored half skeleton: {exc.message}"
+    if not exact:
+        with timer.stage("sections"):
+            sections = cut_sections(shape, skeleton, joints, sections_cfg)
+        with timer.stage("symmetry"):
+            if plane is not None:
+                sections = symmetrize(sections, plane, skeleton)
+        with timer.stage("coarse"):
+            coarse = build_coarse_cage(shape, skeleton, sections, cage_cfg)
     return CagePlan(skeleton=skeleton, joints=joints, sections=tuple(sections), plane=plane, coarse=coarse,
                     facts=facts)

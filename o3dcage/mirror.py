@@ -15,7 +15,8 @@ in index order).  For a mesh that maps onto itself under the detected plane
   are kept and mirrored; those on the negative side are dropped.  An edge
   between kept nodes is kept, and so is its mirror image; an edge from a
   positive node to a dropped one (across the plane) becomes the edge between
-  that node and its mirror image.
+  that node and its mirror image.  (Where the dropped nodes linked parts of
+  the half, it falls apart: :mod:`o3dcage.cage_plan` then mirrors nothing.)
 - :func:`mirror_sections` replaces the sections cut on that skeleton by
   those of the positive side and their mirror images (cutting alone is not
   exactly mirror-equivariant).
@@ -49,14 +50,18 @@ def mirror_mismatch(shape: Shape, plane: np.ndarray) -> float:
     return float(distance.max(initial=0.0))
 
 
-def mirror_glue(vertices: np.ndarray, faces: np.ndarray, plane: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def mirror_glue(
+    vertices: np.ndarray, faces: np.ndarray, plane: np.ndarray, one_shell: bool = True
+) -> tuple[np.ndarray, np.ndarray]:
     """The closed mesh (vertices (n, 3) float64, faces (m, 3) int, outward)
     cut by ``plane`` (4,) [n, d], its half n·x >= d kept, the cut's cap
     dropped, the seam snapped onto the plane and glued to the half's mirror
     image: ((k, 3) float64, (g, 3) int64), symmetric vertex for vertex.
 
     Raises :class:`StageError` when the half is empty or open anywhere but on
-    the plane, or the glued mesh is not one closed 2-manifold shell.
+    the plane, or the glued mesh is not a closed 2-manifold — nor one shell,
+    with ``one_shell`` (a half may hold a piece whose link to the rest lies
+    on the other side: it and its image then make a shell of their own).
     """
     from .manifold_ops import from_manifold, status_name, to_manifold
 
@@ -96,7 +101,7 @@ def mirror_glue(vertices: np.ndarray, faces: np.ndarray, plane: np.ndarray) -> t
     status = status_name(glued)
     if status != "NoError":
         raise StageError("coarse", f"the cage glued to its mirror image is not a closed 2-manifold ({status})")
-    shells = len(glued.decompose())
+    shells = len(glued.decompose()) if one_shell else 1
     if shells != 1:
         raise StageError("coarse", f"the cage glued to its mirror image has {shells} shells, not one")
     return out_v, out_f
@@ -104,7 +109,8 @@ def mirror_glue(vertices: np.ndarray, faces: np.ndarray, plane: np.ndarray) -> t
 
 def mirror_coarse_cage(coarse: CoarseCage, plane: np.ndarray) -> CoarseCage:
     """``coarse`` with its cage replaced by :func:`mirror_glue` of it about
-    ``plane`` (4,); every face takes the part of the nearest face of the
+    ``plane`` (4,) — of its half on the negative side when the positive
+    half does not glue; every face takes the part of the nearest face of the
     cage it came from (the mirrored half: of the cage on its own side, so
     left and right tubes keep their own parts).  Raises :class:`StageError`
     when the glued cage crosses itself or has no volume."""
@@ -113,7 +119,14 @@ def mirror_coarse_cage(coarse: CoarseCage, plane: np.ndarray) -> CoarseCage:
 
     old_v = np.asarray(coarse.cage.vertices, dtype=np.float64)
     old_f = np.asarray(coarse.cage.faces, dtype=np.int64)
-    v, f = mirror_glue(old_v, old_f, plane)
+    try:
+        v, f = mirror_glue(old_v, old_f, plane)
+    except StageError as first:  # the other half, mirrored, may glue where this one does not
+        try:
+            v, f = mirror_glue(old_v, old_f, -np.asarray(plane, dtype=np.float64))
+        except StageError as second:
+            why = [str(exc.message).split(": ", 1)[-1] for exc in (first, second)]
+            raise StageError("coarse", f"positive half: {why[0]}; negative half: {why[1]}") from None
     if not mesh_volume(v, f) > 0:
         raise StageError("coarse", "the cage glued to its mirror image has no volume")
     if len(self_intersecting_pairs(v, f, eps=1e-9)) > 0:

@@ -210,7 +210,7 @@ def _mat_cage(shape: Shape, config: Config, timer: StageTimer) -> MatOutputs:
         "coarse_cage": {
             "faces": int(len(coarse.cage.faces)), "vertices": int(len(coarse.cage.vertices)),
             "mirrored": plan.facts["coarse_mirrored"],
-            **({"mirror_refused": plan.facts["coarse_mirror_refused"]} if "coarse_mirror_refused" in plan.facts else {}),
+            **({"mirror_refused": plan.facts["mirror_refused"]} if "mirror_refused" in plan.facts else {}),
         },
         "inflation": {
             "iterations": int(inflation.iterations),

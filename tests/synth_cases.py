@@ -120,10 +120,25 @@ def torus_case(major: float = 1.0, minor: float = 0.25) -> tuple[Shape, Skeleton
 def mirror_exact(shape: Shape) -> Shape:
     """A copy of ``shape`` made exactly mirror-symmetric about x = 0, vertex for
     vertex: its half x >= 0 glued to that half's mirror image
-    (:func:`o3dcage.mirror.mirror_glue`)."""
+    (:func:`o3dcage.mirror.mirror_glue`), and of that the shell of largest
+    volume.  (A half can hold a piece joined to the rest on the other side,
+    e.g. a leg of data_synth quadruped 1: it and its image make a shell of
+    their own, which would make a mesh of floating parts.)  Every shell of
+    the glued mesh is its own mirror image, so the one kept is too."""
+    from o3dcage.manifold_ops import to_manifold
     from o3dcage.mirror import mirror_glue
 
-    vertices, faces = mirror_glue(shape.vertices, shape.faces, np.array([1.0, 0.0, 0.0, 0.0]))
+    plane = np.array([1.0, 0.0, 0.0, 0.0])
+    vertices, faces = mirror_glue(shape.vertices, shape.faces, plane, one_shell=False)
+    shells = to_manifold(vertices, faces).decompose()
+    if len(shells) > 1:
+        vertices, faces = from_manifold(max(shells, key=lambda solid: solid.volume()))
+        vertices = vertices.astype(np.float64)
+    from scipy.spatial import cKDTree
+
+    gap = float(cKDTree(vertices).query(vertices * np.array([-1.0, 1.0, 1.0]))[0].max())
+    if gap > 1e-12:
+        raise ValueError(f"mirrored shape is not its own mirror image ({gap:.1e})")
     return Shape(vertices=vertices, faces=faces, normalization=shape.normalization, name=shape.name + "_sym")
 
 
