@@ -159,3 +159,25 @@ def test_a_mesh_that_is_nearly_its_mirror_image_is_not_mirrored():
     assert plan.plane is not None and plan.facts["mirror_mismatch"] > 1e-3
     assert not plan.facts["exact_mirror"] and not plan.facts["coarse_mirrored"]
     assert plan.skeleton is skel
+
+
+def test_a_half_skeleton_that_falls_apart_is_not_mirrored():
+    from data_synth.character import tpose_character
+
+    shape, skel, joints = from_synth(tpose_character())
+    shape = mirror_exact(shape)
+    # the pelvis (the one node joining spine and legs) moved off the plane, to the negative side:
+    # the positive half keeps no link between the spine and the legs
+    nodes = np.array(skel.nodes)
+    pelvis = int(np.argmin(np.where(skel.degree >= 3, nodes[:, 1], np.inf)))
+    nodes[pelvis, 0] = -1.5 * skel.radii[pelvis]
+    skel = Skeleton(nodes=nodes, radii=skel.radii, edges=skel.edges)
+    plan = sections_and_coarse(shape, skel, joints, SectionsConfig(), SymmetryConfig(), CageConfig(), 0)
+    assert plan.facts["mirror_mismatch"] < 1e-6
+    assert not plan.facts["exact_mirror"] and not plan.facts["coarse_mirrored"]
+    assert "components" in plan.facts["mirror_refused"]
+    assert plan.skeleton is skel  # the chain ran on the skeleton as given
+    cage = plan.coarse.cage
+    solid = to_manifold(cage.vertices, cage.faces)
+    assert status_name(solid) == "NoError" and len(solid.decompose()) == 1
+    assert len(self_intersecting_pairs(cage.vertices, cage.faces, eps=1e-9)) == 0
