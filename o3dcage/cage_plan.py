@@ -7,11 +7,13 @@ pipeline and by the benchmarks (``scripts/bench_coarse.py``,
 1. the symmetry plane is detected (``symmetry``); when the mesh is its own
    mirror image vertex for vertex under it (:func:`o3dcage.mirror.mirror_mismatch`
    at most ``symmetry.exact_tolerance``), the skeleton and joints become one
-   half and its mirror image (:func:`o3dcage.mirror.mirror_half`) — unless
-   that half skeleton has more connected components than the skeleton (an
-   edge to a dropped node linked it to the rest), or the sections or the
-   coarse cage cannot be built on it: then nothing is mirrored and the chain
-   runs on the skeleton as it is (``mirror_refused`` says why);
+   half and its mirror image (:func:`o3dcage.mirror.mirror_half`): the
+   positive half, else the negative one, with nodes within 0.5, else 1, else
+   2 radii of the plane projected onto it — the first that has no more
+   connected components than the skeleton (an edge to a dropped node can be
+   what linked the half together).  When none does, or the sections or the
+   coarse cage cannot be built on it, nothing is mirrored and the chain runs
+   on the skeleton as it is (``mirror_refused`` says why);
 2. sections are cut (:func:`o3dcage.sections.cut_sections`); for an exact
    mirror, those of the negative side are replaced by the mirror images of
    the positive side's (:func:`o3dcage.mirror.mirror_sections`);
@@ -54,6 +56,10 @@ class CagePlan:
     facts: dict[str, Any] = field(default_factory=dict)
 
 
+#: bands (× node radius) about the plane within which nodes are projected onto it, tried in turn
+_MIRROR_BANDS = (0.5, 1.0, 2.0)
+
+
 class _NoTimer:
     """A stand-in for :class:`o3dcage.pipeline.StageTimer` that measures nothing."""
 
@@ -84,22 +90,32 @@ def sections_and_coarse(
             facts["mirror_mismatch"] = mismatch
             exact = bool(symmetry_cfg.exact_tolerance > 0 and mismatch <= symmetry_cfg.exact_tolerance)
         if exact:
-            half_skeleton, half_joints = mirror_half(skeleton, joints, plane)
-            pieces = (int(skeleton.components().max(initial=-1)) + 1,
-                      int(half_skeleton.components().max(initial=-1)) + 1)
-            if pieces[1] > pieces[0]:
-                # an edge to a dropped node on the other side linked this half to the rest (e.g. the
-                # legs to a pelvis node off the plane): the half alone falls apart, so no mirroring
-                exact = False
-                facts["mirror_refused"] = f"the mirrored half skeleton has {pieces[1]} components, not {pieces[0]}"
+            # the positive half first, then the negative one, then with the nodes within a wider band
+            # projected onto the plane: the first half skeleton that does not fall apart (an edge to a
+            # dropped node on the other side can be what linked, e.g., the legs to the pelvis)
+            pieces = int(skeleton.components().max(initial=-1)) + 1
+            exact, worst = False, pieces
+            for near in _MIRROR_BANDS:
+                for half_plane in (plane, -plane):
+                    half_skeleton, half_joints = mirror_half(skeleton, joints, half_plane, near=near)
+                    got = int(half_skeleton.components().max(initial=-1)) + 1
+                    if got <= pieces:
+                        exact = True
+                        break
+                    worst = max(worst, got)
+                if exact:
+                    break
+            if not exact:
+                facts["mirror_refused"] = (f"every mirrored half skeleton falls apart (up to {worst} components, "
+                                           f"not {pieces})")
     if exact:
         try:
             with timer.stage("sections"):
                 sections = cut_sections(shape, half_skeleton, half_joints, sections_cfg)
             with timer.stage("symmetry"):
-                sections = symmetrize(mirror_sections(sections, half_skeleton, plane), plane, half_skeleton)
+                sections = symmetrize(mirror_sections(sections, half_skeleton, half_plane), plane, half_skeleton)
             with timer.stage("coarse"):
-                coarse = mirror_coarse_cage(build_coarse_cage(shape, half_skeleton, sections, cage_cfg), plane)
+                coarse = mirror_coarse_cage(build_coarse_cage(shape, half_skeleton, sections, cage_cfg), half_plane)
             skeleton, joints = half_skeleton, half_joints
             facts["exact_mirror"] = facts["coarse_mirrored"] = True
         except StageError as exc:  # the chain on the skeleton as it is

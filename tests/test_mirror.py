@@ -161,21 +161,41 @@ def test_a_mesh_that_is_nearly_its_mirror_image_is_not_mirrored():
     assert plan.skeleton is skel
 
 
-def test_a_half_skeleton_that_falls_apart_is_not_mirrored():
+def _moved(skel, moves):
+    """The skeleton with the junction nodes of ``moves`` {rank by height: x in radii} moved in x."""
+    nodes = np.array(skel.nodes)
+    junctions = np.flatnonzero(skel.degree >= 3)
+    junctions = junctions[np.argsort(nodes[junctions, 1])]  # pelvis first, then the chest
+    for rank, x in moves.items():
+        k = junctions[rank]
+        nodes[k, 0] = x * skel.radii[k]
+    return Skeleton(nodes=nodes, radii=skel.radii, edges=skel.edges)
+
+
+def test_a_half_skeleton_that_falls_apart_gives_way_to_the_other_half():
     from data_synth.character import tpose_character
 
     shape, skel, joints = from_synth(tpose_character())
     shape = mirror_exact(shape)
-    # the pelvis (the one node joining spine and legs) moved off the plane, to the negative side:
-    # the positive half keeps no link between the spine and the legs
-    nodes = np.array(skel.nodes)
-    pelvis = int(np.argmin(np.where(skel.degree >= 3, nodes[:, 1], np.inf)))
-    nodes[pelvis, 0] = -1.5 * skel.radii[pelvis]
-    skel = Skeleton(nodes=nodes, radii=skel.radii, edges=skel.edges)
+    # the pelvis (the one node joining spine and legs) off the plane, on the negative side: the
+    # positive half keeps no link between the spine and the legs, the negative half does
+    skel = _moved(skel, {0: -3.0})
+    plan = sections_and_coarse(shape, skel, joints, SectionsConfig(), SymmetryConfig(), CageConfig(), 0)
+    assert plan.facts["exact_mirror"] and plan.facts["coarse_mirrored"]
+    assert section_asymmetry(plan.sections, plan.plane) <= 1e-6
+    assert cage_asymmetry(plan.coarse.cage, plan.plane) <= 1e-6
+
+
+def test_a_skeleton_whose_halves_both_fall_apart_is_not_mirrored():
+    from data_synth.character import tpose_character
+
+    shape, skel, joints = from_synth(tpose_character())
+    shape = mirror_exact(shape)
+    skel = _moved(skel, {0: -3.0, 1: 3.0})  # the pelvis on one side, the chest on the other
     plan = sections_and_coarse(shape, skel, joints, SectionsConfig(), SymmetryConfig(), CageConfig(), 0)
     assert plan.facts["mirror_mismatch"] < 1e-6
     assert not plan.facts["exact_mirror"] and not plan.facts["coarse_mirrored"]
-    assert "components" in plan.facts["mirror_refused"]
+    assert "falls apart" in plan.facts["mirror_refused"]
     assert plan.skeleton is skel  # the chain ran on the skeleton as given
     cage = plan.coarse.cage
     solid = to_manifold(cage.vertices, cage.faces)
