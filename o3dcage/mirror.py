@@ -89,14 +89,11 @@ def mirror_glue(
     if np.any(counts > 2) or np.any(np.abs(side[seam]) > tol):
         raise StageError("coarse", "the half is open off the symmetry plane: it cannot be glued to its mirror image")
     v = np.where(seam[:, None], v - side[:, None] * n, v)  # the seam exactly on the plane
-    k = len(v)
-    twin = np.where(seam, np.arange(k), k + np.arange(k))
-    out_v = np.concatenate([v, reflect(v, plane)])
+    inner = np.flatnonzero(~seam)  # the seam is its own mirror image; the rest gets a twin
+    twin = np.arange(len(v))
+    twin[inner] = len(v) + np.arange(len(inner))
+    out_v = np.concatenate([v, reflect(v[inner], plane)])
     out_f = np.concatenate([f, twin[f][:, ::-1]])  # the mirror image turns the orientation
-    used = np.unique(out_f)
-    remap = np.full(len(out_v), -1, dtype=np.int64)
-    remap[used] = np.arange(len(used))
-    out_v, out_f = out_v[used], remap[out_f]
     glued = to_manifold(out_v, out_f)
     status = status_name(glued)
     if status != "NoError":

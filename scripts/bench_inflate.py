@@ -29,29 +29,25 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 
 def coarse_from_mesh(shape, cfg):
-    """Run the medial-axis stages up to the coarse cage; returns (coarse, times)."""
-    from o3dcage.coarse import build_coarse_cage
+    """The pipeline's stages up to the coarse cage (sampling to joints, then
+    :func:`o3dcage.cage_plan.sections_and_coarse`, as the pipeline chains them);
+    returns (coarse, {"stages": seconds before the coarse stage, "coarse": its seconds})."""
+    from o3dcage.cage_plan import sections_and_coarse
     from o3dcage.joints import predict_joints
     from o3dcage.medial import compute_medial_axis
+    from o3dcage.pipeline import StageTimer
     from o3dcage.sampling import sample_surface
-    from o3dcage.sections import cut_sections
     from o3dcage.skeleton import build_skeleton
-    from o3dcage.symmetry import detect_plane, symmetrize
 
-    times = {}
     t = time.perf_counter()
     samples = sample_surface(shape, cfg.sampling, cfg.seed)
     medial = compute_medial_axis(shape, samples, cfg.medial)
     skeleton = build_skeleton(medial, shape, cfg.skeleton, cfg.seed)
     joints, skeleton = predict_joints(shape, skeleton, medial, cfg.joints, cfg.seed)
-    sections = cut_sections(shape, skeleton, joints, cfg.sections)
-    plane = detect_plane(shape, cfg.symmetry, cfg.seed) if cfg.symmetry.mode.value != "off" else None
-    sections = symmetrize(sections, plane, skeleton)
-    times["stages"] = time.perf_counter() - t
-    t = time.perf_counter()
-    coarse = build_coarse_cage(shape, skeleton, sections)
-    times["coarse"] = time.perf_counter() - t
-    return coarse, times
+    timer = StageTimer()
+    plan = sections_and_coarse(shape, skeleton, joints, cfg.sections, cfg.symmetry, cfg.cage, cfg.seed, timer)
+    coarse_s = timer.timings["coarse"]
+    return plan.coarse, {"stages": time.perf_counter() - t - coarse_s, "coarse": coarse_s}
 
 
 def coarse_from_synth(synth, cfg):

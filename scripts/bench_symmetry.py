@@ -42,19 +42,18 @@ from o3dcage.cage_plan import sections_and_coarse  # noqa: E402
 from o3dcage.config import SymmetryConfig, SymmetryMode  # noqa: E402
 from o3dcage.pipeline import resolve_config  # noqa: E402
 from o3dcage.sections import cut_sections  # noqa: E402
-from o3dcage.symmetry import detect_plane  # noqa: E402
 from bench_coarse import _skeleton_and_joints  # noqa: E402  (the pipeline's sampling -> joints chain)
 from synth_cases import cage_asymmetry, from_synth, mirror_exact, section_asymmetry  # noqa: E402
 
 
 def measure(name: str, shape, skel, joints, cfg) -> dict:
     """Asymmetry facts of one mirror-symmetric shape with one skeleton."""
-    raw = cut_sections(shape, skel, joints, cfg.sections)
-    plane = detect_plane(shape, cfg.symmetry, cfg.seed)
+    plan = sections_and_coarse(shape, skel, joints, cfg.sections, cfg.symmetry, cfg.cage, cfg.seed)
+    plane = plan.plane
     row = {"name": name, "plane": None if plane is None else np.round(plane, 9).tolist()}
     if plane is None:
         return row
-    plan = sections_and_coarse(shape, skel, joints, cfg.sections, cfg.symmetry, cfg.cage, cfg.seed)
+    raw = cut_sections(shape, skel, joints, cfg.sections)
     off = sections_and_coarse(shape, skel, joints, cfg.sections, SymmetryConfig(mode=SymmetryMode.off), cfg.cage,
                               cfg.seed)
     row.update(sections=len(plan.sections), raw=section_asymmetry(raw, plane),

@@ -126,20 +126,18 @@ def mirror_exact(shape: Shape) -> Shape:
     their own, which would make a mesh of floating parts.)  Every shell of
     the glued mesh is its own mirror image, so the one kept is too."""
     from o3dcage.manifold_ops import to_manifold
-    from o3dcage.mirror import mirror_glue
+    from o3dcage.mirror import mirror_glue, mirror_mismatch
 
     plane = np.array([1.0, 0.0, 0.0, 0.0])
     vertices, faces = mirror_glue(shape.vertices, shape.faces, plane, one_shell=False)
     shells = to_manifold(vertices, faces).decompose()
     if len(shells) > 1:
         vertices, faces = from_manifold(max(shells, key=lambda solid: solid.volume()))
-        vertices = vertices.astype(np.float64)
-    from scipy.spatial import cKDTree
-
-    gap = float(cKDTree(vertices).query(vertices * np.array([-1.0, 1.0, 1.0]))[0].max())
+    out = Shape(vertices=vertices, faces=faces, normalization=shape.normalization, name=shape.name + "_sym")
+    gap = mirror_mismatch(out, plane)
     if gap > 1e-12:
         raise ValueError(f"mirrored shape is not its own mirror image ({gap:.1e})")
-    return Shape(vertices=vertices, faces=faces, normalization=shape.normalization, name=shape.name + "_sym")
+    return out
 
 
 def section_asymmetry(sections, plane) -> float:
