@@ -167,6 +167,21 @@ class MatOutputs:
     stats: dict[str, Any]
 
 
+def _start_model_worker(cfg: Any) -> Any:
+    """A :class:`~o3dcage.joints.worker.ModelWorker` loading the regressor while the
+    geometry stages run (``joints.method=pointnet2`` with ``joints.helper``, on POSIX),
+    else None.  A helper that fails hands the regressor back to this process."""
+    from .config import JointsMethod
+
+    if not getattr(cfg, "helper", False) or os.name != "posix":
+        return None
+    if getattr(cfg.method, "value", cfg.method) != JointsMethod.pointnet2.value:
+        return None  # (a bad method name is reported by the joints stage)
+    from .joints.worker import ModelWorker
+
+    return ModelWorker(cfg.weights)
+
+
 def _mat_cage(shape: Shape, config: Config, timer: StageTimer) -> MatOutputs:
     """The medial-axis pipeline, stages 2-7, in unit space."""
     import importlib.util
@@ -187,14 +202,19 @@ def _mat_cage(shape: Shape, config: Config, timer: StageTimer) -> MatOutputs:
     from .skeleton import build_skeleton
 
     seed = config.seed
-    with timer.stage("sampling"):
-        samples = sample_surface(shape, config.sampling, seed)
-    with timer.stage("medial"):
-        medial = compute_medial_axis(shape, samples, config.medial)
-    with timer.stage("skeleton"):
-        skeleton = build_skeleton(medial, shape, config.skeleton, seed)
-    with timer.stage("joints"):
-        joints, skeleton = predict_joints(shape, skeleton, medial, config.joints, seed)
+    worker = _start_model_worker(config.joints)
+    try:
+        with timer.stage("sampling"):
+            samples = sample_surface(shape, config.sampling, seed)
+        with timer.stage("medial"):
+            medial = compute_medial_axis(shape, samples, config.medial)
+        with timer.stage("skeleton"):
+            skeleton = build_skeleton(medial, shape, config.skeleton, seed)
+        with timer.stage("joints"):
+            joints, skeleton = predict_joints(shape, skeleton, medial, config.joints, seed, worker)
+    finally:
+        if worker is not None:
+            worker.close()
     plan = sections_and_coarse(
         shape, skeleton, joints, config.sections, config.symmetry, config.cage, seed, timer
     )
@@ -219,6 +239,9 @@ def _mat_cage(shape: Shape, config: Config, timer: StageTimer) -> MatOutputs:
         },
         "medial": {"samples": int(len(samples.points)), "balls": int(len(medial.centers))},
     }
+    if worker is not None:
+        stats["joints"] = {"helper": worker.failure is None,
+                           **({"helper_failure": worker.failure} if worker.failure else {})}
     if config.skeleton_metrics:
         from .skeleton_metrics import skeleton_quality
 

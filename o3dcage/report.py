@@ -97,7 +97,8 @@ def build_report(
                 **{k: v for k, v in result.stats.get("skeleton", {}).items()},
             }
         if result.joints is not None:
-            report["joints"] = {"count": int(len(result.joints.centers)), "source": result.joints.source}
+            report["joints"] = {"count": int(len(result.joints.centers)), "source": result.joints.source,
+                                **result.stats.get("joints", {})}
         for key in ("sections", "coarse_cage", "inflation"):
             if key in result.stats:
                 report[key] = result.stats[key]

@@ -100,6 +100,7 @@ def test_cli_default_mat_pipeline_with_debug_outputs(tmp_path):
     assert ver["watertight"] and ver["enclosing"] and not ver["self_intersecting"]
     assert ver["volume_ratio"] < report_hull_ratio(tmp_path)  # tighter than the offset hull
     assert report["skeleton"]["leaf_nodes"] >= 5 and report["joints"]["count"] >= 1
+    assert report["joints"]["helper"] is True  # the regressor ran in its helper process
     assert report["sections"]["count"] >= 5 and report["coarse_cage"]["faces"] > 0
     assert set(report["timings"]) >= {"sampling", "medial", "skeleton", "joints", "sections", "coarse", "inflate"}
     for name in ("medial.npz", "skeleton.npz", "skeleton.ply", "joints.npz", "sections.ply", "coarse_cage.obj"):

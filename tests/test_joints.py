@@ -393,6 +393,45 @@ def test_predict_joints_pointnet2_dispatch(tmp_path):
                                                               weights=str(tmp_path / "missing.pt")))
 
 
+def test_model_worker_gives_the_same_joints_and_falls_back(tmp_path, monkeypatch):
+    """The helper process returns exactly the arrays of this process; a helper that
+    cannot load its weights or cannot start hands the work back (and says why)."""
+    from o3dcage.joints import ModelWorker, raw_joints
+    from o3dcage.joints.worker import WorkerFailed
+
+    torch.manual_seed(0)
+    net = pn.JointNet(small_model_config()).eval()
+    path = pn.save_weights(net, tmp_path / "w.pt", {"threshold": 0.0, "nms_distance": 0.05})
+    rng = np.random.default_rng(4)
+    centers = rng.uniform(-0.5, 0.5, size=(900, 3))
+    radii = rng.uniform(0.01, 0.05, size=900)
+    here = pn.predict_from_model(pn.load_weights(path), centers, radii, seed=3)
+    with ModelWorker(str(path)) as worker:
+        c, r, s = worker.predict(centers, radii, None, None, 3)
+    assert worker.failure is None and len(c) >= 1
+    np.testing.assert_array_equal(c, here.centers)
+    np.testing.assert_array_equal(r, here.radii)
+    np.testing.assert_array_equal(s, here.scores)
+    # a missing weights file: the helper reports it, raw_joints falls back and raises the usual error
+    medial = MedialAxis(centers=centers, radii=radii, contacts=np.zeros((900, 2), dtype=np.int32))
+    cfg = JointsConfig(method=JointsMethod.pointnet2, weights=str(tmp_path / "missing.pt"))
+    worker = ModelWorker(cfg.weights)
+    with pytest.raises(StageError, match="missing.pt"):
+        raw_joints(tiny_shape(), polyline_skeleton(straight(5, 1.0), np.full(5, 0.05)), medial, cfg, 0, worker)
+    assert "missing.pt" in worker.failure
+    # a helper that cannot start: predict raises WorkerFailed, raw_joints predicts here
+    monkeypatch.setattr("sys.executable", str(tmp_path / "no-python"))
+    worker = ModelWorker(str(path))
+    assert "did not start" in worker.failure
+    with pytest.raises(WorkerFailed):
+        worker.predict(centers, radii, None, None, 3)
+    cfg = JointsConfig(method=JointsMethod.pointnet2, weights=str(path))
+    got, _, source = raw_joints(tiny_shape(), polyline_skeleton(straight(5, 1.0), np.full(5, 0.05)), medial, cfg, 3,
+                                ModelWorker(str(path)))
+    np.testing.assert_array_equal(got, here.centers)
+    assert source == "pointnet2"
+
+
 def test_nms_merges_groups():
     c = np.array([[0, 0, 0], [0.02, 0, 0], [1, 0, 0], [1.01, 0, 0]], float)
     r = np.array([0.1, 0.2, 0.3, 0.3])

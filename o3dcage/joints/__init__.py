@@ -25,18 +25,22 @@ from ..records import Joints, MedialAxis, Shape, Skeleton
 from .manual import manual_joints
 from .radius import radius_joints
 from .snap import Snapped, shape_inside_test, snap_to_skeleton
+from .worker import ModelWorker, WorkerFailed
 
-__all__ = ["place_joints", "predict_joints", "raw_joints"]
+__all__ = ["ModelWorker", "place_joints", "predict_joints", "raw_joints"]
 
 
 def raw_joints(
-    shape: Shape, skeleton: Skeleton, medial: MedialAxis, cfg: JointsConfig, seed: int = 0
+    shape: Shape, skeleton: Skeleton, medial: MedialAxis, cfg: JointsConfig, seed: int = 0,
+    worker: ModelWorker | None = None,
 ) -> tuple[np.ndarray, np.ndarray, str]:
     """Joints of ``cfg.method`` (plus ``cfg.extra``) before merging and snapping.
 
     Returns ((j, 3) float64 unit-space centres, (j,) float64 radii (nan =
     unknown), source string).  Raises ConfigError for a bad method or points,
-    StageError / WeightsError from the model.
+    StageError / WeightsError from the model.  ``worker``: a
+    :class:`~o3dcage.joints.worker.ModelWorker` started on ``cfg.weights``
+    runs the regressor (same arrays); when it fails, this process does.
     """
     try:
         method = JointsMethod(getattr(cfg.method, "value", cfg.method))
@@ -52,10 +56,17 @@ def raw_joints(
             raise ConfigError("joints=manual needs joints.points=[[x,y,z],...] (input coordinates)")
         centers, radii = manual_joints(cfg.points, shape.normalization, "joints.points")
     else:
-        from .pointnet2 import predict_pointnet2
+        centers = None
+        if worker is not None:
+            try:
+                centers, radii, _ = worker.predict(medial.centers, medial.radii, cfg.threshold, cfg.nms_distance, seed)
+            except WorkerFailed:
+                centers = None  # worker.failure says why; the regressor runs here instead
+        if centers is None:
+            from .pointnet2 import predict_pointnet2
 
-        pred = predict_pointnet2(medial, cfg, seed=seed)
-        centers, radii = pred.centers, pred.radii
+            pred = predict_pointnet2(medial, cfg, seed=seed)
+            centers, radii = pred.centers, pred.radii
     source = method.value
     if cfg.extra:
         extra_c, extra_r = manual_joints(cfg.extra, shape.normalization, "joints.extra")
@@ -67,15 +78,16 @@ def raw_joints(
 
 
 def predict_joints(
-    shape: Shape, skeleton: Skeleton, medial: MedialAxis, cfg: JointsConfig, seed: int = 0
+    shape: Shape, skeleton: Skeleton, medial: MedialAxis, cfg: JointsConfig, seed: int = 0,
+    worker: ModelWorker | None = None,
 ) -> tuple[Joints, Skeleton]:
     """Joint spheres of ``shape`` snapped onto ``skeleton``.
 
     Returns (Joints in unit space, every centre on a node of the returned
     skeleton; the skeleton with edges split at joints).  Deterministic for a
-    given input, config and ``seed``.
+    given input, config and ``seed``; ``worker`` as in :func:`raw_joints`.
     """
-    centers, radii, source = raw_joints(shape, skeleton, medial, cfg, seed)
+    centers, radii, source = raw_joints(shape, skeleton, medial, cfg, seed, worker)
     snapped = place_joints(shape, skeleton, centers, radii, cfg)
     return Joints(centers=snapped.centers, radii=snapped.radii, source=source), snapped.skeleton
 
