@@ -4,7 +4,7 @@ triangle–triangle tests), on a uniform grid.
 A sweep along one axis enumerates every pair whose x-intervals overlap: on a
 cage of a few thousand thin faces that is hundreds of times the pairs that
 overlap in 3-D.  Here every box is entered into the grid cells it covers
-(cell size: twice the 80th percentile of the box extents); pairs are formed within each cell
+(cell size: twice the median box extent); pairs are formed within each cell
 and kept in the one cell holding the low corner of their overlap, so each
 overlapping pair comes out once.  Boxes spanning more than a few cells per
 axis (long slivers, big faces) are tested against the boxes whose interval
@@ -14,8 +14,8 @@ from __future__ import annotations
 
 import numpy as np
 
-_MAX_SPAN = 4  # boxes covering more cells than this along an axis are tested directly
-_CELL_QUANTILE = 80.0
+_MAX_SPAN = 6  # boxes covering more cells than this along an axis are tested directly
+_CELL_QUANTILE = 50.0
 _CELL_FACTOR = 2.0
 
 
