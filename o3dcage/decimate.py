@@ -37,8 +37,27 @@ def face_normals(v: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return cprod / np.maximum(area2, 1e-300)[:, None], area2
 
 
+class FaceTerms:
+    """Per-face terms of the collapse costs, computed once per round for every
+    face instead of once per star entry (the same floats):
+
+    - ``offset`` (m,): n_f · (first corner), the plane offset of face f;
+    - ``corner_cross`` (m, 3, 3): ``[f, k]`` = the cross product of the two
+      corners after corner k (in the face's order), the volume gradient of a
+      face whose corner k moves;
+    - ``volume`` (m,): the signed volume of the origin cone over face f.
+    """
+
+    def __init__(self, v: np.ndarray, f: np.ndarray, normals: np.ndarray) -> None:
+        c0, c1, c2 = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
+        self.offset = np.einsum("md,md->m", normals, c0)
+        self.corner_cross = np.stack([cross(c1, c2), cross(c2, c0), cross(c0, c1)], axis=1)
+        self.volume = np.einsum("md,md->m", c0, self.corner_cross[:, 0]) / 6.0
+
+
 def _candidates(
-    v: np.ndarray, f: np.ndarray, edges: np.ndarray, table: np.ndarray, normals: np.ndarray, clearance: float
+    v: np.ndarray, f: np.ndarray, edges: np.ndarray, table: np.ndarray, normals: np.ndarray, clearance: float,
+    terms: FaceTerms,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Position (e, 3) and added volume (e,) of every edge collapse (inf = none)."""
     a, b = edges[:, 0], edges[:, 1]
@@ -46,7 +65,7 @@ def _candidates(
     valid = star >= 0
     sid = np.where(valid, star, 0)
     n = normals[sid]  # (e, S, 3)
-    d = np.einsum("esd,esd->es", n, v[f[sid, 0]]) + clearance
+    d = terms.offset[sid] + clearance
     u = np.where(valid[..., None], n, 0.0).sum(axis=1)
     u /= np.maximum(np.linalg.norm(u, axis=1, keepdims=True), 1e-300)
     # the volume the collapse adds is linear in v: c . v + const over the new faces
@@ -54,9 +73,7 @@ def _candidates(
     tri = f[sid]  # (e, S, 3)
     on_edge = (np.any(tri == a[:, None, None], axis=2) & np.any(tri == b[:, None, None], axis=2)) | ~valid
     pos = np.argmax((tri == a[:, None, None]) | (tri == b[:, None, None]), axis=2)  # corner of a or b
-    p = v[np.take_along_axis(tri, ((pos + 1) % 3)[..., None], axis=2)[..., 0]]
-    q = v[np.take_along_axis(tri, ((pos + 2) % 3)[..., None], axis=2)[..., 0]]
-    c = np.where(on_edge[..., None], 0.0, cross(p, q)).sum(axis=1) / 6.0  # (e, 3)
+    c = np.where(on_edge[..., None], 0.0, terms.corner_cross[sid, pos]).sum(axis=1) / 6.0  # (e, 3)
     # starting points: the midpoint and the least-squares point of the star's planes
     # (a quadric-error position); each is pushed along the star's mean normal and along
     # the two vertex normals until it clears every plane
@@ -89,7 +106,7 @@ def _candidates(
             best[better], cost[better] = x[better], vol[better]
     # cost relative to the volume of the star before (its c . a + c . b parts are constant per edge,
     # so ordering by c . v alone is not comparable across edges): subtract the old star volume
-    old = star_volume(v, f, sid, valid)
+    old = star_volume(v, f, sid, valid, terms.volume)
     return best, cost - old
 
 
@@ -104,12 +121,13 @@ def collapse_candidates(
     pos = np.empty((len(edges), 3))
     cost = np.empty(len(edges))
     limits = sorted({min(k, table.shape[1]) for k in (6, 8, 12)} | {table.shape[1]})
+    terms = FaceTerms(v, f, normals)
     lower = 0
     for k in limits:
         ids = np.flatnonzero((need > lower) & (need <= k))
         lower = k
         if len(ids):
-            pos[ids], cost[ids] = _candidates(v, f, edges[ids], table[:, :k], normals, clearance)
+            pos[ids], cost[ids] = _candidates(v, f, edges[ids], table[:, :k], normals, clearance, terms)
     return pos, cost
 
 
@@ -124,10 +142,15 @@ def star_faces(table: np.ndarray, edges: np.ndarray) -> tuple[np.ndarray, np.nda
     return np.where(valid, srt, 0), valid
 
 
-def star_volume(v: np.ndarray, f: np.ndarray, sid: np.ndarray, valid: np.ndarray) -> np.ndarray:
-    """(e,) signed volume (origin cones) of the distinct faces of each star."""
-    tri = v[f[sid]]  # (e, S, 3, 3)
-    vol = np.einsum("esd,esd->es", tri[:, :, 0], cross(tri[:, :, 1], tri[:, :, 2])) / 6.0
+def star_volume(
+    v: np.ndarray, f: np.ndarray, sid: np.ndarray, valid: np.ndarray, face_volume: np.ndarray | None = None
+) -> np.ndarray:
+    """(e,) signed volume (origin cones) of the distinct faces of each star;
+    ``face_volume`` (m,): :attr:`FaceTerms.volume` when the caller has it."""
+    if face_volume is None:
+        c0, c1, c2 = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
+        face_volume = np.einsum("md,md->m", c0, cross(c1, c2)) / 6.0
+    vol = face_volume[sid]
     # a face around both a and b appears twice in the star: count it once
     s = np.where(valid, sid, -1)
     dup = np.zeros_like(valid)
