@@ -57,9 +57,12 @@ class FaceTerms:
 
 def _candidates(
     v: np.ndarray, f: np.ndarray, edges: np.ndarray, table: np.ndarray, normals: np.ndarray, clearance: float,
-    terms: FaceTerms,
+    terms: FaceTerms | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Position (e, 3) and added volume (e,) of every edge collapse (inf = none)."""
+    """Position (e, 3) and added volume (e,) of every edge collapse (inf = none);
+    ``terms``: the faces' :class:`FaceTerms` (computed here when None)."""
+    if terms is None:
+        terms = FaceTerms(v, f, normals)
     a, b = edges[:, 0], edges[:, 1]
     star = np.concatenate([table[a], table[b]], axis=1)  # (e, 2K) face ids, -1 pad
     valid = star >= 0
