@@ -120,7 +120,7 @@ class ModelWorker:
             except OSError:
                 pass
         try:
-            proc.wait(timeout=2.0)
+            proc.wait(timeout=0.5)  # it exits at once after its answer; mid-import it is killed
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait()
