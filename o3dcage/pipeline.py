@@ -10,7 +10,7 @@ import time
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Iterator, Sequence, Union
+from typing import TYPE_CHECKING, Any, Callable, Iterator, Sequence, Union
 
 import numpy as np
 
@@ -19,6 +19,10 @@ from .errors import ConfigError, StageError
 from .records import CageResult, Cage, CoarseCage, Joints, MedialAxis, Normalization, Section, Shape, Skeleton
 from .shape import load_shape, make_shape
 from .verify import verify_arrays
+
+if TYPE_CHECKING:
+    from .config import JointsConfig
+    from .joints.worker import ModelWorker
 
 #: what ``generate_cage`` accepts as its source
 Source = Union[str, os.PathLike, Shape, tuple, None]
@@ -167,7 +171,7 @@ class MatOutputs:
     stats: dict[str, Any]
 
 
-def _start_model_worker(cfg: Any) -> Any:
+def _start_model_worker(cfg: "JointsConfig") -> "ModelWorker | None":
     """A :class:`~o3dcage.joints.worker.ModelWorker` loading the regressor while the
     geometry stages run (``joints.method=pointnet2`` with ``joints.helper``, on POSIX),
     else None.  A helper that fails hands the regressor back to this process."""

@@ -314,6 +314,29 @@ def test_degree_grouped_candidates_equal_the_full_table_ones():
     assert np.allclose(cost[ok], ref_cost[ok], rtol=0, atol=1e-12)
 
 
+def test_face_terms_are_planes_cone_volumes_and_their_gradients():
+    """FaceTerms: every corner lies on its face's plane offset, the cone volumes sum to the
+    enclosed volume, and corner_cross[f, k] . corner k is six times the cone volume."""
+    import open3d as o3d
+
+    from o3dcage.decimate import FaceTerms, face_normals, star_volume
+
+    box = o3d.geometry.TriangleMesh.create_box(1.0, 2.0, 3.0)
+    v = np.asarray(box.vertices, dtype=np.float64) + np.array([0.3, -0.2, 0.1])  # off the origin
+    f = np.asarray(box.triangles, dtype=np.int64)
+    normals, _ = face_normals(v, f)
+    terms = FaceTerms(v, f, normals)
+    for k in range(3):
+        np.testing.assert_allclose(np.einsum("md,md->m", normals, v[f[:, k]]), terms.offset, atol=1e-12)
+        np.testing.assert_allclose(np.einsum("md,md->m", terms.corner_cross[:, k], v[f[:, k]]) / 6.0, terms.volume,
+                                   atol=1e-12)
+    assert terms.volume.sum() == pytest.approx(6.0, abs=1e-12)
+    sid = np.array([[0, 1, 2, 2], [3, 4, 0, 0]])
+    valid = np.array([[True, True, True, False], [True, True, True, True]])  # a repeated face counts once
+    np.testing.assert_array_equal(star_volume(v, f, sid, valid, terms.volume), star_volume(v, f, sid, valid))
+    np.testing.assert_allclose(star_volume(v, f, sid, valid), [terms.volume[[0, 1, 2]].sum(), terms.volume[[3, 4, 0]].sum()])
+
+
 def test_mesh_side_near_boxes_holds_every_point_and_edge_in_the_boxes(dumbbell):
     from o3dcage.shrink import MeshSide
 
