@@ -184,8 +184,9 @@ class JointsConfig:
     #: pointnet2: candidates this close (unit space) to a stronger one merge into it; null = from the weights
     nms_distance: Optional[float] = None
     #: pointnet2: import PyTorch and load the weights in a helper process while the surface is
-    #: sampled and the medial axis shrunk (the same joints; false = all in this process)
-    helper: bool = True
+    #: sampled and the medial axis shrunk (the same joints); null = when a core is free (the
+    #: 1-minute load average is below the usable cores less a quarter), false = all in this process
+    helper: Optional[bool] = None
     #: joints closer than this (unit space) merge; a projected joint this close to a skeleton node takes the node
     merge_distance: float = 0.03
     #: a joint at most this far (unit space) from the skeleton keeps its position: the skeleton

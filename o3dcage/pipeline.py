@@ -171,19 +171,46 @@ class MatOutputs:
     stats: dict[str, Any]
 
 
-def _start_model_worker(cfg: "JointsConfig") -> "ModelWorker | None":
+def _start_model_worker(cfg: "JointsConfig") -> tuple["ModelWorker | None", str | None]:
     """A :class:`~o3dcage.joints.worker.ModelWorker` loading the regressor while the
-    geometry stages run (``joints.method=pointnet2`` with ``joints.helper``, on POSIX),
-    else None.  A helper that fails hands the regressor back to this process."""
+    geometry stages run, and why none was started (None: not asked for).
+
+    Started for ``joints.method=pointnet2`` on POSIX when ``joints.helper`` is true,
+    or null (auto) and a core is free; where every core is busy (parallel runs) the
+    helper would only compete with them.  A helper that fails hands the regressor
+    back to this process."""
     from .config import JointsMethod
 
-    if not getattr(cfg, "helper", False) or os.name != "posix":
-        return None
+    if cfg.helper is False or os.name != "posix":
+        return None, None
     if getattr(cfg.method, "value", cfg.method) != JointsMethod.pointnet2.value:
-        return None  # (a bad method name is reported by the joints stage)
+        return None, None  # (a bad method name is reported by the joints stage)
+    if cfg.helper is None:
+        busy = _busy_cores()
+        if busy is not None:
+            return None, busy
     from .joints.worker import ModelWorker
 
-    return ModelWorker(cfg.weights)
+    return ModelWorker(cfg.weights), None
+
+
+def _busy_cores() -> str | None:
+    """Why no core is free for a helper process (None when one is): fewer than two
+    usable cores, or a 1-minute load average at or above the cores less a quarter
+    (this run itself counts about one)."""
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        cores = os.cpu_count() or 1
+    if cores < 2:
+        return f"{cores} usable core"
+    try:
+        load = os.getloadavg()[0]
+    except (AttributeError, OSError):
+        return None
+    if load >= cores - 0.25:
+        return f"load average {load:.2f} on {cores} cores"
+    return None
 
 
 def _mat_cage(shape: Shape, config: Config, timer: StageTimer) -> MatOutputs:
@@ -206,7 +233,7 @@ def _mat_cage(shape: Shape, config: Config, timer: StageTimer) -> MatOutputs:
     from .skeleton import build_skeleton
 
     seed = config.seed
-    worker = _start_model_worker(config.joints)
+    worker, skipped = _start_model_worker(config.joints)
     try:
         with timer.stage("sampling"):
             samples = sample_surface(shape, config.sampling, seed)
@@ -246,6 +273,8 @@ def _mat_cage(shape: Shape, config: Config, timer: StageTimer) -> MatOutputs:
     if worker is not None:
         stats["joints"] = {"helper": worker.failure is None,
                            **({"helper_failure": worker.failure} if worker.failure else {})}
+    elif skipped is not None:
+        stats["joints"] = {"helper": False, "helper_skipped": skipped}
     if config.skeleton_metrics:
         from .skeleton_metrics import skeleton_quality
 

@@ -92,7 +92,7 @@ def test_verify_cli_exit_codes(tmp_path):
 def test_cli_default_mat_pipeline_with_debug_outputs(tmp_path):
     """The default run (cage=mat) on the built-in character: verified, coarse, every stage reported."""
     out = tmp_path / "mat"
-    r = run(f"output.dir={out}", "output.debug=true", cwd=tmp_path)
+    r = run(f"output.dir={out}", "output.debug=true", "joints.helper=true", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     report = json.loads((out / "report.json").read_text())
     assert report["status"] == "ok" and report["cage"]["method"] == "mat"

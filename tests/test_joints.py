@@ -257,6 +257,22 @@ def test_joints_config_composes_from_yaml():
     assert cfg.joints.method is JointsMethod.radius
 
 
+def test_model_helper_starts_only_when_asked_and_a_core_is_free(monkeypatch):
+    from o3dcage import pipeline
+
+    monkeypatch.setattr(pipeline.os, "sched_getaffinity", lambda pid: {0, 1}, raising=False)
+    monkeypatch.setattr(pipeline.os, "getloadavg", lambda: (1.6, 1.0, 1.0), raising=False)
+    assert pipeline._busy_cores() is None  # this run alone on two cores
+    monkeypatch.setattr(pipeline.os, "getloadavg", lambda: (1.8, 2.0, 2.0), raising=False)
+    assert pipeline._busy_cores() == "load average 1.80 on 2 cores"
+    assert pipeline._start_model_worker(JointsConfig(method=JointsMethod.pointnet2)) == (
+        None, "load average 1.80 on 2 cores")
+    assert pipeline._start_model_worker(JointsConfig(method=JointsMethod.pointnet2, helper=False)) == (None, None)
+    assert pipeline._start_model_worker(JointsConfig(method=JointsMethod.radius, helper=True)) == (None, None)
+    monkeypatch.setattr(pipeline.os, "sched_getaffinity", lambda pid: {0}, raising=False)
+    assert pipeline._busy_cores() == "1 usable core"
+
+
 # ----------------------------------------------------------------------------- PointNet++ parts
 torch = pytest.importorskip("torch")
 

@@ -4,8 +4,9 @@ method: pointnet2
 weights: null
 threshold: null
 nms_distance: null
-# load the regressor in a helper process while sampling and the medial axis run (same joints)
-helper: true
+# load the regressor in a helper process while sampling and the medial axis run (same joints):
+# null = when a core is free (1-minute load average < cores - 0.25), true = always, false = never
+helper: null
 merge_distance: 0.03
 # joints within pull_distance of the skeleton keep their position (the skeleton bends through
 # them) when the bent edges stay inside the shape up to pull_tolerance; farther ones are projected
