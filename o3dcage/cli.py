@@ -8,6 +8,7 @@ written with the error).
 """
 from __future__ import annotations
 
+import io
 import sys
 import time
 import traceback
@@ -134,8 +135,74 @@ def _write_debug(out_dir: Path, result: Any, config: Any) -> None:
     write_debug_outputs(out_dir, result, config)
 
 
+class _CommandLineErrors(io.StringIO):
+    """Stands in for stderr while Hydra parses the command line and composes the
+    config.  Hydra reports a bad override (``sampling.points=abc``, an unknown
+    option of a group) in several lines and exits 1; :func:`_run_app` turns that
+    into one line and exit 2.  The app's body calls :meth:`release` first, so
+    everything from then on (and anything Hydra printed before) reaches the real
+    stderr."""
+
+    def __init__(self, real: Any) -> None:
+        super().__init__()
+        self.real = real
+        self.released = False
+
+    def release(self) -> None:
+        if not self.released:
+            self.released = True
+            sys.stderr = self.real
+            self.real.write(self.getvalue())
+
+    def write(self, text: str) -> int:
+        # a handler that took this object as its stream writes through once released
+        return self.real.write(text) if self.released else super().write(text)
+
+    def flush(self) -> None:
+        if self.released:
+            self.real.flush()
+
+    def one_line(self) -> str:
+        """Hydra's message on one line, without its key paths and search path."""
+        lines = []
+        for ln in (x.strip() for x in self.getvalue().splitlines()):
+            if ln.startswith("Config search path"):
+                break
+            if ln and "HYDRA_FULL_ERROR" not in ln and not ln.startswith(_HYDRA_DETAIL):
+                lines.append(ln)
+        return " ".join(lines) or "bad command line"
+
+
+#: detail lines of Hydra's override errors left out of the one-line message
+_HYDRA_DETAIL = ("full_key:", "reference_type=", "object_type=", "provider=")
+
+
+def _release_stderr() -> None:
+    if isinstance(sys.stderr, _CommandLineErrors):
+        sys.stderr.release()
+
+
+def _run_app(prog: str, app: Callable[[], Any]) -> None:
+    """Run a Hydra app; a command-line error before its body starts becomes
+    ``<prog>: error: <Hydra's message on one line>`` and exit 2."""
+    held = _CommandLineErrors(sys.stderr)
+    sys.stderr = held
+    try:
+        app()
+    except SystemExit as exc:
+        if not held.released and exc.code not in (0, None):
+            held.released = True  # its text is replaced by the one line
+            sys.stderr = held.real
+            _error_line(prog, ConfigError(held.one_line()))
+            sys.exit(EXIT_INVALID)
+        raise
+    finally:
+        held.release()
+
+
 @hydra.main(config_path=CONFIG_PATH, config_name="config", version_base=None)
 def _generate_app(cfg: Any) -> int:
+    _release_stderr()
     code = run_generate(cfg)
     if not _is_multirun() and code != EXIT_OK:
         sys.exit(code)
@@ -179,6 +246,7 @@ def run_verify(cfg: Any) -> int:
 
 @hydra.main(config_path=CONFIG_PATH, config_name="verify_app", version_base=None)
 def _verify_app(cfg: Any) -> int:
+    _release_stderr()
     code = run_verify(cfg)
     if code != EXIT_OK:
         sys.exit(code)
@@ -210,13 +278,13 @@ def main() -> None:
     code = _prepare_argv(rewrite_input=True)
     if code is not None:
         sys.exit(code)
-    _generate_app()
+    _run_app("o3dcage", _generate_app)
 
 
 def verify_main() -> None:
     """Console script ``o3dcage-verify``."""
     _prepare_argv(rewrite_input=False)
-    _verify_app()
+    _run_app("o3dcage-verify", _verify_app)
 
 
 if __name__ == "__main__":

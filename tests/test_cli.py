@@ -89,6 +89,24 @@ def test_verify_cli_exit_codes(tmp_path):
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
 
 
+@pytest.mark.parametrize("override, words", [
+    ("sampling.points=abc", "could not be converted to Integer"),
+    ("cage=nope", "Could not find 'cage/nope'"),
+    ("nosuchkey=3", "Key 'nosuchkey' not in 'Config'"),
+])
+def test_cli_bad_override_is_one_line_and_exit_2(tmp_path, override, words):
+    """Hydra's own multi-line report of a bad override becomes one line and exit 2, nothing written."""
+    out = tmp_path / "bad"
+    r = run(override, f"output.dir={out}", cwd=tmp_path)
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("o3dcage: error: ") and words in lines[0], r.stderr
+    assert not out.exists()
+    rv = run_verify("mesh=m.obj", "cage=c.obj", "verify.volume_tolerance=abc", cwd=tmp_path)
+    assert rv.returncode == 2 and len(rv.stderr.strip().splitlines()) == 1
+    assert rv.stderr.startswith("o3dcage-verify: error: ")
+
+
 def test_cli_default_mat_pipeline_with_debug_outputs(tmp_path):
     """The default run (cage=mat) on the built-in character: verified, coarse, every stage reported."""
     out = tmp_path / "mat"
