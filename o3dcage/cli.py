@@ -184,7 +184,12 @@ def _release_stderr() -> None:
 
 def _run_app(prog: str, app: Callable[[], Any]) -> None:
     """Run a Hydra app; a command-line error before its body starts becomes
-    ``<prog>: error: <Hydra's message on one line>`` and exit 2."""
+    ``<prog>: error: <Hydra's message on one line>`` and exit 2.  A multirun is
+    left to Hydra: its launcher may run the bodies in other processes, so this
+    one would hold stderr to the end."""
+    if any(a in ("-m", "--multirun") for a in sys.argv[1:]):
+        app()
+        return
     held = _CommandLineErrors(sys.stderr)
     sys.stderr = held
     try:
