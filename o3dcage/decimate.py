@@ -49,10 +49,21 @@ class FaceTerms:
     """
 
     def __init__(self, v: np.ndarray, f: np.ndarray, normals: np.ndarray) -> None:
-        c0, c1, c2 = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
-        self.offset = np.einsum("md,md->m", normals, c0)
-        self.corner_cross = np.stack([cross(c1, c2), cross(c2, c0), cross(c0, c1)], axis=1)
-        self.volume = np.einsum("md,md->m", c0, self.corner_cross[:, 0]) / 6.0
+        self.offset = np.einsum("md,md->m", normals, v[f[:, 0]])
+        self.corner_cross = corner_crosses(v, f)
+        self.volume = cone_volumes(v, f, self.corner_cross)
+
+
+def corner_crosses(v: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """(m, 3, 3): ``[f, k]`` = the cross product of the two corners of face f after corner k."""
+    c0, c1, c2 = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
+    return np.stack([cross(c1, c2), cross(c2, c0), cross(c0, c1)], axis=1)
+
+
+def cone_volumes(v: np.ndarray, f: np.ndarray, corner_cross: np.ndarray | None = None) -> np.ndarray:
+    """(m,) signed volume of the origin cone over every face (``corner_cross``: :func:`corner_crosses`)."""
+    cc = corner_crosses(v, f) if corner_cross is None else corner_cross
+    return np.einsum("md,md->m", v[f[:, 0]], cc[:, 0]) / 6.0
 
 
 def _candidates(
@@ -73,10 +84,7 @@ def _candidates(
     u /= np.maximum(np.linalg.norm(u, axis=1, keepdims=True), 1e-300)
     # the volume the collapse adds is linear in v: c . v + const over the new faces
     # (every star face except the two on the edge, with a / b replaced by v)
-    tri = f[sid]  # (e, S, 3)
-    on_edge = (np.any(tri == a[:, None, None], axis=2) & np.any(tri == b[:, None, None], axis=2)) | ~valid
-    pos = np.argmax((tri == a[:, None, None]) | (tri == b[:, None, None]), axis=2)  # corner of a or b
-    c = np.where(on_edge[..., None], 0.0, terms.corner_cross[sid, pos]).sum(axis=1) / 6.0  # (e, 3)
+    c = volume_gradient(v, f, edges, sid, valid, terms.corner_cross)  # (e, 3)
     # starting points: the midpoint and the least-squares point of the star's planes
     # (a quadric-error position); each is pushed along the star's mean normal and along
     # the two vertex normals until it clears every plane
@@ -150,10 +158,7 @@ def star_volume(
 ) -> np.ndarray:
     """(e,) signed volume (origin cones) of the distinct faces of each star;
     ``face_volume`` (m,): :attr:`FaceTerms.volume` when the caller has it."""
-    if face_volume is None:
-        c0, c1, c2 = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
-        face_volume = np.einsum("md,md->m", c0, cross(c1, c2)) / 6.0
-    vol = face_volume[sid]
+    vol = (cone_volumes(v, f) if face_volume is None else face_volume)[sid]
     # a face around both a and b appears twice in the star: count it once
     s = np.where(valid, sid, -1)
     dup = np.zeros_like(valid)
@@ -187,13 +192,14 @@ def _lp_refine(
     if len(todo) == 0:
         return pos, cost
     scale = float(np.linalg.norm(v.max(axis=0) - v.min(axis=0))) or 1.0
+    cc = corner_crosses(v, f)
     for start in range(0, len(todo), chunk):
         ids = todo[start : start + chunk]
         s_max = int(count[ids].max())
         sid0, valid = star_ids[ids, :s_max], star_valid[ids, :s_max]
         n = normals[sid0]  # (e, S, 3)
         d = np.einsum("esd,esd->es", n, v[f[sid0, 0]]) + clearance
-        c = volume_gradient(v, f, edges[ids], sid0, valid)
+        c = volume_gradient(v, f, edges[ids], sid0, valid, cc)
         combos = np.array(list(combinations(range(s_max), 3)), dtype=np.int64)  # (T, 3)
         ok3 = valid[:, combos].all(axis=2)  # (e, T)
         n1, n2, n3 = n[:, combos[:, 0]], n[:, combos[:, 1]], n[:, combos[:, 2]]  # (e, T, 3)
@@ -218,17 +224,22 @@ def _lp_refine(
     return pos, cost
 
 
-def volume_gradient(v: np.ndarray, f: np.ndarray, edges: np.ndarray, sid: np.ndarray, valid: np.ndarray) -> np.ndarray:
+def volume_gradient(
+    v: np.ndarray, f: np.ndarray, edges: np.ndarray, sid: np.ndarray, valid: np.ndarray,
+    corner_cross: np.ndarray | None = None,
+) -> np.ndarray:
     """(e, 3) c with c·x the signed volume (origin cones) of the faces a collapse
-    into x leaves (the star faces not on the edge, a / b replaced by x); each
-    face once in ``sid`` (e, S) where ``valid``."""
+    into x leaves (the star faces not on the edge, a / b replaced by x); the
+    star faces in ``sid`` (e, S) where ``valid`` (a face on both a and b may
+    appear twice: it is on the edge); ``corner_cross``: :func:`corner_crosses`
+    of the faces when the caller has it."""
+    if corner_cross is None:
+        corner_cross = corner_crosses(v, f)
     a, b = edges[:, 0], edges[:, 1]
     tri = f[sid]
     on_edge = (np.any(tri == a[:, None, None], axis=2) & np.any(tri == b[:, None, None], axis=2)) | ~valid
-    pos = np.argmax((tri == a[:, None, None]) | (tri == b[:, None, None]), axis=2)
-    p = v[np.take_along_axis(tri, ((pos + 1) % 3)[..., None], axis=2)[..., 0]]
-    q = v[np.take_along_axis(tri, ((pos + 2) % 3)[..., None], axis=2)[..., 0]]
-    return np.where(on_edge[..., None], 0.0, cross(p, q)).sum(axis=1) / 6.0
+    pos = np.argmax((tri == a[:, None, None]) | (tri == b[:, None, None]), axis=2)  # corner of a or b
+    return np.where(on_edge[..., None], 0.0, corner_cross[sid, pos]).sum(axis=1) / 6.0
 
 
 def decimate_enclosing(
