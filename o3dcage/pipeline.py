@@ -10,7 +10,7 @@ import time
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Callable, Iterator, Sequence, Union
+from typing import Any, Callable, Iterator, Sequence, Union
 
 import numpy as np
 
@@ -19,10 +19,6 @@ from .errors import ConfigError, StageError
 from .records import CageResult, Cage, CoarseCage, Joints, MedialAxis, Normalization, Section, Shape, Skeleton
 from .shape import load_shape, make_shape
 from .verify import verify_arrays
-
-if TYPE_CHECKING:
-    from .config import JointsConfig
-    from .joints.worker import ModelWorker
 
 #: what ``generate_cage`` accepts as its source
 Source = Union[str, os.PathLike, Shape, tuple, None]
@@ -171,48 +167,6 @@ class MatOutputs:
     stats: dict[str, Any]
 
 
-def _start_model_worker(cfg: "JointsConfig") -> tuple["ModelWorker | None", str | None]:
-    """A :class:`~o3dcage.joints.worker.ModelWorker` loading the regressor while the
-    geometry stages run, and why none was started (None: not asked for).
-
-    Started for ``joints.method=pointnet2`` on POSIX when ``joints.helper`` is true,
-    or null (auto) and a core is free; where every core is busy (parallel runs) the
-    helper would only compete with them.  A helper that fails hands the regressor
-    back to this process."""
-    from .config import JointsMethod
-
-    if cfg.helper is False or os.name != "posix":
-        return None, None
-    if getattr(cfg.method, "value", cfg.method) != JointsMethod.pointnet2.value:
-        return None, None  # (a bad method name is reported by the joints stage)
-    if cfg.helper is None:
-        busy = _busy_cores()
-        if busy is not None:
-            return None, busy
-    from .joints.worker import ModelWorker
-
-    return ModelWorker(cfg.weights), None
-
-
-def _busy_cores() -> str | None:
-    """Why no core is free for a helper process (None when one is): fewer than two
-    usable cores, or a 1-minute load average at or above the cores less a quarter
-    (this run itself counts about one)."""
-    try:
-        cores = len(os.sched_getaffinity(0))
-    except (AttributeError, OSError):
-        cores = os.cpu_count() or 1
-    if cores < 2:
-        return f"{cores} usable core"
-    try:
-        load = os.getloadavg()[0]
-    except (AttributeError, OSError):
-        return None
-    if load >= cores - 0.25:
-        return f"load average {load:.2f} on {cores} cores"
-    return None
-
-
 def _mat_cage(shape: Shape, config: Config, timer: StageTimer) -> MatOutputs:
     """The medial-axis pipeline, stages 2-7, in unit space."""
     import importlib.util
@@ -228,12 +182,13 @@ def _mat_cage(shape: Shape, config: Config, timer: StageTimer) -> MatOutputs:
     from .cage_plan import sections_and_coarse
     from .inflate import inflate_cage
     from .joints import predict_joints
+    from .joints.worker import start_model_worker
     from .medial import compute_medial_axis
     from .sampling import sample_surface
     from .skeleton import build_skeleton
 
     seed = config.seed
-    worker, skipped = _start_model_worker(config.joints)
+    worker, skipped = start_model_worker(config.joints)
     try:
         with timer.stage("sampling"):
             samples = sample_surface(shape, config.sampling, seed)

@@ -258,19 +258,19 @@ def test_joints_config_composes_from_yaml():
 
 
 def test_model_helper_starts_only_when_asked_and_a_core_is_free(monkeypatch):
-    from o3dcage import pipeline
+    from o3dcage.joints import worker
 
-    monkeypatch.setattr(pipeline.os, "sched_getaffinity", lambda pid: {0, 1}, raising=False)
-    monkeypatch.setattr(pipeline.os, "getloadavg", lambda: (1.6, 1.0, 1.0), raising=False)
-    assert pipeline._busy_cores() is None  # this run alone on two cores
-    monkeypatch.setattr(pipeline.os, "getloadavg", lambda: (1.8, 2.0, 2.0), raising=False)
-    assert pipeline._busy_cores() == "load average 1.80 on 2 cores"
-    assert pipeline._start_model_worker(JointsConfig(method=JointsMethod.pointnet2)) == (
+    monkeypatch.setattr(worker.os, "sched_getaffinity", lambda pid: {0, 1}, raising=False)
+    monkeypatch.setattr(worker.os, "getloadavg", lambda: (1.6, 1.0, 1.0), raising=False)
+    assert worker.busy_cores() is None  # this run alone on two cores
+    monkeypatch.setattr(worker.os, "getloadavg", lambda: (1.8, 2.0, 2.0), raising=False)
+    assert worker.busy_cores() == "load average 1.80 on 2 cores"
+    assert worker.start_model_worker(JointsConfig(method=JointsMethod.pointnet2)) == (
         None, "load average 1.80 on 2 cores")
-    assert pipeline._start_model_worker(JointsConfig(method=JointsMethod.pointnet2, helper=False)) == (None, None)
-    assert pipeline._start_model_worker(JointsConfig(method=JointsMethod.radius, helper=True)) == (None, None)
-    monkeypatch.setattr(pipeline.os, "sched_getaffinity", lambda pid: {0}, raising=False)
-    assert pipeline._busy_cores() == "1 usable core"
+    assert worker.start_model_worker(JointsConfig(method=JointsMethod.pointnet2, helper=False)) == (None, None)
+    assert worker.start_model_worker(JointsConfig(method=JointsMethod.radius, helper=True)) == (None, None)
+    monkeypatch.setattr(worker.os, "sched_getaffinity", lambda pid: {0}, raising=False)
+    assert worker.busy_cores() == "1 usable core"
 
 
 # ----------------------------------------------------------------------------- PointNet++ parts

@@ -2,7 +2,8 @@
 
 Importing PyTorch and loading the weights cost about 1.3 s of one core, and
 the regressor is needed only after the medial axis (stage 5).  The pipeline
-therefore starts :class:`ModelWorker` before sampling: a second Python
+therefore starts :class:`ModelWorker` before sampling (:func:`start_model_worker`,
+which also decides whether a core is free for it): a second Python
 interpreter (``python -m o3dcage.joints.worker``, not a fork, so no thread or
 OpenMP state is inherited) imports PyTorch and loads the weights on the other
 core while this process samples the surface and shrinks the medial balls.
@@ -130,6 +131,46 @@ class ModelWorker:
 
     def __exit__(self, *exc: Any) -> None:
         self.close()
+
+
+def start_model_worker(cfg: Any) -> tuple["ModelWorker | None", str | None]:
+    """A :class:`ModelWorker` loading the regressor while the geometry stages
+    run, and why none was started (None: not asked for); ``cfg``: a JointsConfig.
+
+    Started for ``joints.method=pointnet2`` on POSIX when ``joints.helper`` is true,
+    or null (auto) and a core is free; where every core is busy (parallel runs) the
+    helper would only compete with them.  A helper that fails hands the regressor
+    back to this process."""
+    from ..config import JointsMethod
+
+    if cfg.helper is False or os.name != "posix":
+        return None, None
+    if getattr(cfg.method, "value", cfg.method) != JointsMethod.pointnet2.value:
+        return None, None  # (a bad method name is reported by the joints stage)
+    if cfg.helper is None:
+        busy = busy_cores()
+        if busy is not None:
+            return None, busy
+    return ModelWorker(cfg.weights), None
+
+
+def busy_cores() -> str | None:
+    """Why no core is free for a helper process (None when one is): fewer than two
+    usable cores, or a 1-minute load average at or above the cores less a quarter
+    (this run itself counts about one)."""
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        cores = os.cpu_count() or 1
+    if cores < 2:
+        return f"{cores} usable core"
+    try:
+        load = os.getloadavg()[0]
+    except (AttributeError, OSError):
+        return None
+    if load >= cores - 0.25:
+        return f"load average {load:.2f} on {cores} cores"
+    return None
 
 
 def main() -> int:
