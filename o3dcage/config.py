@@ -242,7 +242,8 @@ class SectionsConfig:
     #: multiple of its quad's smaller half-size away (a tip pyramid then closes the branch)
     leaf_drop_ratio: float = 12.0
     #: ... then a joint section is given up when another section of its branch lies
-    #: within this distance (unit space; it still covers the joint; 0 = never)
+    #: within this distance (unit space; it still covers the joint; 0 = never); two joints
+    #: closer than min_spacing share one section halfway when it lies this near to both
     joint_cover: float = 0.05
     #: the skeleton direction at a section is averaged over +- this multiple of the radius
     tangent_window: float = 1.0

@@ -37,7 +37,9 @@ time, lowest rank first: bends, then junction arms (the next section along the
 branch becomes the junction boundary); leaves and joints are always kept, and
 a branch keeps two sections (a cycle three).  Sections closer than
 ``min_spacing × radius`` merge (leaf and junction sections win over joints,
-joints over bends).
+joints over bends); two joints that close share one section halfway between
+them when it lies within ``joint_cover`` of both (a joint section ending a
+branch at a junction included), so neither loses its section.
 
 One tube per branch.  Every branch of the skeleton keeps at least two
 sections (or, under the face budget, a leaf branch one section and a tip
@@ -47,9 +49,11 @@ moves out to at most one gap before the leaf, never closer to the junction than
 ``1 - short_tube_fraction`` of the branch); a branch between two junctions
 whose arm sections would meet (a link no longer than the junctions are thick)
 gets one short tube ``short_tube_length ×`` the radius long, centred where the
-two junction balls meet.  Only ``min_leaf_length > 0`` (off by default)
-absorbs joint-free leaf branches into their junction, for skeletons that
-resolve more than the cage should (fingers of a full-body scan).
+two junction balls meet — or on its joint, when a joint inside a junction zone
+took the place of one arm section and left no room for the other beyond it.
+Only ``min_leaf_length > 0`` (off by default) absorbs joint-free leaf
+branches into their junction, for skeletons that resolve more than the cage
+should (fingers of a full-body scan).
 
 Face budget.  A genus-0 coarse cage whose vertices are the quad corners has
 ``8 × sections - 4`` triangles (:func:`estimated_faces`).  While that exceeds
@@ -610,19 +614,53 @@ def _plan_branch(
         lo, hi = mid - half, mid + half
         ends[0][0], ends[1][0] = lo, hi
     if ends[0][0] is not None and ends[1][0] is not None and hi - lo <= 1e-9 * max(L, 1e-12):
-        return []
+        if not (t0 == "junction" and t1 == "junction" and (ends[0][2] or ends[1][2])):
+            return []
+        # a joint on a link between two junctions, with no room for an arm section beyond
+        # it: one short tube around the joint (else the link had no section and the two
+        # junctions became one, the joint without a section)
+        mid = lo if ends[0][2] else hi
+        half = min(0.5 * cfg.short_tube_length * float(path.radius_at(mid)), 0.5 * cfg.short_tube_fraction * L)
+        mid = min(max(mid, half), L - half)
+        lo, hi = mid - half, mid + half
+        ends[0][0], ends[1][0] = lo, hi
+        ends[0][2] = ends[1][2] = False  # both stand for the joint, neither sits on it
 
     interior: list[float] = []
+    covers: list[list[float]] = []  # the joints each interior section stands for
+    lo_joint, hi_joint = (lo if ends[0][2] else None), (hi if ends[1][2] else None)
     for s in joint_s:
-        if (ends[0][2] and s == lo) or (ends[1][2] and s == hi):
+        if s == lo_joint or s == hi_joint:
             continue
-        if (ends[0][0] is not None and s - lo < gap(s, lo)) or (ends[1][0] is not None and hi - s < gap(s, hi)):
-            continue  # next to an end section (or inside a junction ball behind it)
+        if ends[0][0] is not None and s - lo < gap(s, lo):
+            # next to the first end section (or inside a junction ball behind it); a joint
+            # end section stands for this joint too when halfway between them covers both
+            if lo_joint is not None and lo == lo_joint and s - lo_joint <= 2.0 * cfg.joint_cover:
+                mid = 0.5 * (lo_joint + s)
+                if ends[1][0] is None or hi - mid >= gap(mid, hi):
+                    lo = ends[0][0] = mid
+            continue
+        if ends[1][0] is not None and hi - s < gap(s, hi):
+            if hi_joint is not None and hi == hi_joint and hi_joint - s <= 2.0 * cfg.joint_cover:
+                mid = 0.5 * (s + hi_joint)
+                before = interior[-1] if interior else lo
+                if before is None or mid - before >= gap(mid, before):
+                    hi = ends[1][0] = mid
+            continue
         if s < lo or s > hi:
             continue
         if interior and s - interior[-1] < gap(s, interior[-1]):
+            # closer than the spacing to the previous joint section: one section halfway
+            # between the joints it stands for and this one, when it lies within joint_cover
+            # of each (a predictor's doubled joint, or knee and ankle of a short leg)
+            group = covers[-1] + [s]
+            mid = 0.5 * (group[0] + group[-1])
+            before = interior[-2] if len(interior) > 1 else (lo if ends[0][0] is not None else None)
+            if group[-1] - group[0] <= 2.0 * cfg.joint_cover and (before is None or mid - before >= gap(mid, before)):
+                interior[-1], covers[-1] = mid, group
             continue
         interior.append(s)
+        covers.append([s])
     plans = (
         ([(lo, ends[0][1])] if ends[0][0] is not None else [])
         + [(s, NodeKind.JOINT) for s in interior]

@@ -183,6 +183,49 @@ def test_short_branches_get_a_short_tube_not_absorbed():
         assert from_leaf.max() <= 0.5 * p.length + 1e-9  # the short tube sits at the tip
 
 
+def test_joint_on_a_link_too_short_for_arm_sections_gets_a_short_tube():
+    """An H: two posts joined by a short rung, with a joint two thirds along it, inside
+    the zone of the first junction and past the second one's arm section.  The joint
+    takes the place of the first arm section, the second has no room beyond it: the rung still gets two sections (a short tube) around the joint,
+    rather than none (its two junctions merged, the joint without a section)."""
+    r = 0.12
+    parts = [
+        capsule_solid((-0.15, -0.8, 0), (-0.15, 0.8, 0), r),
+        capsule_solid((0.15, -0.8, 0), (0.15, 0.8, 0), r),
+        capsule_solid((-0.15, 0, 0), (0.15, 0, 0), 0.8 * r),
+    ]
+    shape, norm = manifold_shape(m3d.Manifold.batch_boolean(parts, m3d.OpType.Add), "H")
+    nodes = [(-0.15, -0.8, 0), (-0.15, 0, 0), (-0.15, 0.8, 0), (0.15, -0.8, 0), (0.15, 0, 0), (0.15, 0.8, 0)]
+    skel = _skeleton(shape, norm, nodes, [(0, 1), (1, 2), (3, 4), (4, 5), (1, 4)], subdivide=8)
+    joint = norm.to_unit(np.array([[0.05, 0.0, 0.0]]))  # 2/3 along the rung
+    joints = Joints(centers=joint, radii=np.array([0.8 * r / norm.scale]), source="manual")
+    rung = next(p for p in branch_paths(skel) if {p.start, p.end} == {1, 4})
+    sections = cut_sections(shape, skel, joints, SectionsConfig())
+    on = [s for s in sections if rung.project(np.asarray(s.origin)[None])[1][0] < 1e-9]
+    assert len(on) == 2
+    assert min(np.linalg.norm(s.origin - joint[0]) for s in on) <= 0.5 * SectionsConfig().short_tube_length * skel.radii.max()
+    assert any(s.kind == NodeKind.JOINT for s in on)
+
+
+def test_two_joints_closer_than_the_spacing_share_one_section_between_them():
+    """Two joints 0.08 apart on a capsule (spacing: one radius, ~0.24): one section stands
+    for both, halfway between them, within joint_cover (0.05) of each; joints further
+    apart than 2 x joint_cover keep only the first one's section, as before."""
+    shape, skel, _ = capsule_case()
+    axis = skel.nodes[np.argmax(skel.nodes[:, 0])] - skel.nodes[np.argmin(skel.nodes[:, 0])]
+    axis /= np.linalg.norm(axis)
+    cfg = SectionsConfig()
+    for spacing, covered in ((0.08, True), (0.12, False)):
+        centers = np.stack([-0.5 * spacing * axis, 0.5 * spacing * axis])
+        joints = Joints(centers=centers, radii=np.full(2, 0.2), source="manual")
+        sections = cut_sections(shape, skel, joints, cfg)
+        d = np.linalg.norm(centers[:, None] - np.array([s.origin for s in sections])[None], axis=2).min(axis=1)
+        assert bool(np.all(d <= cfg.joint_cover)) is covered
+        if covered:
+            near = [s for s in sections if np.linalg.norm(s.origin) < 1e-6 + 0.5 * spacing]
+            assert len(near) == 1 and np.linalg.norm(near[0].origin) < 1e-6 and near[0].kind == NodeKind.JOINT
+
+
 def test_star_junction_gets_one_arm_section_per_branch():
     shape, skel, joints = star_case(4)
     cfg = SectionsConfig()
