@@ -643,7 +643,7 @@ def _plan_branch(
         if ends[1][0] is not None and hi - s < gap(s, hi):
             if hi_joint is not None and hi == hi_joint and hi_joint - s <= 2.0 * cfg.joint_cover:
                 mid = 0.5 * (s + hi_joint)
-                before = interior[-1] if interior else lo
+                before = interior[-1] if interior else (lo if ends[0][0] is not None else None)
                 if before is None or mid - before >= gap(mid, before):
                     hi = ends[1][0] = mid
             continue
