@@ -334,6 +334,10 @@ class InflateConfig:
     split_budget: Optional[int] = None
     #: parts: facet normals of a piece within this angle (degrees) merge into one plane
     piece_angle: float = 16.0
+    #: parts / split: piece hulls triangulated from qhull instead of manifold3d's hull (which
+    #: can fold on near-degenerate points); a parts / split cage that fails crossing itself
+    #: is built once more this way in any case
+    robust_hulls: bool = False
     #: hull: facet normals within this angle (degrees) merge into one plane
     hull_angle: float = 8.0
     #: degenerate output triangles (lower than this fraction of the diagonal) are welded / flipped away

@@ -69,7 +69,7 @@ When no method verifies, the last cage is returned with its failing facts
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -332,13 +332,13 @@ def _inflate_parts_once(
         for piece in pieces:
             inflate_piece(piece, piece.points, delta + simplify, cfg.inward)
     support = [piece.points for piece in pieces]
-    v, f, fp, fk = weld(pieces, simplify)
+    v, f, fp, fk = weld(pieces, simplify, cfg.robust_hulls)
     weld_simplify = simplify
     if simplify > 0 and len(cage_self_crossings(v, f)):
         # manifold3d's simplification made the union cross itself: these pieces (inflated
         # with the simplification's margin too) are welded without it from here on
         weld_simplify = 0.0
-        v, f, fp, fk = weld(pieces, 0.0)
+        v, f, fp, fk = weld(pieces, 0.0, cfg.robust_hulls)
     history, rounds = [], 0
     for rounds in range(1, cfg.repair_budget + 1):
         faces_o, pts_o, facts = probe.offenders(v, f)
@@ -354,7 +354,7 @@ def _inflate_parts_once(
             touched.append(k)
         if not touched:
             break
-        v, f, fp, fk = weld(pieces, weld_simplify)
+        v, f, fp, fk = weld(pieces, weld_simplify, cfg.robust_hulls)
     stats = {"repair_history": history, "pieces": len(pieces)}
     if weld_simplify != simplify:
         stats["weld_simplify"] = weld_simplify
@@ -588,16 +588,19 @@ def inflate_cage(
         InflateMethod.mesh: _inflate_mesh,
     }
 
-    def attempt(method: InflateMethod, beat: float = np.inf):
+    def attempt(method: InflateMethod, beat: float = np.inf, run_cfg: InflateConfig = cfg):
         """Build, refine and verify one method's cage: (cage, verification, rounds, method) or None.
 
         A competitor whose cage as built is already at least as loose as
         ``beat`` (the c/v to beat) stops there (None): decimation only grows
         a cage, and the shrink after it barely moves the vertices of a hull
-        (they sit on the mesh's extreme points)."""
+        (they sit on the mesh's extreme points).  A parts / split cage that
+        fails crossing itself is built once more with qhull's piece hulls
+        (``robust_hulls``: manifold3d's hull can fold on near-degenerate
+        points); the first try's facts go under ``first_try``."""
         t1 = time.perf_counter()
         try:
-            cage, rounds, facts = runners[method](coarse, face_part, points, labels, probe, delta, diag, cfg)
+            cage, rounds, facts = runners[method](coarse, face_part, points, labels, probe, delta, diag, run_cfg)
         except StageError as exc:  # this method could not build a cage: try the next one
             stats[method.value] = {"ok": False, "error": exc.message, "time": time.perf_counter() - t1}
             return None
@@ -628,6 +631,15 @@ def inflate_cage(
         facts.update(time_verify=time.perf_counter() - t3, ok=verification.ok,
                      volume_ratio=verification.volume_ratio, faces=verification.faces)
         stats[method.value] = facts
+        if (not verification.ok and verification.self_intersecting and not run_cfg.robust_hulls
+                and method in (InflateMethod.parts, InflateMethod.split)):
+            retry = attempt(method, beat, replace(run_cfg, robust_hulls=True))
+            stats[method.value]["first_try"] = {
+                "ok": False, "self_intersecting": True, "volume_ratio": verification.volume_ratio,
+                "faces": verification.faces, "time": facts["time"],
+            }
+            if retry is not None:
+                return retry
         return cage, verification, rounds, method
 
     def score(res) -> tuple[float, int]:

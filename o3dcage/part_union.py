@@ -132,14 +132,51 @@ def _greedy_groups(n: np.ndarray, order: np.ndarray, cos: float) -> np.ndarray:
     return label
 
 
-def piece_manifold(piece: Piece):  # -> m3d.Manifold
+def hull_manifold(points: np.ndarray, robust: bool = False):  # -> m3d.Manifold
+    """Convex hull of points (k, 3) as a manifold.
+
+    By default manifold3d's own hull.  For near-degenerate point sets (many
+    nearly coplanar points: the octahedral offsets of a sliver hull, clusters
+    of half-space vertices) that hull can come out folded — tiny triangles
+    turned over that cross their neighbours (seen on a synthetic airplane: 7
+    crossings in a 340-face piece, none for the same points in another order).
+    ``robust=True`` triangulates qhull's hull instead (facets oriented by
+    qhull's outward facet normals), falling back to manifold3d's when that
+    mesh is not a valid manifold."""
+    import manifold3d as m3d
+    from scipy.spatial import ConvexHull, QhullError
+
+    from .manifold_ops import to_manifold
+
+    pts = np.array(points, dtype=np.float64, copy=True)
+    if robust:
+        try:
+            hull = ConvexHull(pts)
+        except (QhullError, ValueError):
+            hull = None
+        if hull is not None:
+            simplices = hull.simplices.copy()
+            tri = pts[simplices]
+            normals = cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+            turned = np.einsum("kd,kd->k", normals, hull.equations[:, :3]) < 0
+            simplices[turned] = simplices[turned][:, ::-1]
+            used = np.unique(simplices)
+            remap = np.full(len(pts), -1, dtype=np.int64)
+            remap[used] = np.arange(len(used))
+            solid = to_manifold(pts[used], remap[simplices])
+            if status_name(solid) == "NoError" and not solid.is_empty() and solid.volume() > 0:
+                return solid
+    return m3d.Manifold.hull_points(pts)
+
+
+def piece_manifold(piece: Piece, robust: bool = False):  # -> m3d.Manifold
     """The convex polytope of a piece: the intersection of its half-spaces.
 
     When qhull cannot intersect them (near-degenerate planes), the piece falls
     back to the hull of its corners and points scaled about its centroid so
     that every facet plane moves out by at least the piece's margin.
+    ``robust``: hulls built by :func:`hull_manifold`'s qhull triangulation.
     """
-    import manifold3d as m3d
     from scipy.spatial import HalfspaceIntersection, QhullError
 
     halfspaces = np.concatenate([piece.normals, -piece.offsets[:, None]], axis=1)
@@ -150,12 +187,12 @@ def piece_manifold(piece: Piece):  # -> m3d.Manifold
         pts = HalfspaceIntersection(halfspaces, inside).intersections
         pts = pts[np.all(np.isfinite(pts), axis=1)]
         if _bounded_near(pts, np.concatenate([piece.corners, piece.points]), piece.margin):
-            hull = m3d.Manifold.hull_points(np.array(pts, copy=True))
+            hull = hull_manifold(pts, robust)
             if not hull.is_empty() and hull.volume() > 0:
                 return hull
     except (QhullError, StageError, ValueError):
         pass
-    return _scaled_hull(np.concatenate([piece.corners, piece.points]), piece.margin)
+    return _scaled_hull(np.concatenate([piece.corners, piece.points]), piece.margin, robust)
 
 
 def _bounded_near(polytope: np.ndarray, reference: np.ndarray, margin: float, reach: float = 0.25) -> bool:
@@ -174,12 +211,11 @@ def _bounded_near(polytope: np.ndarray, reference: np.ndarray, margin: float, re
     return bool(np.all(polytope >= lo - grow) and np.all(polytope <= hi + grow))
 
 
-def _scaled_hull(points: np.ndarray, margin: float):  # -> m3d.Manifold
+def _scaled_hull(points: np.ndarray, margin: float, robust: bool = False):  # -> m3d.Manifold
     """Hull of ``points`` scaled about its centroid so every facet plane moves
-    out by at least ``margin`` (as the hull baseline does)."""
-    import manifold3d as m3d
-
-    hull = m3d.Manifold.hull_points(np.array(points, dtype=np.float64, copy=True))
+    out by at least ``margin`` (as the hull baseline does); ``robust``: see
+    :func:`hull_manifold`."""
+    hull = hull_manifold(points, robust)
     mesh = hull.to_mesh64()
     hv = np.asarray(mesh.vert_properties, dtype=np.float64)[:, :3]
     ht = np.asarray(mesh.tri_verts, dtype=np.int64).reshape(-1, 3)
@@ -193,12 +229,12 @@ def _scaled_hull(points: np.ndarray, margin: float):  # -> m3d.Manifold
     radius = float(np.max(np.linalg.norm(hv - center, axis=1)))
     if h_min > 0 and margin * radius <= 0.5 * h_min * h_min:
         # scaling moves a vertex by margin·|v − centre| / h_min: allowed up to h_min / 2
-        return m3d.Manifold.hull_points(np.array(center + (1.0 + margin / h_min) * (hv - center), copy=True))
+        return hull_manifold(center + (1.0 + margin / h_min) * (hv - center), robust)
     # a flat or sliver hull: scaling about the centroid would blow it up by margin / h_min;
     # the hull of every vertex moved by ±√3·margin along the axes holds the ball of
     # radius margin around each (the octahedron of radius √3·m contains the ball of radius m)
     offsets = np.sqrt(3.0) * max(margin, 1e-9 * max(radius, 1.0)) * np.concatenate([np.eye(3), -np.eye(3)])
-    return m3d.Manifold.hull_points(np.array((hv[:, None, :] + offsets[None]).reshape(-1, 3), copy=True))
+    return hull_manifold((hv[:, None, :] + offsets[None]).reshape(-1, 3), robust)
 
 
 def _chebyshev_center(normals: np.ndarray, offsets: np.ndarray) -> np.ndarray:
@@ -225,15 +261,18 @@ def inflate_piece(piece: Piece, points: np.ndarray, delta: float, inward: bool) 
     piece.offsets = support if inward else np.maximum(support, piece.base)
 
 
-def weld(pieces: list[Piece], simplify: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def weld(
+    pieces: list[Piece], simplify: float, robust: bool = False
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Union of the pieces: ((c, 3) vertices, (f, 3) int32 faces, (f,) int32
-    part, (f,) int64 index of the piece each face came from; -1 if unknown)."""
+    part, (f,) int64 index of the piece each face came from; -1 if unknown).
+    ``robust``: every piece's hull from qhull (:func:`hull_manifold`)."""
     import manifold3d as m3d
 
     solids, piece_of = [], {}
     for k, piece in enumerate(pieces):
         try:
-            solid = piece_manifold(piece).as_original()
+            solid = piece_manifold(piece, robust).as_original()
         except StageError:
             continue  # a degenerate piece: what it should cover is left to the repair rounds
         piece_of[int(solid.original_id())] = k

@@ -573,3 +573,69 @@ def test_every_synthetic_family_is_enclosed(family):
     assert len(result.cage.faces) <= 2 * InflateConfig().max_faces
     hull = inflate_cage(shape, coarse, InflateConfig(methods=[InflateMethod.hull], compete=[]), VerifyConfig())
     assert result.verification.volume_ratio <= hull.verification.volume_ratio + 1e-9
+
+
+def _near_degenerate_point_sets() -> list[np.ndarray]:
+    """Point sets on which a convex hull is numerically delicate: the octahedral
+    offsets of a sliver hull's vertices (the fallback of a flat piece), and a
+    cluster of near-duplicates with a few far points."""
+    rng = np.random.default_rng(11)
+    sliver = np.concatenate([rng.uniform(-0.05, 0.05, (60, 2)), rng.uniform(0, 2e-3, (60, 1))], axis=1)
+    octa = (sliver[:, None, :] + 5e-3 * np.sqrt(3.0) * np.concatenate([np.eye(3), -np.eye(3)])[None]).reshape(-1, 3)
+    cluster = np.concatenate([
+        np.repeat(rng.uniform(-1, 1, (12, 3)), 8, axis=0) + rng.normal(scale=1e-12, size=(96, 3)),
+        rng.uniform(-2, 2, (6, 3)),
+    ])
+    return [octa, cluster]
+
+
+@pytest.mark.parametrize("case", range(2))
+def test_robust_piece_hull_is_the_convex_hull_and_does_not_fold(case):
+    from scipy.spatial import ConvexHull
+
+    from o3dcage.part_union import hull_manifold
+
+    pts = _near_degenerate_point_sets()[case]
+    solid = hull_manifold(pts, robust=True)
+    assert solid.status() == m3d.Error.NoError and solid.genus() == 0
+    ref = ConvexHull(pts)
+    assert solid.volume() == pytest.approx(ref.volume, rel=1e-9)
+    v, f = from_manifold(solid)
+    assert len(cage_self_crossings(v, f)) == 0
+    # it holds manifold3d's hull of the same points (and with it every point)
+    assert (m3d.Manifold.hull_points(pts) - solid).volume() <= 1e-9 * ref.volume
+    # every hull vertex of qhull's is one of its vertices (manifold3d merges near-duplicates)
+    d = np.linalg.norm(pts[ref.vertices][:, None, :] - v[None, :, :], axis=2).min(axis=1)
+    assert d.max() <= 1e-9 * np.ptp(pts, axis=0).max()
+
+
+def test_a_split_cage_that_crosses_itself_is_rebuilt_with_robust_hulls(dumbbell, monkeypatch):
+    """manifold3d's hull can fold on near-degenerate points, leaving the union
+    crossing itself; such a failing split cage is built again from qhull's
+    hulls (here the plain welds are made to cross: one vertex pushed through
+    the far side), and that cage is verified."""
+    import o3dcage.inflate as inflate_module
+
+    real_weld = inflate_module.weld
+    calls = []
+
+    def crossing_weld(pieces, simplify, robust=False):
+        v, f, fp, fk = real_weld(pieces, simplify, robust)
+        calls.append(robust)
+        if robust:
+            return v, f, fp, fk
+        v = v.copy()
+        k = int(np.argmax(v[:, 0]))  # the tip of one ball: pushed through to beyond the other one
+        v[k, 0] -= 3.0 * float(np.ptp(v[:, 0]))
+        return v, f, fp, fk
+
+    monkeypatch.setattr(inflate_module, "weld", crossing_weld)
+    labels = (dumbbell.vertices[:, 0] > 0).astype(np.int32)
+    coarse = part_boxes_coarse(dumbbell, labels, minor_shrink=0.6, major_grow=1.0)
+    cfg = InflateConfig(methods=[InflateMethod.split], compete=[])
+    result = inflate_cage(dumbbell, coarse, cfg, VerifyConfig())
+    assert False in calls and True in calls
+    first = result.stats["split"]["first_try"]
+    assert first["self_intersecting"] and not first["ok"]
+    _check(dumbbell, result)
+    assert result.stats["method"] == "split"

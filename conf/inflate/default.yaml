@@ -17,6 +17,7 @@ point_budget: 50000     # at most this many extra surface points
 weld_simplify: 0.0005   # parts: simplification of the weld
 piece_planes: points    # parts: planes of a piece from its points' hull (points) or the coarse piece (coarse)
 piece_angle: 16.0       # parts: merge facet normals within this angle (degrees)
+robust_hulls: false     # parts/split: piece hulls from qhull (a failing cage that crosses itself is retried so anyway)
 split_concavity: 0.03   # split: split a piece whose hull strays this far (fraction of the diagonal) from its points
 split_depth: 2          # split: at most this many recursive cuts
 split_budget: null      # split: the most concave pieces first, at most this many cuts in all (null = no limit)
