@@ -33,7 +33,10 @@ every convex piece of the coarse cage becomes the hull of the mesh points
 nearest to it (``split``: pieces whose hull strays far from their points are
 cut in two first), pushed out by Δd, and the pieces are re-welded with a
 manifold3d union — watertight and free of self-intersections by construction;
-the same probe repairs what the union misses (seams, cavities).
+the same probe repairs what the union misses (seams, cavities).  A split /
+parts cage that fails because it crosses itself (manifold3d's hull of a
+near-degenerate piece can fold) is built once more with qhull-triangulated
+piece hulls (``cfg.robust_hulls``; :func:`o3dcage.part_union.hull_manifold`).
 
 **hull** — the last resort: one coarse convex hull (facets merged within
 ``cfg.hull_angle``), pushed out by Δd.

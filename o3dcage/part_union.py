@@ -10,7 +10,9 @@ to whole facets of a convex piece.  The inflated piece is the half-space
 intersection, so it contains every point of its part, and so every mesh
 triangle whose points all belong to the part; the union of the pieces is a
 closed, oriented 2-manifold without self-intersection by construction of
-manifold3d's booleans.  What the union still misses (triangles across part
+manifold3d's booleans (but for a piece hull that manifold3d folds on
+near-degenerate points: :func:`hull_manifold` has the qhull alternative, which
+the inflation falls back to).  What the union still misses (triangles across part
 seams) is found by :class:`o3dcage.untangle.MeshProbe` and added to the
 support of the piece nearest to it; a piece only ever grows, so every point
 added is enclosed from then on.
