@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .convex_hull import qhull_mesh
 from .errors import StageError
 from .manifold_ops import from_manifold
 from .records import Cage, Shape
@@ -23,23 +24,13 @@ def hull_cage(shape: Shape, offset: float) -> Cage:
     even for sliver triangles, where a normal recomputed from the triangle's
     edges can tilt.
     """
-    from scipy.spatial import ConvexHull, QhullError
+    from scipy.spatial import QhullError
 
     try:
-        hull = ConvexHull(np.asarray(shape.vertices, dtype=np.float64))
+        v, f, equations = qhull_mesh(shape.vertices)
     except QhullError as exc:
         raise StageError("cage", f"convex hull failed: {' '.join(str(exc).split())[:200]}") from exc
-    used = np.unique(hull.simplices)
-    remap = np.full(len(shape.vertices), -1, dtype=np.int64)
-    remap[used] = np.arange(len(used))
-    v = np.asarray(shape.vertices, dtype=np.float64)[used]
-    f = remap[hull.simplices]
-    normal, plane_offset = hull.equations[:, :3], hull.equations[:, 3]
-    # orient every triangle along its facet's outward normal
-    tri = v[f]
-    cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    flip = np.einsum("ij,ij->i", cross, normal) < 0
-    f[flip] = f[flip][:, ::-1]
+    normal, plane_offset = equations[:, :3], equations[:, 3]
     center = v.mean(axis=0)
     heights = -(normal @ center + plane_offset)
     h_min = float(heights.min())

@@ -146,26 +146,19 @@ def hull_manifold(points: np.ndarray, robust: bool = False):  # -> m3d.Manifold
     qhull's outward facet normals), falling back to manifold3d's when that
     mesh is not a valid manifold."""
     import manifold3d as m3d
-    from scipy.spatial import ConvexHull, QhullError
+    from scipy.spatial import QhullError
 
+    from .convex_hull import qhull_mesh
     from .manifold_ops import to_manifold
 
     pts = np.array(points, dtype=np.float64, copy=True)
     if robust:
         try:
-            hull = ConvexHull(pts)
+            v, f, _ = qhull_mesh(pts)
         except (QhullError, ValueError):
-            hull = None
-        if hull is not None:
-            simplices = hull.simplices.copy()
-            tri = pts[simplices]
-            normals = cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-            turned = np.einsum("kd,kd->k", normals, hull.equations[:, :3]) < 0
-            simplices[turned] = simplices[turned][:, ::-1]
-            used = np.unique(simplices)
-            remap = np.full(len(pts), -1, dtype=np.int64)
-            remap[used] = np.arange(len(used))
-            solid = to_manifold(pts[used], remap[simplices])
+            v = None
+        if v is not None:
+            solid = to_manifold(v, f)
             if status_name(solid) == "NoError" and not solid.is_empty() and solid.volume() > 0:
                 return solid
     return m3d.Manifold.hull_points(pts)
