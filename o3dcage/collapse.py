@@ -56,7 +56,11 @@ def collapse_unprotected(
         _, i, ver, order = heapq.heappop(heap)
         if ver != version[i]:
             continue  # stale: the neighbourhood changed since it was queued
-        target = next((t for _, t in order if _valid_collapse(v, f, alive, fans, i, t, eps)), None)
+        targets = [t for _, t in order]
+        shaped = _shape_ok(v, f, fans, i, targets, eps)
+        target = next(
+            (t for t, ok in zip(targets, shaped) if ok and _clear_of_others(v, f, alive, fans, i, t, eps)), None
+        )
         if target is None:
             continue  # stays until a neighbour's collapse re-queues it
         around = fans.of(i)
@@ -162,29 +166,58 @@ def _orders_of(
     return out
 
 
-def _valid_collapse(
+def _shape_ok(v: np.ndarray, f: np.ndarray, fans: _Fans, i: int, targets: list[int], eps: float) -> list[bool]:
+    """Per target t of ``targets``: the collapse of i into t passes the link
+    condition, creates no degenerate triangle and flips none (normal turned by
+    more than about 78 degrees) — the tests that need only i's fan, run for all
+    targets of i at once (a (targets, fan faces) batch)."""
+    fan_i = fans.sets[i]
+    ring_i = {x for face in fan_i for x in f[face].tolist()} - {i}
+    fan_ids = np.array(sorted(fan_i), dtype=np.int64)
+    old_all = f[fan_ids]  # (k, 3)
+    ok = [False] * len(targets)
+    rows, keep = [], []
+    for r, t in enumerate(targets):
+        ring_t = {x for face in fans.sets[t] for x in f[face].tolist()} - {t}
+        if t not in ring_i or len(ring_i & ring_t) != 2:
+            continue
+        stays = ~np.isin(fan_ids, list(fans.sets[t]))  # fan faces the collapse keeps (sorted, as fan_i - fan_t)
+        if not np.any(stays):
+            continue
+        rows.append(r)
+        keep.append(stays)
+    if not rows:
+        return ok
+    stays = np.array(keep)  # (T, k)
+    tt = np.array([targets[r] for r in rows], dtype=np.int64)
+    old = np.broadcast_to(old_all, (len(rows),) + old_all.shape)[stays]  # (q, 3), target by target
+    owner = np.repeat(np.arange(len(rows)), stays.sum(axis=1))
+    new = np.where(old == i, tt[owner, None], old)
+    a, b, c = v[new[:, 0]], v[new[:, 1]], v[new[:, 2]]
+    n_new = cross(b - a, c - a)
+    area = np.linalg.norm(n_new, axis=1)
+    oa, ob, oc = v[old[:, 0]], v[old[:, 1]], v[old[:, 2]]
+    n_old = cross(ob - oa, oc - oa)
+    with np.errstate(divide="ignore", invalid="ignore"):  # a degenerate new triangle fails anyway
+        cos = np.einsum("kd,kd->k", n_new, n_old) / (area * np.maximum(np.linalg.norm(n_old, axis=1), 1e-300))
+    bad = np.zeros(len(rows), dtype=bool)
+    np.logical_or.at(bad, owner, (area <= 1e3 * eps * eps) | (cos <= 0.2))
+    for r, b_ in zip(rows, bad.tolist()):
+        ok[r] = not b_
+    return ok
+
+
+def _clear_of_others(
     v: np.ndarray, f: np.ndarray, alive: np.ndarray, fans: _Fans, i: int, t: int, eps: float
 ) -> bool:
-    """Link condition, no flip, no degenerate triangle, no fold, no crossing."""
+    """For a collapse of i into t that passed :func:`_shape_ok`: no fold onto a
+    neighbour, no duplicate triangle and no crossing with any other triangle."""
     fan_i, fan_t = fans.sets[i], fans.sets[t]
-    ring_i = {x for face in fan_i for x in f[face].tolist()} - {i}
-    ring_t = {x for face in fan_t for x in f[face].tolist()} - {t}
-    if t not in ring_i or len(ring_i & ring_t) != 2:
-        return False
     old = f[np.array(sorted(fan_i - fan_t), dtype=np.int64)]
-    if len(old) == 0:
-        return False
     new = np.where(old == i, t, old)
     a, b, c = v[new[:, 0]], v[new[:, 1]], v[new[:, 2]]
     n_new = cross(b - a, c - a)
     area = np.linalg.norm(n_new, axis=1)
-    if np.any(area <= 1e3 * eps * eps):
-        return False
-    oa, ob, oc = v[old[:, 0]], v[old[:, 1]], v[old[:, 2]]
-    n_old = cross(ob - oa, oc - oa)
-    cos = np.einsum("kd,kd->k", n_new, n_old) / (area * np.maximum(np.linalg.norm(n_old, axis=1), 1e-300))
-    if np.any(cos <= 0.2):
-        return False
     # triangles that stay as they are; only those within the new fan's bounding box
     # can fold onto or cross it
     pts = v[new].reshape(-1, 3)
