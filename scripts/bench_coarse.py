@@ -46,14 +46,16 @@ from o3dcage.skelpath import branch_paths  # noqa: E402
 
 
 def run_case(name: str, shape, skeleton, joints, gt_joints=None, seed: int = 0,
-             sections_cfg: SectionsConfig | None = None) -> dict:
+             sections_cfg: SectionsConfig | None = None, clock=time.process_time) -> dict:
     """Run the three stages on one input and measure the acceptance facts.
 
-    Times are CPU seconds of this process (the machine is shared); Open3D is
-    imported beforehand, as the pipeline's earlier stages have done by then.
+    Times are read from ``clock``: CPU seconds of this process by default (the
+    machine may be shared; Open3D's and numpy's worker threads count too), or
+    wall seconds (``--clock wall``, for an idle machine); Open3D is imported
+    beforehand, as the pipeline's earlier stages have done by then.
     """
     import open3d  # noqa: F401
-    timer = StageTimer(time.process_time)
+    timer = StageTimer(clock)
     plan = sections_and_coarse(shape, skeleton, joints, sections_cfg or SectionsConfig(), SymmetryConfig(),
                                CageConfig(), seed, timer)
     skeleton, sections, plane, coarse = plan.skeleton, plan.sections, plan.plane, plan.coarse
@@ -97,7 +99,8 @@ def run_case(name: str, shape, skeleton, joints, gt_joints=None, seed: int = 0,
 
 
 def synthetic_rows(seeds: int, seed_start: int = 0, skeleton: str = "gt", joints_method: str = "pointnet2",
-                   cache: Path | None = None, sections_cfg: SectionsConfig | None = None) -> list[dict]:
+                   cache: Path | None = None, sections_cfg: SectionsConfig | None = None,
+                   clock=time.process_time) -> list[dict]:
     from data_synth.character import tpose_character
     from synth_cases import from_synth
 
@@ -105,11 +108,11 @@ def synthetic_rows(seeds: int, seed_start: int = 0, skeleton: str = "gt", joints
     if skeleton == "gt":
         shape, skel, joints = from_synth(tpose_character())
         rows.append({"family": "tpose", **run_case("tpose_000000", shape, skel, joints, np.asarray(joints.centers),
-                                                   sections_cfg=sections_cfg)})
+                                                   sections_cfg=sections_cfg, clock=clock)})
     else:
         cfg = _config(joints_method)
         synth = tpose_character()
-        rows.append({"family": "tpose", **_pipeline_case(synth, "tpose_000000", cfg, cache, sections_cfg)})
+        rows.append({"family": "tpose", **_pipeline_case(synth, "tpose_000000", cfg, cache, sections_cfg, clock)})
     try:
         from data_synth.families import FAMILIES, make_shape
     except ImportError:
@@ -120,10 +123,10 @@ def synthetic_rows(seeds: int, seed_start: int = 0, skeleton: str = "gt", joints
             if skeleton == "gt":
                 shape, skel, joints = from_synth(synth)
                 rows.append({"family": family, **run_case(synth.name, shape, skel, joints, np.asarray(joints.centers), seed,
-                                                          sections_cfg)})
+                                                          sections_cfg, clock)})
             else:
                 try:
-                    rows.append({"family": family, **_pipeline_case(synth, synth.name, cfg, cache, sections_cfg)})
+                    rows.append({"family": family, **_pipeline_case(synth, synth.name, cfg, cache, sections_cfg, clock)})
                 except Exception as exc:  # an invalid procedural mesh: recorded, not measured
                     rows.append({"family": family, "name": synth.name, "error": f"{type(exc).__name__}: {exc}"})
     return rows
@@ -143,7 +146,8 @@ def _config(joints_method: str | None):
     return cfg
 
 
-def _pipeline_case(synth, name: str, cfg, cache: Path | None, sections_cfg: SectionsConfig | None = None) -> dict:
+def _pipeline_case(synth, name: str, cfg, cache: Path | None, sections_cfg: SectionsConfig | None = None,
+                   clock=time.process_time) -> dict:
     """One synthetic shape through the project's skeleton + joints (ground-truth joints only for scoring)."""
     from dataclasses import replace
 
@@ -156,11 +160,12 @@ def _pipeline_case(synth, name: str, cfg, cache: Path | None, sections_cfg: Sect
     if JointsMethod(jcfg.method) is JointsMethod.manual:
         jcfg = replace(jcfg, points=np.asarray(synth.joints).tolist())
     skel, joints = _skeleton_and_joints(shape, cfg, jcfg, cache)
-    return run_case(name, shape, skel, joints, gt, cfg.seed, sections_cfg)
+    return run_case(name, shape, skel, joints, gt, cfg.seed, sections_cfg, clock)
 
 
 def mesh_rows(mesh_dir: Path, tpose_pipeline: bool = True, joints_method: str | None = None,
-              cache: Path | None = None, sections_cfg: SectionsConfig | None = None) -> list[dict]:
+              cache: Path | None = None, sections_cfg: SectionsConfig | None = None,
+              clock=time.process_time) -> list[dict]:
     try:
         from o3dcage import skeleton as skeleton_stage  # noqa: F401
     except ImportError:
@@ -173,7 +178,7 @@ def mesh_rows(mesh_dir: Path, tpose_pipeline: bool = True, joints_method: str | 
     for path in sorted(p for p in mesh_dir.iterdir() if p.suffix in {".obj", ".off", ".ply", ".stl"}):
         shape = load_shape(path, cfg.input)
         skel, joints = _skeleton_and_joints(shape, cfg, cfg.joints, cache)
-        rows.append({"family": "mesh", **run_case(path.name, shape, skel, joints, None, cfg.seed, sections_cfg)})
+        rows.append({"family": "mesh", **run_case(path.name, shape, skel, joints, None, cfg.seed, sections_cfg, clock)})
     if tpose_pipeline:
         from data_synth.character import tpose_character
 
@@ -182,7 +187,7 @@ def mesh_rows(mesh_dir: Path, tpose_pipeline: bool = True, joints_method: str | 
         skel, joints = _skeleton_and_joints(shape, cfg, cfg.joints, cache)
         gt = shape.normalization.to_unit(np.asarray(synth.joints))
         rows.append({"family": "tpose_pipeline", **run_case("tpose_000000", shape, skel, joints, gt, cfg.seed,
-                                                            sections_cfg)})
+                                                            sections_cfg, clock)})
     return rows
 
 
@@ -253,16 +258,20 @@ def main() -> None:
     ap.add_argument("--joints", default=None, help="joint method for our skeletons (default: the config's)")
     ap.add_argument("--cache", type=Path, default=None, help="directory keeping medial axes + skeletons between runs")
     ap.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="SectionsConfig overrides")
+    ap.add_argument("--clock", choices=["cpu", "wall"], default="cpu",
+                    help="stage times: CPU seconds of this process (default; worker threads count) or wall seconds")
     args = ap.parse_args()
+    clock = time.process_time if args.clock == "cpu" else time.perf_counter
     sections_cfg = SectionsConfig()
     for item in args.set:
         key, value = item.split("=", 1)
         setattr(sections_cfg, key, type(getattr(sections_cfg, key))(value))
     rows = [] if args.no_synthetic else synthetic_rows(
-        args.seeds, args.seed_start, args.skeleton, args.joints or "pointnet2", args.cache, sections_cfg
+        args.seeds, args.seed_start, args.skeleton, args.joints or "pointnet2", args.cache, sections_cfg, clock
     )
     if args.meshes and args.mesh_dir.is_dir():
-        rows += mesh_rows(args.mesh_dir, joints_method=args.joints, cache=args.cache, sections_cfg=sections_cfg)
+        rows += mesh_rows(args.mesh_dir, joints_method=args.joints, cache=args.cache, sections_cfg=sections_cfg,
+                          clock=clock)
     summary = summarise(rows)
     print(json.dumps({"rows": rows, "summary": summary}, indent=1))
     print()
