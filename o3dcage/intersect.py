@@ -14,8 +14,6 @@ import numpy as np
 from .box_pairs import overlapping_pairs
 from .vec3 import cross
 
-_NEXT = np.array([1, 2, 0])  # corner k -> corner k + 1 (the edge k -> k + 1)
-
 
 def _unit(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     n = np.linalg.norm(v, axis=-1, keepdims=True)
@@ -43,8 +41,9 @@ def _span(t: np.ndarray, axes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     corners of triangles t (k, 3, 3) on axes (k, x, 3).
 
     Written out corner by corner: an einsum with a max / min over the corner
-    axis costs several times more on these (k, x, 3) shapes (the floats agree
-    to the last bits; the tests compare them with an eps far above that)."""
+    axis costs several times more on these (k, x, 3) shapes.  The sums may
+    round differently from an einsum's by an ulp or two (~1e-16 relative);
+    the callers compare overlaps with an eps far above that."""
     x0, x1, x2 = axes[..., 0], axes[..., 1], axes[..., 2]
     p0, p1, p2 = (t[:, c, 0, None] * x0 + t[:, c, 1, None] * x1 + t[:, c, 2, None] * x2 for c in range(3))
     return np.maximum(np.maximum(p0, p1), p2), np.minimum(np.minimum(p0, p1), p2)
@@ -59,8 +58,8 @@ def triangle_pairs_intersect(a: np.ndarray, b: np.ndarray, eps: float) -> np.nda
     b = np.asarray(b, dtype=np.float64)
     if len(a) == 0:
         return np.zeros(0, dtype=bool)
-    ea = a[:, _NEXT] - a  # (k, 3, 3) edges
-    eb = b[:, _NEXT] - b
+    ea = a[:, [1, 2, 0]] - a  # (k, 3, 3) edges: corner k + 1 - corner k
+    eb = b[:, [1, 2, 0]] - b
     na, va = _unit(cross(ea[:, 0], ea[:, 1]))
     nb, vb = _unit(cross(eb[:, 0], eb[:, 1]))
     # the two face normals first: they separate most pairs (neighbours that share a
@@ -78,8 +77,8 @@ def triangle_pairs_intersect(a: np.ndarray, b: np.ndarray, eps: float) -> np.nda
     coplanar = parallel & (gap <= eps) & va & vb
     if np.any(coplanar):
         ac, bc, nc = a[coplanar], b[coplanar], na[coplanar]
-        eac = ac[:, _NEXT] - ac
-        ebc = bc[:, _NEXT] - bc
+        eac = ac[:, [1, 2, 0]] - ac
+        ebc = bc[:, [1, 2, 0]] - bc
         in_plane = np.concatenate(
             [cross(nc[:, None, :], eac), cross(nc[:, None, :], ebc)], axis=1
         )

@@ -61,3 +61,24 @@ def test_greedy_normal_groups_match_the_one_by_one_greedy():
         # every member is within the angle of its group's first normal
         first = n[np.array(reps)][got]
         assert np.all(np.einsum("kd,kd->k", first, n) >= cos - 1e-12)
+
+
+def test_separating_axis_overlaps_match_the_direct_projection():
+    """intersect._overlap (corner projections written out) against the plain
+    einsum / max / min form: the same penetrations to 1e-12, inf on invalid axes."""
+    from o3dcage.intersect import _overlap
+
+    rng = np.random.default_rng(11)
+    for k, x in [(1, 2), (300, 2), (300, 9)]:
+        a = rng.normal(size=(k, 3, 3))
+        b = a + rng.normal(scale=0.5, size=(k, 3, 3))
+        axes = rng.normal(size=(k, x, 3))
+        axes /= np.linalg.norm(axes, axis=2, keepdims=True)
+        valid = rng.random((k, x)) > 0.1
+        pa = np.einsum("kvd,kxd->kxv", a, axes)
+        pb = np.einsum("kvd,kxd->kxv", b, axes)
+        want = np.where(valid, np.minimum(pa.max(-1) - pb.min(-1), pb.max(-1) - pa.min(-1)), np.inf)
+        got = _overlap(a, b, axes, valid)
+        assert got.shape == (k, x)
+        assert np.array_equal(np.isinf(got), ~valid)
+        assert np.allclose(got[valid], want[valid], rtol=0, atol=1e-12)
