@@ -8,7 +8,10 @@ the cost is the distance from the removed vertex to the new surface around it.
 A collapse is applied only if it keeps the mesh a closed 2-manifold of the
 same genus (link condition), flips no triangle (normal turned by more than
 about 78 degrees), creates no degenerate triangle, no fold onto a neighbour
-and no triangle crossing another one.
+and no triangle crossing another one.  The tests that need only the removed
+vertex's fan (link, flip, degenerate) run for all its targets in one batch;
+the others (fold, crossing) for the cheapest target that passed them, then
+the next.
 
 Candidates sit in a priority queue; after a collapse only the vertices around
 it are re-evaluated (in one vectorised batch).  Each vertex keeps the set of
