@@ -176,7 +176,8 @@ def _shape_ok(v: np.ndarray, f: np.ndarray, fans: _Fans, i: int, targets: list[i
     targets of i at once (a (targets, fan faces) batch)."""
     fan_i = fans.sets[i]
     ring_i = {x for face in fan_i for x in f[face].tolist()} - {i}
-    fan_ids = np.array(sorted(fan_i), dtype=np.int64)
+    fan_list = sorted(fan_i)
+    fan_ids = np.array(fan_list, dtype=np.int64)
     old_all = f[fan_ids]  # (k, 3)
     ok = [False] * len(targets)
     rows, keep = [], []
@@ -184,14 +185,15 @@ def _shape_ok(v: np.ndarray, f: np.ndarray, fans: _Fans, i: int, targets: list[i
         ring_t = {x for face in fans.sets[t] for x in f[face].tolist()} - {t}
         if t not in ring_i or len(ring_i & ring_t) != 2:
             continue
-        stays = ~np.isin(fan_ids, list(fans.sets[t]))  # fan faces the collapse keeps (sorted, as fan_i - fan_t)
-        if not np.any(stays):
+        fan_t = fans.sets[t]
+        stays = [face not in fan_t for face in fan_list]  # fan faces the collapse keeps (sorted, as fan_i - fan_t)
+        if not any(stays):
             continue
         rows.append(r)
         keep.append(stays)
     if not rows:
         return ok
-    stays = np.array(keep)  # (T, k)
+    stays = np.array(keep, dtype=bool)  # (T, k)
     tt = np.array([targets[r] for r in rows], dtype=np.int64)
     old = np.broadcast_to(old_all, (len(rows),) + old_all.shape)[stays]  # (q, 3), target by target
     owner = np.repeat(np.arange(len(rows)), stays.sum(axis=1))
@@ -247,8 +249,11 @@ def _clear_of_others(
     pa, pb = np.nonzero(far)
     if len(pa) == 0:
         return True
-    ta, tb = v[new[pa]], v[tris[pb]]
-    near = np.all((ta.min(axis=1) <= tb.max(axis=1) + eps) & (tb.min(axis=1) <= ta.max(axis=1) + eps), axis=1)
+    # box overlap first (each triangle's box once, not once per pair)
+    corners = v[tris]  # (all, 3, 3); the new triangles come first
+    lo_t = np.minimum(np.minimum(corners[:, 0], corners[:, 1]), corners[:, 2])
+    hi_t = np.maximum(np.maximum(corners[:, 0], corners[:, 1]), corners[:, 2])
+    near = np.all((lo_t[pa] <= hi_t[pb] + eps) & (lo_t[pb] <= hi_t[pa] + eps), axis=1)
     if not np.any(near):
         return True
-    return not bool(triangle_pairs_intersect(ta[near], tb[near], eps).any())
+    return not bool(triangle_pairs_intersect(corners[pa[near]], corners[pb[near]], eps).any())
