@@ -29,6 +29,7 @@ def holders(points: np.ndarray, parts, sections, skip: int) -> list[tuple[int, s
     import open3d as o3d
 
     from o3dcage.coarse import _part_mesh
+    from o3dcage.distance_scene import distance_scene
 
     out = []
     for q, part in enumerate(parts):
@@ -37,8 +38,7 @@ def holders(points: np.ndarray, parts, sections, skip: int) -> list[tuple[int, s
         mesh = _part_mesh(part, sections)
         if mesh is None:
             continue
-        scene = o3d.t.geometry.RaycastingScene()
-        scene.add_triangles(o3d.core.Tensor(mesh[0].astype(np.float32)), o3d.core.Tensor(mesh[1].astype(np.uint32)))
+        scene = distance_scene(*mesh)
         inside = scene.compute_occupancy(o3d.core.Tensor(points.astype(np.float32)), nsamples=3).numpy() > 0.5
         if inside.any():
             out.append((q, part.kind, int(inside.sum())))
@@ -59,10 +59,10 @@ def diagnose(name: str, shape, skeleton, joints, cfg) -> list[str]:
     paths = branch_paths(plan.skeleton)
     degree = plan.skeleton.degree
     tri = np.asarray(cage.vertices)[np.asarray(cage.faces)]
+    with_tube = {p.branch for j, p in enumerate(parts) if p.kind == "tube" and j in alive}
     lines = []
     for k, part in enumerate(parts):
-        if part.kind != "tube" or k in alive or any(p.kind == "tube" and p.branch == part.branch and j in alive
-                                                   for j, p in enumerate(parts)):
+        if part.kind != "tube" or part.branch in with_tube:
             continue
         path = paths[part.branch]
         ids = [i for i, _ in part.borders]
