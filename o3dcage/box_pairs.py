@@ -12,6 +12,7 @@ on the big box's narrowest axis can meet its own (a sorted range).
 """
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 _MAX_SPAN = 6  # boxes covering more cells than this along an axis are tested directly
@@ -25,12 +26,12 @@ def overlapping_pairs(lo: np.ndarray, hi: np.ndarray, marked: np.ndarray | None 
 
     lo, hi: (m, 3) float64 box corners; marked: (m,) bool or None (all).
     Rows come sorted (lexicographically), so the output is deterministic."""
-    lo = np.asarray(lo, dtype=np.float64)
-    hi = np.asarray(hi, dtype=np.float64)
+    lo = np.ascontiguousarray(lo, dtype=np.float64)
+    hi = np.ascontiguousarray(hi, dtype=np.float64)
     if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(np.abs(np.r_[lo, hi]) < 1e300)):
         raise ValueError("box corners must be finite (and below 1e300 in magnitude)")
     m = len(lo)
-    mk = np.ones(m, dtype=bool) if marked is None else np.asarray(marked, dtype=bool)
+    mk = np.ones(m, dtype=bool) if marked is None else np.ascontiguousarray(marked, dtype=bool)
     if m < 2 or not np.any(mk):
         return np.zeros((0, 2), dtype=np.int64)
     ext = (hi - lo).max(axis=1)
@@ -53,13 +54,6 @@ def overlapping_pairs(lo: np.ndarray, hi: np.ndarray, marked: np.ndarray | None 
     return pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
 
 
-def _rank_in_run(counts: np.ndarray) -> np.ndarray:
-    """(sum(counts),) int64: 0, 1, ..., counts[0] - 1, 0, 1, ..., counts[1] - 1, ...
-    (the position of each repeated element within its run)."""
-    counts = np.asarray(counts, dtype=np.int64)
-    return np.arange(int(counts.sum())) - np.repeat(np.cumsum(counts) - counts, counts)
-
-
 def _grid_pairs(
     lo: np.ndarray, hi: np.ndarray, mk: np.ndarray, c0: np.ndarray, span: np.ndarray, small: np.ndarray,
     origin: np.ndarray, h: float,
@@ -68,61 +62,95 @@ def _grid_pairs(
     ids = np.flatnonzero(small)
     if len(ids) < 2:
         return np.zeros((0, 2), dtype=np.int64)
-    sp = span[ids]
-    ncell = sp.prod(axis=1)
-    # every (box, cell) entry: entry r of a box is its cell (r // (sy sz), r // sz mod sy, r mod sz)
-    box = np.repeat(np.arange(len(ids)), ncell)
-    r = _rank_in_run(ncell)
-    sy, sz = sp[box, 1], sp[box, 2]
-    cell = c0[ids][box] + np.stack([r // (sy * sz), (r // sz) % sy, r % sz], axis=1)
     dims = c0[ids].max(axis=0) + _MAX_SPAN + 1
-    key = (cell[:, 0] * dims[1] + cell[:, 1]) * dims[2] + cell[:, 2]
-    order = np.argsort(key, kind="stable")
-    key, member = key[order], ids[box[order]]
-    # pairs within each cell: entry k with the later entries of its cell
-    starts = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
-    ends = np.r_[starts[1:], len(key)]
-    counts = np.repeat(ends, ends - starts) - np.arange(len(key)) - 1
-    first = np.repeat(np.arange(len(key)), counts)
-    second = first + 1 + _rank_in_run(counts)
-    i, j = member[first], member[second]
-    keep = mk[i] | mk[j]
-    i, j, cell_key = i[keep], j[keep], key[first[keep]]
-    keep = _overlap_1d(lo, hi, i, j)
-    i, j, cell_key = i[keep], j[keep], cell_key[keep]
-    # each pair once: in the cell of the low corner of the two boxes' overlap
-    corner = np.floor((np.maximum(lo[i], lo[j]) - origin) / h).astype(np.int64)
-    own = (corner[:, 0] * dims[1] + corner[:, 1]) * dims[2] + corner[:, 2] == cell_key
-    i, j = i[own], j[own]
-    return np.stack([np.minimum(i, j), np.maximum(i, j)], axis=1)
+    return _cell_pairs_kernel(lo, hi, mk, c0, span, ids.astype(np.int64), origin, float(h), dims.astype(np.int64))
 
 
-def _overlap_1d(lo: np.ndarray, hi: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:
-    """(c,) bool: boxes i and j overlap on all three axes (axis by axis, on the survivors)."""
-    keep = np.ones(len(i), dtype=bool)
-    alive = np.arange(len(i))
+@numba.njit(cache=True)
+def _cell_key(cx: int, cy: int, cz: int, dims: np.ndarray) -> int:
+    return (cx * dims[1] + cy) * dims[2] + cz
+
+
+@numba.njit(cache=True)
+def _boxes_meet(lo: np.ndarray, hi: np.ndarray, i: int, j: int) -> bool:
     for ax in range(3):
-        l, u = lo[:, ax], hi[:, ax]
-        ok = (l[i[alive]] <= u[j[alive]]) & (l[j[alive]] <= u[i[alive]])
-        keep[alive[~ok]] = False
-        alive = alive[ok]
-    return keep
+        if lo[i, ax] > hi[j, ax] or lo[j, ax] > hi[i, ax]:
+            return False
+    return True
+
+
+@numba.njit(cache=True)
+def _cell_pairs_kernel(
+    lo: np.ndarray, hi: np.ndarray, mk: np.ndarray, c0: np.ndarray, span: np.ndarray, ids: np.ndarray,
+    origin: np.ndarray, h: float, dims: np.ndarray,
+) -> np.ndarray:
+    """Every box of ``ids`` entered into the cells it covers; within each cell
+    its pairs that overlap (and have a marked box), kept in the one cell that
+    holds the low corner of the overlap: (c, 2) int64, i < j per row."""
+    total = 0
+    for t in range(len(ids)):
+        i = ids[t]
+        total += span[i, 0] * span[i, 1] * span[i, 2]
+    key = np.empty(total, dtype=np.int64)
+    box = np.empty(total, dtype=np.int64)
+    r = 0
+    for t in range(len(ids)):
+        i = ids[t]
+        for x in range(span[i, 0]):
+            for y in range(span[i, 1]):
+                for z in range(span[i, 2]):
+                    key[r] = _cell_key(c0[i, 0] + x, c0[i, 1] + y, c0[i, 2] + z, dims)
+                    box[r] = i
+                    r += 1
+    order = np.argsort(key)
+    key, box = key[order], box[order]
+    out = np.empty((0, 2), dtype=np.int64)
+    for fill in range(2):  # count, then fill
+        count = 0
+        s = 0
+        while s < total:
+            e = s + 1
+            while e < total and key[e] == key[s]:
+                e += 1
+            for p in range(s, e):
+                i = box[p]
+                for q in range(p + 1, e):
+                    j = box[q]
+                    if not (mk[i] or mk[j]) or not _boxes_meet(lo, hi, i, j):
+                        continue
+                    own = _cell_key(
+                        int(np.floor((max(lo[i, 0], lo[j, 0]) - origin[0]) / h)),
+                        int(np.floor((max(lo[i, 1], lo[j, 1]) - origin[1]) / h)),
+                        int(np.floor((max(lo[i, 2], lo[j, 2]) - origin[2]) / h)),
+                        dims,
+                    )
+                    if own != key[s]:
+                        continue
+                    if fill:
+                        out[count, 0], out[count, 1] = min(i, j), max(i, j)
+                    count += 1
+            s = e
+        if not fill:
+            out = np.empty((count, 2), dtype=np.int64)
+    return out
 
 
 def _direct_pairs(lo: np.ndarray, hi: np.ndarray, mk: np.ndarray, big: np.ndarray) -> np.ndarray:
     """(c, 2) overlapping pairs with at least one ``big`` box: each big box
     against the boxes whose interval overlaps its own along its narrowest axis
     (a sorted range), then on all axes."""
-    out = []
     width = hi - lo
     small_width = width[~big].max(axis=0) if np.any(~big) else np.zeros(3)
-    orders = [np.argsort(lo[:, ax], kind="stable") for ax in range(3)]
+    orders = np.stack([np.argsort(lo[:, ax], kind="stable") for ax in range(3)])
     sorted_lo = [lo[o, ax] for ax, o in enumerate(orders)]
     big_ids = np.flatnonzero(big)
     narrow = np.argmin(width[big_ids], axis=1)
     max_width = width[big].max(axis=0)
+    first = np.zeros(len(big_ids), dtype=np.int64)
+    last = np.zeros(len(big_ids), dtype=np.int64)
     for ax in range(3):
-        b = big_ids[narrow == ax]
+        sel = narrow == ax
+        b = big_ids[sel]
         if len(b) == 0:
             continue
         # boxes j with lo_j <= hi_b and hi_j >= lo_b: lo_j in [lo_b - widest box, hi_b]
@@ -130,15 +158,31 @@ def _direct_pairs(lo: np.ndarray, hi: np.ndarray, mk: np.ndarray, big: np.ndarra
         # widened by a few ulps: lo_b - reach rounded up must not pass a box that touches b
         start = lo[b, ax] - reach
         start -= 4.0 * np.spacing(np.maximum(np.abs(start), np.abs(lo[b, ax])) + reach)
-        first = np.searchsorted(sorted_lo[ax], start, side="left")
-        last = np.searchsorted(sorted_lo[ax], hi[b, ax], side="right")
-        counts = last - first
-        bi = np.repeat(np.arange(len(b)), counts)
-        j = orders[ax][np.repeat(first, counts) + _rank_in_run(counts)]
-        i = b[bi]
-        # not with itself; a big-big pair only from its smaller index
-        keep = (i != j) & (~big[j] | (i < j)) & (mk[i] | mk[j])
-        i, j = i[keep], j[keep]
-        keep = _overlap_1d(lo, hi, i, j)
-        out.append(np.stack([np.minimum(i[keep], j[keep]), np.maximum(i[keep], j[keep])], axis=1))
-    return np.concatenate(out) if out else np.zeros((0, 2), dtype=np.int64)
+        first[sel] = np.searchsorted(sorted_lo[ax], start, side="left")
+        last[sel] = np.searchsorted(sorted_lo[ax], hi[b, ax], side="right")
+    return _range_pairs_kernel(lo, hi, mk, big, big_ids.astype(np.int64), narrow.astype(np.int64), orders, first, last)
+
+
+@numba.njit(cache=True)
+def _range_pairs_kernel(
+    lo: np.ndarray, hi: np.ndarray, mk: np.ndarray, big: np.ndarray, big_ids: np.ndarray, narrow: np.ndarray,
+    orders: np.ndarray, first: np.ndarray, last: np.ndarray,
+) -> np.ndarray:
+    """Big box big_ids[t] against the boxes orders[narrow[t], first[t]:last[t]]:
+    the overlapping pairs with a marked box, a big-big pair only from its
+    smaller index; (c, 2) int64, i < j per row."""
+    out = np.empty((0, 2), dtype=np.int64)
+    for fill in range(2):  # count, then fill
+        count = 0
+        for t in range(len(big_ids)):
+            i = big_ids[t]
+            for p in range(first[t], last[t]):
+                j = orders[narrow[t], p]
+                if i == j or (big[j] and j < i) or not (mk[i] or mk[j]) or not _boxes_meet(lo, hi, i, j):
+                    continue
+                if fill:
+                    out[count, 0], out[count, 1] = min(i, j), max(i, j)
+                count += 1
+        if not fill:
+            out = np.empty((count, 2), dtype=np.int64)
+    return out

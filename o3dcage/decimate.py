@@ -21,6 +21,7 @@ Rounds repeat until the face target is met or nothing can collapse.
 """
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 from .box_pairs import overlapping_pairs
@@ -349,29 +350,75 @@ def independent_collapses(
     the link condition (a and b share exactly the two opposite vertices).
 
     Stars are disjoint when no endpoint of one collapse lies in the closed
-    one-ring of another's endpoints."""
-    in_ring = np.zeros(len(table), dtype=bool)  # closed rings of the chosen collapses
-    endpoint = np.zeros(len(table), dtype=bool)  # endpoints of the chosen collapses
-    chosen: list[int] = []
-    for e in order.tolist():  # edges of a cage: hundreds to a few thousand
-        a, b = edges[e]
+    one-ring of another's endpoints.  order: (k,) edge ids, cheapest first;
+    edges: (e, 2); f: (m, 3); table: (n, K) incident faces, -1 padded.
+    Returns the chosen edge ids in order."""
+    chosen = _independent_kernel(
+        np.ascontiguousarray(order, dtype=np.int64), np.ascontiguousarray(edges, dtype=np.int64),
+        np.ascontiguousarray(f, dtype=np.int64), np.ascontiguousarray(table, dtype=np.int64), int(want),
+    )
+    return chosen.tolist()
+
+
+@numba.njit(cache=True)
+def _independent_kernel(order: np.ndarray, edges: np.ndarray, f: np.ndarray, table: np.ndarray, want: int) -> np.ndarray:
+    n, width = table.shape
+    in_ring = np.zeros(n, dtype=np.bool_)  # closed rings of the chosen collapses
+    endpoint = np.zeros(n, dtype=np.bool_)  # endpoints of the chosen collapses
+    seen_a = np.full(n, -1, dtype=np.int64)  # stamp: in the ring of a of edge number `step`
+    seen_b = np.full(n, -1, dtype=np.int64)
+    ring = np.empty(6 * width + 2, dtype=np.int64)  # the union of both rings (distinct)
+    chosen = np.empty(min(max(want, 0), len(order)), dtype=np.int64)
+    count = 0
+    for step in range(len(order)):
+        if count >= want:
+            break
+        e = order[step]
+        a, b = edges[e, 0], edges[e, 1]
         if in_ring[a] or in_ring[b]:
             continue
-        fa = table[a][table[a] >= 0]
-        fb = table[b][table[b] >= 0]
-        ring_a = set(f[fa].ravel().tolist()) - {a}
-        ring_b = set(f[fb].ravel().tolist()) - {b}
-        if len((ring_a & ring_b) - {a, b}) != 2 or len(ring_a | ring_b) < 5:
+        size = 0
+        for k in range(width):
+            t = table[a, k]
+            if t < 0:
+                continue
+            for c in range(3):
+                x = f[t, c]
+                if x != a and seen_a[x] != step:
+                    seen_a[x] = step
+                    ring[size] = x
+                    size += 1
+        common = 0
+        for k in range(width):
+            t = table[b, k]
+            if t < 0:
+                continue
+            for c in range(3):
+                x = f[t, c]
+                if x != b and seen_b[x] != step:
+                    seen_b[x] = step
+                    if seen_a[x] == step:
+                        if x != a:
+                            common += 1
+                    else:
+                        ring[size] = x
+                        size += 1
+        if common != 2 or size < 5:
             continue
-        ring = list(ring_a | ring_b | {a, b})
-        if np.any(endpoint[ring]):
+        clash = endpoint[a] or endpoint[b]
+        for r in range(size):
+            if endpoint[ring[r]]:
+                clash = True
+                break
+        if clash:
             continue
-        in_ring[ring] = True
+        in_ring[a] = in_ring[b] = True
+        for r in range(size):
+            in_ring[ring[r]] = True
         endpoint[a] = endpoint[b] = True
-        chosen.append(e)
-        if len(chosen) >= want:
-            break
-    return chosen
+        chosen[count] = e
+        count += 1
+    return chosen[:count]
 
 
 def apply_collapses(

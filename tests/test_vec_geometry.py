@@ -63,22 +63,33 @@ def test_greedy_normal_groups_match_the_one_by_one_greedy():
         assert np.all(np.einsum("kd,kd->k", first, n) >= cos - 1e-12)
 
 
-def test_separating_axis_overlaps_match_the_direct_projection():
-    """intersect._overlap (corner projections written out) against the plain
-    einsum / max / min form: the same penetrations to 1e-12, inf on invalid axes."""
-    from o3dcage.intersect import _overlap
+def test_compiled_pair_test_equals_the_vectorised_reference():
+    """intersect's kernel (pair by pair, first separating axis stops) gives
+    exactly the answers of the eleven-axis test vectorised in numpy
+    (tests/sat_reference.py) on random, vertex-sharing, coplanar, touching,
+    near-coplanar and degenerate pairs, for several eps."""
+    from sat_reference import pairs_intersect
+
+    from o3dcage.intersect import triangle_pairs_intersect
 
     rng = np.random.default_rng(11)
-    for k, x in [(1, 2), (300, 2), (300, 9)]:
-        a = rng.normal(size=(k, 3, 3))
-        b = a + rng.normal(scale=0.5, size=(k, 3, 3))
-        axes = rng.normal(size=(k, x, 3))
-        axes /= np.linalg.norm(axes, axis=2, keepdims=True)
-        valid = rng.random((k, x)) > 0.1
-        pa = np.einsum("kvd,kxd->kxv", a, axes)
-        pb = np.einsum("kvd,kxd->kxv", b, axes)
-        want = np.where(valid, np.minimum(pa.max(-1) - pb.min(-1), pb.max(-1) - pa.min(-1)), np.inf)
-        got = _overlap(a, b, axes, valid)
-        assert got.shape == (k, x)
-        assert np.array_equal(np.isinf(got), ~valid)
-        assert np.allclose(got[valid], want[valid], rtol=0, atol=1e-12)
+    k = 6000
+    a = rng.normal(size=(k, 3, 3))
+    b = a + rng.normal(scale=0.4, size=(k, 3, 3))
+    share = rng.random(k) < 0.3
+    b[share, 0] = a[share, 0]
+    flat = rng.random(k) < 0.15
+    a[flat, :, 2] = 0.0
+    b[flat, :, 2] = 0.0
+    tilt = rng.random(k) < 0.05  # nearly coplanar: within and just outside the parallel test
+    b[tilt, :, 2] = rng.choice([1e-13, 1e-7], size=(int(tilt.sum()), 1)) * rng.normal(size=(int(tilt.sum()), 3))
+    degenerate = rng.random(k) < 0.03
+    b[degenerate, 2] = b[degenerate, 1]
+    a[rng.random(k) < 0.01] = 0.0  # a point
+    for eps in (0.0, 1e-9, 1e-3, 0.1):
+        got = triangle_pairs_intersect(a, b, eps)
+        want = pairs_intersect(a, b, eps)
+        assert got.dtype == bool and got.shape == (k,)
+        assert 0 < want.sum() < k
+        assert np.array_equal(got, want)
+    assert triangle_pairs_intersect(np.zeros((0, 3, 3)), np.zeros((0, 3, 3)), 1e-9).shape == (0,)

@@ -70,7 +70,8 @@ def test_closed_convex_mesh_has_no_self_intersection():
 def test_pair_test_agrees_with_the_full_separating_axis_set():
     """The early out on the two face normals changes nothing: compared with
     all eleven axes at once on random, vertex-sharing, coplanar and degenerate pairs."""
-    from o3dcage.intersect import _overlap, _unit, triangle_pairs_intersect
+    from sat_reference import overlap as _overlap
+    from sat_reference import unit as _unit
 
     def full(a, b, eps):
         ea, eb = np.roll(a, -1, axis=1) - a, np.roll(b, -1, axis=1) - b
