@@ -67,80 +67,30 @@ def cone_volumes(v: np.ndarray, f: np.ndarray, corner_cross: np.ndarray | None =
     return np.einsum("md,md->m", v[f[:, 0]], cc[:, 0]) / 6.0
 
 
-def _candidates(
-    v: np.ndarray, f: np.ndarray, edges: np.ndarray, table: np.ndarray, normals: np.ndarray, clearance: float,
-    terms: FaceTerms | None = None,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Position (e, 3) and added volume (e,) of every edge collapse (inf = none);
-    ``terms``: the faces' :class:`FaceTerms` (computed here when None)."""
-    if terms is None:
-        terms = FaceTerms(v, f, normals)
-    a, b = edges[:, 0], edges[:, 1]
-    star = np.concatenate([table[a], table[b]], axis=1)  # (e, 2K) face ids, -1 pad
-    valid = star >= 0
-    sid = np.where(valid, star, 0)
-    n = normals[sid]  # (e, S, 3)
-    d = terms.offset[sid] + clearance
-    u = np.where(valid[..., None], n, 0.0).sum(axis=1)
-    u /= np.maximum(np.linalg.norm(u, axis=1, keepdims=True), 1e-300)
-    # the volume the collapse adds is linear in v: c . v + const over the new faces
-    # (every star face except the two on the edge, with a / b replaced by v)
-    c = volume_gradient(v, f, edges, sid, valid, terms.corner_cross)  # (e, 3)
-    # starting points: the midpoint and the least-squares point of the star's planes
-    # (a quadric-error position); each is pushed along the star's mean normal and along
-    # the two vertex normals until it clears every plane
-    w = np.where(valid, 1.0, 0.0)
-    gram = np.einsum("es,esi,esj->eij", w, n, n) + 1e-9 * np.eye(3)
-    rhs = np.einsum("es,esi,es->ei", w, n, d)
-    lsq = np.linalg.solve(gram, rhs[..., None])[..., 0]
-    mid = 0.5 * (v[a] + v[b])
-    length = np.linalg.norm(v[a] - v[b], axis=1)
-    far = np.linalg.norm(lsq - mid, axis=1) > 4.0 * length
-    lsq[far] = mid[far]
-    starts = [mid, lsq]
-    ua = np.where(valid[:, : table.shape[1], None], n[:, : table.shape[1]], 0.0).sum(axis=1)
-    ub = np.where(valid[:, table.shape[1] :, None], n[:, table.shape[1] :], 0.0).sum(axis=1)
-    dirs = [u] + [x / np.maximum(np.linalg.norm(x, axis=1, keepdims=True), 1e-300) for x in (ua, ub)]
-    best = np.full((len(edges), 3), np.nan)
-    cost = np.full(len(edges), np.inf)
-    slacks = [d - np.einsum("esd,ed->es", n, x0) for x0 in starts]  # > 0: violated by that much
-    for uu in dirs:
-        nu = np.einsum("esd,ed->es", n, uu)  # (e, S)
-        for x0, slack in zip(starts, slacks):
-            viol = valid & (slack > 0)
-            blocked = np.any(viol & (nu <= 1e-6), axis=1)
-            need = np.where(viol & (nu > 1e-6), slack / np.where(nu > 1e-6, nu, 1.0), 0.0)
-            t = need.max(axis=1)
-            x = x0 + t[:, None] * uu
-            ok = ~blocked & np.all(~valid | (np.einsum("esd,ed->es", n, x) >= d - 1e-12), axis=1)
-            vol = np.einsum("ed,ed->e", c, x)
-            better = ok & (vol < cost)
-            best[better], cost[better] = x[better], vol[better]
-    # cost relative to the volume of the star before (its c . a + c . b parts are constant per edge,
-    # so ordering by c . v alone is not comparable across edges): subtract the old star volume
-    old = star_volume(v, f, sid, valid, terms.volume)
-    return best, cost - old
-
-
 def collapse_candidates(
     v: np.ndarray, f: np.ndarray, edges: np.ndarray, table: np.ndarray, normals: np.ndarray, clearance: float
 ) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`_candidates` on groups of edges of similar endpoint degree, each
-    with the incident table cut to its largest degree: a few high-degree
-    vertices would otherwise pad every edge's star to twice the maximum."""
-    degree = (table >= 0).sum(axis=1)
-    need = np.maximum(degree[edges[:, 0]], degree[edges[:, 1]])
-    pos = np.empty((len(edges), 3))
-    cost = np.empty(len(edges))
-    limits = sorted({min(k, table.shape[1]) for k in (6, 8, 12)} | {table.shape[1]})
+    """Position (e, 3) and added volume (e,) of every edge collapse (inf = none).
+
+    For edge (a, b) with star S (the faces around a, then those around b; a
+    face on the edge twice) of planes n_s . x >= d_s (offsets + clearance):
+    starting points the midpoint and the least-squares point of the star's
+    planes (a quadric-error position, the midpoint when it lies more than
+    four edge lengths away), each pushed along the star's mean normal and
+    along the two vertex normals just far enough to clear every plane; the
+    cheapest point that clears them all wins.  The cost is the volume the
+    collapse adds: c . x (the new faces' origin cones, linear in x) minus the
+    old star's volume.  A compiled per-edge kernel; v (n, 3), f (m, 3),
+    edges (e, 2), table (n, K) incident faces (-1 padded), normals (m, 3)."""
+    if len(edges) == 0:
+        return np.zeros((0, 3)), np.zeros(0)
     terms = FaceTerms(v, f, normals)
-    lower = 0
-    for k in limits:
-        ids = np.flatnonzero((need > lower) & (need <= k))
-        lower = k
-        if len(ids):
-            pos[ids], cost[ids] = _candidates(v, f, edges[ids], table[:, :k], normals, clearance, terms)
-    return pos, cost
+    return _candidates_kernel(
+        np.ascontiguousarray(v, dtype=np.float64), np.ascontiguousarray(f, dtype=np.int64),
+        np.ascontiguousarray(edges, dtype=np.int64), np.ascontiguousarray(table, dtype=np.int64),
+        np.ascontiguousarray(normals, dtype=np.float64), float(clearance),
+        terms.offset, np.ascontiguousarray(terms.corner_cross), terms.volume,
+    )
 
 
 def star_faces(table: np.ndarray, edges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -173,7 +123,7 @@ def star_volume(
 
 def _lp_refine(
     v: np.ndarray, f: np.ndarray, edges: np.ndarray, table: np.ndarray, normals: np.ndarray, clearance: float,
-    pos: np.ndarray, cost: np.ndarray, max_planes: int = 16, chunk: int = 128,
+    pos: np.ndarray, cost: np.ndarray, max_planes: int = 16,
 ) -> tuple[np.ndarray, np.ndarray]:
     """The exact cheapest position of each collapse: the linear programme
     min c·x s.t. n_s·x ≥ d_s over the distinct planes of the edge's star,
@@ -181,47 +131,18 @@ def _lp_refine(
     planes; a bounded LP attains its minimum at one), kept within four edge
     lengths of the midpoint.  Returns the better of it and ``pos`` (e, 3) with
     the cost (e,) updated.  Stars with more than ``max_planes`` planes keep
-    ``pos``."""
-    from itertools import combinations
-
-    pos, cost = pos.copy(), cost.copy()
-    a, b = edges[:, 0], edges[:, 1]
-    star_ids, star_valid = star_faces(table, edges)
-    count = star_valid.sum(axis=1)
-    todo = np.flatnonzero((count >= 3) & (count <= max_planes) & np.isfinite(cost))
-    todo = todo[np.argsort(count[todo], kind="stable")]  # chunks of similar star sizes
-    if len(todo) == 0:
+    ``pos``.  A compiled per-edge kernel."""
+    pos = np.array(pos, dtype=np.float64, copy=True)
+    cost = np.array(cost, dtype=np.float64, copy=True)
+    if len(edges) == 0:
         return pos, cost
     scale = float(np.linalg.norm(v.max(axis=0) - v.min(axis=0))) or 1.0
-    cc = corner_crosses(v, f)
-    for start in range(0, len(todo), chunk):
-        ids = todo[start : start + chunk]
-        s_max = int(count[ids].max())
-        sid0, valid = star_ids[ids, :s_max], star_valid[ids, :s_max]
-        n = normals[sid0]  # (e, S, 3)
-        d = np.einsum("esd,esd->es", n, v[f[sid0, 0]]) + clearance
-        c = volume_gradient(v, f, edges[ids], sid0, valid, cc)
-        combos = np.array(list(combinations(range(s_max), 3)), dtype=np.int64)  # (T, 3)
-        ok3 = valid[:, combos].all(axis=2)  # (e, T)
-        n1, n2, n3 = n[:, combos[:, 0]], n[:, combos[:, 1]], n[:, combos[:, 2]]  # (e, T, 3)
-        c23, c31, c12 = cross(n2, n3), cross(n3, n1), cross(n1, n2)
-        det = np.einsum("etd,etd->et", n1, c23)
-        ok3 &= np.abs(det) > 1e-9
-        # Cramer: the point on the three planes
-        x = (d[:, combos[:, 0], None] * c23 + d[:, combos[:, 1], None] * c31 + d[:, combos[:, 2], None] * c12)
-        x /= np.where(ok3, det, 1.0)[..., None]
-        slack = np.einsum("esd,etd->ets", n, x) - d[:, None, :]  # (e, T, S)
-        feas = ok3 & np.all(~valid[:, None, :] | (slack >= -1e-9 * scale), axis=2)
-        mid = 0.5 * (v[a[ids]] + v[b[ids]])
-        length = np.linalg.norm(v[a[ids]] - v[b[ids]], axis=1)
-        feas &= np.linalg.norm(x - mid[:, None], axis=2) <= 4.0 * length[:, None]
-        val = np.where(feas, np.einsum("ed,etd->et", c, x), np.inf)
-        best = np.argmin(val, axis=1)
-        lp = val[np.arange(len(ids)), best]
-        now = np.einsum("ed,ed->e", c, pos[ids])
-        gain = np.isfinite(lp) & (lp < now)
-        pos[ids[gain]] = x[np.flatnonzero(gain), best[gain]]
-        cost[ids[gain]] -= now[gain] - lp[gain]
+    _lp_kernel(
+        np.ascontiguousarray(v, dtype=np.float64), np.ascontiguousarray(f, dtype=np.int64),
+        np.ascontiguousarray(edges, dtype=np.int64), np.ascontiguousarray(table, dtype=np.int64),
+        np.ascontiguousarray(normals, dtype=np.float64), float(clearance), corner_crosses(v, f), pos, cost,
+        int(max_planes), scale,
+    )
     return pos, cost
 
 
@@ -474,3 +395,235 @@ def box_pairs(tri: np.ndarray, eps: float, marked: np.ndarray) -> tuple[np.ndarr
     by eps) overlap, with at least one ``marked`` face: ((c,), (c,)) int64."""
     pairs = overlapping_pairs(tri.min(axis=1) - eps, tri.max(axis=1) + eps, marked)
     return pairs[:, 0], pairs[:, 1]
+
+
+@numba.njit(cache=True)
+def _solve3(g: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """x (3,) with g x = r for a (3, 3) g: Gaussian elimination, partial pivoting."""
+    m = g.copy()
+    x = r.copy()
+    for col in range(3):
+        piv = col
+        for row in range(col + 1, 3):
+            if abs(m[row, col]) > abs(m[piv, col]):
+                piv = row
+        if piv != col:
+            for k in range(3):
+                m[col, k], m[piv, k] = m[piv, k], m[col, k]
+            x[col], x[piv] = x[piv], x[col]
+        for row in range(col + 1, 3):
+            fct = m[row, col] / m[col, col]
+            for k in range(col, 3):
+                m[row, k] -= fct * m[col, k]
+            x[row] -= fct * x[col]
+    for col in range(2, -1, -1):
+        acc = x[col]
+        for k in range(col + 1, 3):
+            acc -= m[col, k] * x[k]
+        x[col] = acc / m[col, col]
+    return x
+
+
+@numba.njit(cache=True)
+def _unit3(x: np.ndarray) -> np.ndarray:
+    n = np.sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2])
+    return x / max(n, 1e-300)
+
+
+@numba.njit(cache=True)
+def _star_gradient(f: np.ndarray, corner_cross: np.ndarray, fid: int, a: int, b: int, c: np.ndarray) -> None:
+    """Add to c (3,) the volume gradient of face fid when its corner a or b moves
+    (nothing for a face on the edge (a, b))."""
+    has_a = f[fid, 0] == a or f[fid, 1] == a or f[fid, 2] == a
+    has_b = f[fid, 0] == b or f[fid, 1] == b or f[fid, 2] == b
+    if has_a and has_b:
+        return
+    for k in range(3):
+        if f[fid, k] == a or f[fid, k] == b:
+            for d in range(3):
+                c[d] += corner_cross[fid, k, d]
+            return
+
+
+@numba.njit(cache=True)
+def _candidates_kernel(
+    v: np.ndarray, f: np.ndarray, edges: np.ndarray, table: np.ndarray, normals: np.ndarray, clearance: float,
+    offset: np.ndarray, corner_cross: np.ndarray, volume: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Position (e, 3) and added volume (e,) of every edge collapse (inf = none):
+    see :func:`collapse_candidates`."""
+    ne = len(edges)
+    width = table.shape[1]
+    best = np.full((ne, 3), np.nan)
+    cost = np.full(ne, np.inf)
+    sid = np.empty(2 * width, dtype=np.int64)
+    nrm = np.empty((2 * width, 3))
+    dd = np.empty(2 * width)
+    slack = np.empty((2, 2 * width))
+    starts = np.empty((2, 3))
+    dirs = np.empty((3, 3))
+    for e in range(ne):
+        a, b = edges[e, 0], edges[e, 1]
+        s_count = 0
+        na = 0  # entries from a's fan come first
+        for side in range(2):
+            w = a if side == 0 else b
+            for k in range(width):
+                t = table[w, k]
+                if t >= 0:
+                    sid[s_count] = t
+                    s_count += 1
+            if side == 0:
+                na = s_count
+        u = np.zeros(3)
+        ua = np.zeros(3)
+        ub = np.zeros(3)
+        c = np.zeros(3)
+        gram = np.zeros((3, 3))
+        rhs = np.zeros(3)
+        old = 0.0
+        for s in range(s_count):
+            t = sid[s]
+            for d in range(3):
+                nrm[s, d] = normals[t, d]
+            dd[s] = offset[t] + clearance
+            for d in range(3):
+                u[d] += nrm[s, d]
+                if s < na:
+                    ua[d] += nrm[s, d]
+                else:
+                    ub[d] += nrm[s, d]
+                rhs[d] += nrm[s, d] * dd[s]
+                for q in range(3):
+                    gram[d, q] += nrm[s, d] * nrm[s, q]
+            _star_gradient(f, corner_cross, t, a, b, c)
+            # the old star's volume, each face once (a face of b's fan holding a is in a's fan too)
+            if s < na or not (f[t, 0] == a or f[t, 1] == a or f[t, 2] == a):
+                old += volume[t]
+        c /= 6.0
+        for d in range(3):
+            gram[d, d] += 1e-9
+        lsq = _solve3(gram, rhs)
+        length = 0.0
+        far = 0.0
+        for d in range(3):
+            starts[0, d] = 0.5 * (v[a, d] + v[b, d])
+            length += (v[a, d] - v[b, d]) ** 2
+        for d in range(3):
+            far += (lsq[d] - starts[0, d]) ** 2
+        if np.sqrt(far) > 4.0 * np.sqrt(length):
+            lsq = starts[0].copy()
+        starts[1] = lsq
+        dirs[0] = _unit3(u)
+        dirs[1] = _unit3(ua)
+        dirs[2] = _unit3(ub)
+        for p in range(2):
+            for s in range(s_count):
+                slack[p, s] = dd[s] - (nrm[s, 0] * starts[p, 0] + nrm[s, 1] * starts[p, 1] + nrm[s, 2] * starts[p, 2])
+        for q in range(3):
+            uu = dirs[q]
+            for p in range(2):
+                blocked = False
+                tmax = 0.0
+                for s in range(s_count):
+                    if slack[p, s] > 0:
+                        nu = nrm[s, 0] * uu[0] + nrm[s, 1] * uu[1] + nrm[s, 2] * uu[2]
+                        if nu <= 1e-6:
+                            blocked = True
+                            break
+                        tmax = max(tmax, slack[p, s] / nu)
+                if blocked:
+                    continue
+                x = starts[p] + tmax * uu
+                ok = True
+                for s in range(s_count):
+                    if nrm[s, 0] * x[0] + nrm[s, 1] * x[1] + nrm[s, 2] * x[2] < dd[s] - 1e-12:
+                        ok = False
+                        break
+                if not ok:
+                    continue
+                vol = c[0] * x[0] + c[1] * x[1] + c[2] * x[2]
+                if vol < cost[e]:
+                    best[e] = x
+                    cost[e] = vol
+        cost[e] -= old
+    return best, cost
+
+
+@numba.njit(cache=True)
+def _lp_kernel(
+    v: np.ndarray, f: np.ndarray, edges: np.ndarray, table: np.ndarray, normals: np.ndarray, clearance: float,
+    corner_cross: np.ndarray, pos: np.ndarray, cost: np.ndarray, max_planes: int, scale: float,
+) -> None:
+    """:func:`_lp_refine` in place on pos (e, 3) and cost (e,)."""
+    width = table.shape[1]
+    sid = np.empty(2 * width, dtype=np.int64)
+    nrm = np.empty((2 * width, 3))
+    dd = np.empty(2 * width)
+    for e in range(len(edges)):
+        if not np.isfinite(cost[e]):
+            continue
+        a, b = edges[e, 0], edges[e, 1]
+        s_count = 0
+        for side in range(2):
+            w = a if side == 0 else b
+            for k in range(width):
+                t = table[w, k]
+                if t < 0:
+                    continue
+                dup = False
+                for s in range(s_count):
+                    if sid[s] == t:
+                        dup = True
+                        break
+                if not dup:
+                    sid[s_count] = t
+                    s_count += 1
+        if s_count < 3 or s_count > max_planes:
+            continue
+        c = np.zeros(3)
+        for s in range(s_count):
+            t = sid[s]
+            for d in range(3):
+                nrm[s, d] = normals[t, d]
+            dd[s] = nrm[s, 0] * v[f[t, 0], 0] + nrm[s, 1] * v[f[t, 0], 1] + nrm[s, 2] * v[f[t, 0], 2] + clearance
+            _star_gradient(f, corner_cross, t, a, b, c)
+        c /= 6.0
+        mid = 0.5 * (v[a] + v[b])
+        length = np.sqrt(np.sum((v[a] - v[b]) ** 2))
+        lp = np.inf
+        xbest = np.zeros(3)
+        for i in range(s_count):
+            for j in range(i + 1, s_count):
+                c_ij = np.array([nrm[i, 1] * nrm[j, 2] - nrm[i, 2] * nrm[j, 1],
+                                 nrm[i, 2] * nrm[j, 0] - nrm[i, 0] * nrm[j, 2],
+                                 nrm[i, 0] * nrm[j, 1] - nrm[i, 1] * nrm[j, 0]])
+                for k in range(j + 1, s_count):
+                    # Cramer: the point on the three planes i, j, k
+                    c_jk = np.array([nrm[j, 1] * nrm[k, 2] - nrm[j, 2] * nrm[k, 1],
+                                     nrm[j, 2] * nrm[k, 0] - nrm[j, 0] * nrm[k, 2],
+                                     nrm[j, 0] * nrm[k, 1] - nrm[j, 1] * nrm[k, 0]])
+                    det = nrm[i, 0] * c_jk[0] + nrm[i, 1] * c_jk[1] + nrm[i, 2] * c_jk[2]
+                    if abs(det) <= 1e-9:
+                        continue
+                    c_ki = np.array([nrm[k, 1] * nrm[i, 2] - nrm[k, 2] * nrm[i, 1],
+                                     nrm[k, 2] * nrm[i, 0] - nrm[k, 0] * nrm[i, 2],
+                                     nrm[k, 0] * nrm[i, 1] - nrm[k, 1] * nrm[i, 0]])
+                    x = (dd[i] * c_jk + dd[j] * c_ki + dd[k] * c_ij) / det
+                    if np.sqrt(np.sum((x - mid) ** 2)) > 4.0 * length:
+                        continue
+                    val = c[0] * x[0] + c[1] * x[1] + c[2] * x[2]
+                    if val >= lp:
+                        continue
+                    feasible = True
+                    for s in range(s_count):
+                        if nrm[s, 0] * x[0] + nrm[s, 1] * x[1] + nrm[s, 2] * x[2] - dd[s] < -1e-9 * scale:
+                            feasible = False
+                            break
+                    if feasible:
+                        lp = val
+                        xbest = x
+        now = c[0] * pos[e, 0] + c[1] * pos[e, 1] + c[2] * pos[e, 2]
+        if np.isfinite(lp) and lp < now:
+            pos[e] = xbest
+            cost[e] -= now - lp

@@ -17,6 +17,7 @@ import numpy as np
 from .config import CageMethod, Config, compose, to_object
 from .errors import ConfigError, StageError
 from .records import CageResult, Cage, CoarseCage, Joints, MedialAxis, Normalization, Section, Shape, Skeleton
+from .kernels import load_kernels
 from .shape import load_shape, make_shape
 from .verify import verify_arrays
 
@@ -80,6 +81,8 @@ def generate_cage(source: Source = None, cfg: Any = None, overrides: Sequence[st
     config = resolve_config(cfg, overrides)
     timer = StageTimer()
     total_start = time.perf_counter()
+    with timer.stage("kernels"):  # numba's cache load (a compile on an install's first run)
+        load_kernels()
     with timer.stage("load"):
         shape = load_source(source, config)
 

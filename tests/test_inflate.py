@@ -290,12 +290,14 @@ def test_deterministic(blob):
 # ------------------------------------------------------- decimation, shrink, weld
 
 
-def test_degree_grouped_candidates_equal_the_full_table_ones():
-    """collapse_candidates cuts the incident table per degree group: same positions and
-    costs as one call on the full table, on a cage with vertices of degree 3 to 20."""
+def test_compiled_candidates_equal_the_vectorised_reference():
+    """collapse_candidates (a per-edge kernel) gives the positions and costs of
+    the numpy form vectorised over edges (tests/collapse_reference.py) on a cage
+    with vertices of degree 3 to 20."""
     import open3d as o3d
+    from collapse_reference import candidates as _candidates
 
-    from o3dcage.decimate import _candidates, collapse_candidates, face_normals
+    from o3dcage.decimate import collapse_candidates, face_normals
     from o3dcage.topology import undirected_edges
 
     sphere = o3d.geometry.TriangleMesh.create_sphere(radius=1.0, resolution=10)  # poles of degree 20
@@ -310,8 +312,9 @@ def test_degree_grouped_candidates_equal_the_full_table_ones():
     ref_pos, ref_cost = _candidates(v, f, edges, table, normals, 1e-4)
     assert np.array_equal(np.isfinite(cost), np.isfinite(ref_cost)) and np.isfinite(cost).sum() > len(edges) // 2
     ok = np.isfinite(cost)
-    assert np.allclose(pos[ok], ref_pos[ok], rtol=0, atol=1e-12)
+    assert np.allclose(pos[ok], ref_pos[ok], rtol=0, atol=1e-10)
     assert np.allclose(cost[ok], ref_cost[ok], rtol=0, atol=1e-12)
+    assert len(collapse_candidates(v, f, edges[:0], table, normals, 1e-4)[0]) == 0
 
 
 def test_face_terms_are_planes_cone_volumes_and_their_gradients():
@@ -361,7 +364,7 @@ def test_mesh_side_near_boxes_holds_every_point_and_edge_in_the_boxes(dumbbell):
 def test_lp_placement_is_feasible_exact_and_never_dearer(dumbbell):
     from scipy.optimize import linprog
 
-    from o3dcage.decimate import _candidates, _lp_refine, volume_gradient, face_normals
+    from o3dcage.decimate import _lp_refine, collapse_candidates, face_normals, volume_gradient
     from o3dcage.topology import undirected_edges
 
     labels = (dumbbell.vertices[:, 0] > 0).astype(np.int32)
@@ -373,7 +376,7 @@ def test_lp_placement_is_feasible_exact_and_never_dearer(dumbbell):
     normals, _ = face_normals(v, f)
     edges, _, _ = undirected_edges(f)
     edges = edges[:: max(1, len(edges) // 60)]
-    pos, cost = _candidates(v, f, edges, table, normals, 0.0)
+    pos, cost = collapse_candidates(v, f, edges, table, normals, 0.0)
     pos2, cost2 = _lp_refine(v, f, edges, table, normals, 0.0, pos, cost, max_planes=30)
     finite = np.isfinite(cost)
     assert np.all(cost2[finite] <= cost[finite] + 1e-12)

@@ -1,0 +1,41 @@
+"""The compiled (numba) kernels, loaded before the timed stages.
+
+numba compiles a kernel on its first call and keeps the machine code in its
+on-disk cache (``__pycache__`` beside the module, or ``NUMBA_CACHE_DIR``), so
+the first run of an install compiles (a few seconds per kernel), every later
+process only loads (~0.3 s in all, most of it numba's own start-up).
+:func:`load_kernels` calls each kernel once on a tiny input so that this cost
+is the pipeline's ``kernels`` stage instead of hiding in whichever stage
+happens to call a kernel first.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+
+def load_kernels() -> float:
+    """Compile or load every compiled kernel of the package; returns the seconds it took."""
+    from .box_pairs import overlapping_pairs
+    from .cage_solve import incident_table
+    from .decimate import _lp_refine, collapse_candidates, face_normals, independent_collapses
+    from .intersect import triangle_pairs_intersect
+    from .topology import undirected_edges
+
+    start = time.perf_counter()
+    # an octahedron: every vertex of degree 4
+    v = np.array([[1.0, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]])
+    f = np.array([[0, 2, 4], [2, 1, 4], [1, 3, 4], [3, 0, 4], [2, 0, 5], [1, 2, 5], [3, 1, 5], [0, 3, 5]])
+    tri = v[f]
+    triangle_pairs_intersect(tri[:4], tri[4:], 1e-9)
+    lo, hi = tri.min(axis=1), tri.max(axis=1)
+    hi[0] += 100.0  # one long box: the range kernel too
+    overlapping_pairs(lo, hi)
+    table = incident_table(f, len(v))
+    normals, _ = face_normals(v, f)
+    edges, _, _ = undirected_edges(f)
+    pos, cost = collapse_candidates(v, f, edges, table, normals, 0.0)
+    _lp_refine(v, f, edges, table, normals, 0.0, pos, cost)
+    independent_collapses(np.argsort(cost, kind="stable"), edges, f, table, 2)
+    return time.perf_counter() - start
