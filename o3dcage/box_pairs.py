@@ -51,7 +51,8 @@ def overlapping_pairs(lo: np.ndarray, hi: np.ndarray, marked: np.ndarray | None 
     pairs = np.concatenate(out)
     if len(pairs) == 0:
         return pairs
-    return pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
+    key = np.sort(pairs[:, 0] * m + pairs[:, 1])  # lexicographic order of (i, j), j < m
+    return np.stack([key // m, key % m], axis=1)
 
 
 def _grid_pairs(

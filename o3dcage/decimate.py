@@ -346,7 +346,8 @@ def apply_collapses(
     f: np.ndarray, v: np.ndarray, edges: np.ndarray, pos: np.ndarray, table: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
     """Collapse every edge (b into a, a moved to pos); returns new faces, new
-    vertices and, per collapse, (new face index, old face index) of its faces."""
+    vertices and, per collapse, (new face index, old face index) of its faces
+    (the surviving faces of its star, by old index)."""
     v2 = v.copy()
     v2[edges[:, 0]] = pos
     mapping = np.arange(len(v))
@@ -354,13 +355,42 @@ def apply_collapses(
     g = mapping[f]
     alive = (g[:, 0] != g[:, 1]) & (g[:, 1] != g[:, 2]) & (g[:, 2] != g[:, 0])
     new_index = np.cumsum(alive) - 1
-    changed = []
-    for (a, b) in edges.tolist():  # the chosen collapses of one round
-        star = np.unique(np.concatenate([table[a], table[b]]))
-        star = star[star >= 0]
-        star = star[alive[star]]
-        changed.append(np.stack([new_index[star], star], axis=1))
+    pairs, counts = _star_pairs_kernel(
+        np.ascontiguousarray(edges, dtype=np.int64), np.ascontiguousarray(table, dtype=np.int64), alive, new_index
+    )
+    changed = np.split(pairs, np.cumsum(counts)[:-1]) if len(counts) else []
     return g[alive], v2, changed
+
+
+@numba.njit(cache=True)
+def _star_pairs_kernel(
+    edges: np.ndarray, table: np.ndarray, alive: np.ndarray, new_index: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per collapse (a, b): the distinct faces around a or b that stay alive,
+    ascending, as (new index, old index) rows; ((k, 2) all rows, (c,) rows per collapse)."""
+    width = table.shape[1]
+    counts = np.zeros(len(edges), dtype=np.int64)
+    out = np.empty((len(edges) * 2 * width, 2), dtype=np.int64)
+    star = np.empty(2 * width, dtype=np.int64)
+    row = 0
+    for e in range(len(edges)):
+        size = 0
+        for side in range(2):
+            w = edges[e, side]
+            for k in range(width):
+                t = table[w, k]
+                if t >= 0 and alive[t]:
+                    star[size] = t
+                    size += 1
+        ordered = np.sort(star[:size])
+        for r in range(size):
+            if r > 0 and ordered[r] == ordered[r - 1]:
+                continue
+            out[row, 0] = new_index[ordered[r]]
+            out[row, 1] = ordered[r]
+            row += 1
+            counts[e] += 1
+    return out[:row], counts
 
 
 def bad_collapses(

@@ -19,7 +19,7 @@ def load_kernels() -> float:
     """Compile or load every compiled kernel of the package; returns the seconds it took."""
     from .box_pairs import overlapping_pairs
     from .cage_solve import incident_table
-    from .decimate import _lp_refine, collapse_candidates, face_normals, independent_collapses
+    from .decimate import _lp_refine, apply_collapses, collapse_candidates, face_normals, independent_collapses
     from .intersect import triangle_pairs_intersect
     from .topology import undirected_edges
 
@@ -37,5 +37,6 @@ def load_kernels() -> float:
     edges, _, _ = undirected_edges(f)
     pos, cost = collapse_candidates(v, f, edges, table, normals, 0.0)
     _lp_refine(v, f, edges, table, normals, 0.0, pos, cost)
-    independent_collapses(np.argsort(cost, kind="stable"), edges, f, table, 2)
+    chosen = independent_collapses(np.argsort(cost, kind="stable"), edges, f, table, 2)
+    apply_collapses(f, v, edges[chosen], pos[chosen], table)
     return time.perf_counter() - start
