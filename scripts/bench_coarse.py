@@ -52,9 +52,14 @@ def run_case(name: str, shape, skeleton, joints, gt_joints=None, seed: int = 0,
     Times are read from ``clock``: CPU seconds of this process by default (the
     machine may be shared; Open3D's and numpy's worker threads count too), or
     wall seconds (``--clock wall``, for an idle machine); Open3D is imported
-    beforehand, as the pipeline's earlier stages have done by then.
+    and the compiled kernels are loaded beforehand, as the pipeline's earlier
+    stages (its ``kernels`` stage) have done by then.
     """
     import open3d  # noqa: F401
+
+    from o3dcage.kernels import load_kernels
+
+    load_kernels()
     timer = StageTimer(clock)
     plan = sections_and_coarse(shape, skeleton, joints, sections_cfg or SectionsConfig(), SymmetryConfig(),
                                CageConfig(), seed, timer)
