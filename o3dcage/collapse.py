@@ -22,9 +22,10 @@ from __future__ import annotations
 
 import heapq
 
+import numba
 import numpy as np
 
-from .intersect import triangle_pairs_intersect
+from .intersect import pair_crosses
 from .tridist import point_triangle_pairs
 from .vec3 import cross
 
@@ -216,44 +217,102 @@ def _clear_of_others(
     v: np.ndarray, f: np.ndarray, alive: np.ndarray, fans: _Fans, i: int, t: int, eps: float
 ) -> bool:
     """For a collapse of i into t that passed :func:`_shape_ok`: no fold onto a
-    neighbour, no duplicate triangle and no crossing with any other triangle."""
+    neighbour, no duplicate triangle and no crossing with any other triangle
+    (a compiled kernel over the triangles near the new fan)."""
     fan_i, fan_t = fans.sets[i], fans.sets[t]
     old = f[np.array(sorted(fan_i - fan_t), dtype=np.int64)]
-    new = np.where(old == i, t, old)
-    a, b, c = v[new[:, 0]], v[new[:, 1]], v[new[:, 2]]
-    n_new = cross(b - a, c - a)
-    area = np.linalg.norm(n_new, axis=1)
-    # triangles that stay as they are; only those within the new fan's bounding box
-    # can fold onto or cross it
-    pts = v[new].reshape(-1, 3)
-    lo, hi = pts.min(axis=0) - eps, pts.max(axis=0) + eps
-    near_box = alive & np.all((fans.lo <= hi) & (fans.hi >= lo), axis=1)
-    near_box[list(fan_i)] = False
-    rest = f[np.flatnonzero(near_box)]
-    unit = n_new / area[:, None]
-    # folds: a new triangle and one sharing an edge with it face nearly opposite ways
-    tris = np.concatenate([new, rest])
-    n_all = cross(v[tris[:, 1]] - v[tris[:, 0]], v[tris[:, 2]] - v[tris[:, 0]])
-    n_all /= np.maximum(np.linalg.norm(n_all, axis=1), 1e-300)[:, None]
-    shared = (tris[None, :, :, None] == new[:, None, None, :]).any(axis=3).sum(axis=2)  # (k, all)
-    shared[np.arange(len(new)), np.arange(len(new))] = 0
-    edge_nb = shared == 2
-    if np.any(edge_nb & ((unit @ n_all.T) < -0.9)):
-        return False
-    # duplicate triangles (same three vertices) would be non-manifold
-    if np.any(shared == 3):
-        return False
-    # crossings with triangles that share at most a vertex with the new one
-    far = shared <= 1
-    far[:, : len(new)] = False
-    pa, pb = np.nonzero(far)
-    if len(pa) == 0:
-        return True
-    # box overlap first (each triangle's box once, not once per pair)
-    corners = v[tris]  # (all, 3, 3); the new triangles come first
-    lo_t = np.minimum(np.minimum(corners[:, 0], corners[:, 1]), corners[:, 2])
-    hi_t = np.maximum(np.maximum(corners[:, 0], corners[:, 1]), corners[:, 2])
-    near = np.all((lo_t[pa] <= hi_t[pb] + eps) & (lo_t[pb] <= hi_t[pa] + eps), axis=1)
-    if not np.any(near):
-        return True
-    return not bool(triangle_pairs_intersect(corners[pa[near]], corners[pb[near]], eps).any())
+    return bool(_clear_kernel(v, f, alive, fans.lo, fans.hi, old, np.array(sorted(fan_i), dtype=np.int64), i, t, eps))
+
+
+@numba.njit(cache=True)
+def _clear_kernel(
+    v: np.ndarray, f: np.ndarray, alive: np.ndarray, lo: np.ndarray, hi: np.ndarray, old: np.ndarray,
+    fan_i: np.ndarray, i: int, t: int, eps: float,
+) -> bool:
+    """:func:`_clear_of_others`: old (k, 3) the fan faces of i the collapse
+    keeps, fan_i (q,) all faces around i, lo / hi (m, 3) the faces' boxes.
+
+    Only the live triangles within the new fan's box (grown by eps) can fold
+    onto or cross it.  A fold: a new triangle and one sharing an edge with it
+    face nearly opposite ways (unit normals' dot < -0.9); a duplicate: the same
+    three vertices; a crossing: :func:`o3dcage.intersect.pair_crosses` with a
+    triangle sharing at most one vertex."""
+    k = len(old)
+    new = old.copy()
+    for r in range(k):
+        for c in range(3):
+            if new[r, c] == i:
+                new[r, c] = t
+    blo = np.full(3, np.inf)
+    bhi = np.full(3, -np.inf)
+    for r in range(k):
+        for c in range(3):
+            for d in range(3):
+                blo[d] = min(blo[d], v[new[r, c], d])
+                bhi[d] = max(bhi[d], v[new[r, c], d])
+    blo -= eps
+    bhi += eps
+    # the triangles to test: the new ones first, then the live ones near them outside i's fan
+    count = 0
+    for face in range(len(f)):
+        if alive[face] and lo[face, 0] <= bhi[0] and lo[face, 1] <= bhi[1] and lo[face, 2] <= bhi[2] \
+                and hi[face, 0] >= blo[0] and hi[face, 1] >= blo[1] and hi[face, 2] >= blo[2]:
+            count += 1
+    tris = np.empty((k + count, 3), dtype=np.int64)
+    tris[:k] = new
+    m = k
+    for face in range(len(f)):
+        if alive[face] and lo[face, 0] <= bhi[0] and lo[face, 1] <= bhi[1] and lo[face, 2] <= bhi[2] \
+                and hi[face, 0] >= blo[0] and hi[face, 1] >= blo[1] and hi[face, 2] >= blo[2]:
+            mine = False
+            for q in range(len(fan_i)):
+                if fan_i[q] == face:
+                    mine = True
+                    break
+            if not mine:
+                tris[m] = f[face]
+                m += 1
+    corners = np.empty((m, 3, 3))
+    unit = np.empty((m, 3))
+    tlo = np.empty((m, 3))
+    thi = np.empty((m, 3))
+    for j in range(m):
+        for c in range(3):
+            corners[j, c] = v[tris[j, c]]
+        e1 = corners[j, 1] - corners[j, 0]
+        e2 = corners[j, 2] - corners[j, 0]
+        nx = e1[1] * e2[2] - e1[2] * e2[1]
+        ny = e1[2] * e2[0] - e1[0] * e2[2]
+        nz = e1[0] * e2[1] - e1[1] * e2[0]
+        length = np.sqrt(nx * nx + ny * ny + nz * nz)
+        if j >= k:
+            length = max(length, 1e-300)
+        unit[j, 0], unit[j, 1], unit[j, 2] = nx / length, ny / length, nz / length
+        for d in range(3):
+            tlo[j, d] = min(min(corners[j, 0, d], corners[j, 1, d]), corners[j, 2, d])
+            thi[j, d] = max(max(corners[j, 0, d], corners[j, 1, d]), corners[j, 2, d])
+    for r in range(k):
+        for j in range(m):
+            if j == r:
+                continue
+            shared = 0
+            for c in range(3):
+                x = tris[j, c]
+                if x == new[r, 0] or x == new[r, 1] or x == new[r, 2]:
+                    shared += 1
+            if shared == 3:
+                return False  # a duplicate triangle would be non-manifold
+            if shared == 2:
+                if unit[r, 0] * unit[j, 0] + unit[r, 1] * unit[j, 1] + unit[r, 2] * unit[j, 2] < -0.9:
+                    return False  # a fold
+                continue
+            if j < k:
+                continue
+            apart = False
+            for d in range(3):
+                if tlo[r, d] > thi[j, d] + eps or tlo[j, d] > thi[r, d] + eps:
+                    apart = True
+                    break
+            if not apart and pair_crosses(corners[r], corners[j], eps):
+                return False
+    return True

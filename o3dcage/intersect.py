@@ -53,49 +53,46 @@ def _penetration(a: np.ndarray, b: np.ndarray, x0: float, x1: float, x2: float) 
 
 @numba.njit(cache=True)
 def _pairs_cross(ta: np.ndarray, tb: np.ndarray, eps: float) -> np.ndarray:
-    """(k,) bool: triangles ta[i], tb[i] (k, 3, 3) penetrate by more than eps
-    along every valid separating axis (zero-length axes do not separate)."""
-    k = ta.shape[0]
-    out = np.zeros(k, dtype=np.bool_)
+    """(k,) bool: :func:`pair_crosses` of ta[i], tb[i] (k, 3, 3)."""
+    out = np.zeros(ta.shape[0], dtype=np.bool_)
+    for i in range(ta.shape[0]):
+        out[i] = pair_crosses(ta[i], tb[i], eps)
+    return out
+
+
+@numba.njit(cache=True)
+def pair_crosses(a: np.ndarray, b: np.ndarray, eps: float) -> bool:
+    """Triangles a, b (3, 3) penetrate by more than eps along every valid
+    separating axis (zero-length axes do not separate); a compiled function,
+    for other kernels (:func:`triangle_pairs_intersect` from Python)."""
     ea = np.empty((3, 3))
     eb = np.empty((3, 3))
-    for i in range(k):
-        a, b = ta[i], tb[i]
-        for c in range(3):
-            nxt = (c + 1) % 3
-            for d in range(3):
-                ea[c, d] = a[nxt, d] - a[c, d]
-                eb[c, d] = b[nxt, d] - b[c, d]
-        nax, nay, naz, va = _unit(*_cross(ea[0, 0], ea[0, 1], ea[0, 2], ea[1, 0], ea[1, 1], ea[1, 2]))
-        nbx, nby, nbz, vb = _unit(*_cross(eb[0, 0], eb[0, 1], eb[0, 2], eb[1, 0], eb[1, 1], eb[1, 2]))
-        parallel = abs(nax * nbx + nay * nby + naz * nbz) > 1.0 - 1e-9
-        gap = abs((b[0, 0] - a[0, 0]) * nax + (b[0, 1] - a[0, 1]) * nay + (b[0, 2] - a[0, 2]) * naz)
-        hit = True
-        if parallel and gap <= eps and va and vb:
-            # coplanar: the 3-D overlap has zero thickness; the six in-plane edge normals decide
-            for e in (ea, eb):
-                for c in range(3):
-                    ux, uy, uz, ok = _unit(*_cross(nax, nay, naz, e[c, 0], e[c, 1], e[c, 2]))
-                    if ok and _penetration(a, b, ux, uy, uz) <= eps:
-                        hit = False
-                        break
-                if not hit:
-                    break
-            out[i] = hit
-            continue
-        # the two face normals first: they separate most pairs (neighbours sharing a vertex touch)
-        if (va and _penetration(a, b, nax, nay, naz) <= eps) or (vb and _penetration(a, b, nbx, nby, nbz) <= eps):
-            continue
-        for c in range(3):
-            for d in range(3):
-                ux, uy, uz, ok = _unit(*_cross(ea[c, 0], ea[c, 1], ea[c, 2], eb[d, 0], eb[d, 1], eb[d, 2]))
+    for c in range(3):
+        nxt = (c + 1) % 3
+        for d in range(3):
+            ea[c, d] = a[nxt, d] - a[c, d]
+            eb[c, d] = b[nxt, d] - b[c, d]
+    nax, nay, naz, va = _unit(*_cross(ea[0, 0], ea[0, 1], ea[0, 2], ea[1, 0], ea[1, 1], ea[1, 2]))
+    nbx, nby, nbz, vb = _unit(*_cross(eb[0, 0], eb[0, 1], eb[0, 2], eb[1, 0], eb[1, 1], eb[1, 2]))
+    parallel = abs(nax * nbx + nay * nby + naz * nbz) > 1.0 - 1e-9
+    gap = abs((b[0, 0] - a[0, 0]) * nax + (b[0, 1] - a[0, 1]) * nay + (b[0, 2] - a[0, 2]) * naz)
+    if parallel and gap <= eps and va and vb:
+        # coplanar: the 3-D overlap has zero thickness; the six in-plane edge normals decide
+        for e in (ea, eb):
+            for c in range(3):
+                ux, uy, uz, ok = _unit(*_cross(nax, nay, naz, e[c, 0], e[c, 1], e[c, 2]))
                 if ok and _penetration(a, b, ux, uy, uz) <= eps:
-                    hit = False
-                    break
-            if not hit:
-                break
-        out[i] = hit
-    return out
+                    return False
+        return True
+    # the two face normals first: they separate most pairs (neighbours sharing a vertex touch)
+    if (va and _penetration(a, b, nax, nay, naz) <= eps) or (vb and _penetration(a, b, nbx, nby, nbz) <= eps):
+        return False
+    for c in range(3):
+        for d in range(3):
+            ux, uy, uz, ok = _unit(*_cross(ea[c, 0], ea[c, 1], ea[c, 2], eb[d, 0], eb[d, 1], eb[d, 2]))
+            if ok and _penetration(a, b, ux, uy, uz) <= eps:
+                return False
+    return True
 
 
 def triangle_pairs_intersect(a: np.ndarray, b: np.ndarray, eps: float) -> np.ndarray:
