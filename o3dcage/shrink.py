@@ -69,8 +69,27 @@ class MeshSide:
         a, b = self.vertices[self.edges[:, 0]], self.vertices[self.edges[:, 1]]
         self.edge_mid32 = (0.5 * (a + b)).astype(np.float32)
         self.edge_half = 0.5 * np.linalg.norm(b - a, axis=1)
+        # the points start with the vertices (as surface_points builds them): an edge's
+        # distance to a surface is then bounded by its endpoints', no query of its own
+        n = len(self.vertices)
+        self.vertices_first = len(self.points) >= n and np.array_equal(self.points[:n], self.vertices)
         self.scene = scene if scene is not None else distance_scene(self.vertices, self.faces)
         self._grid = None
+
+    def edge_distance_bounds(self, point_distance: np.ndarray, scene) -> np.ndarray:
+        """(e,) lower bounds of the distance from every mesh edge to the surface
+        of ``scene``, given ``point_distance`` (k,) of the points to it: the
+        nearer endpoint's distance less half the edge's length (every point of
+        the edge is within half its length of an endpoint); from the edge
+        midpoints' distances (a query) when the points do not start with the
+        vertices."""
+        import open3d as o3d
+
+        if self.vertices_first:
+            ends = np.minimum(point_distance[self.edges[:, 0]], point_distance[self.edges[:, 1]])
+        else:
+            ends = scene.compute_distance(o3d.core.Tensor(self.edge_mid32)).numpy().astype(np.float64)
+        return ends - self.edge_half
 
     def near_boxes(self, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Indices of the mesh points and of the mesh edges that may lie in
@@ -203,8 +222,7 @@ def shrink_cage(
         if d_pts is None:
             cage_scene = distance_scene(v, f)
             d_pts = cage_scene.compute_distance(o3d.core.Tensor(mesh.points32)).numpy().astype(np.float64)
-            d_edges = cage_scene.compute_distance(o3d.core.Tensor(mesh.edge_mid32)).numpy().astype(np.float64)
-            d_edges -= mesh.edge_half
+            d_edges = mesh.edge_distance_bounds(d_pts, cage_scene)
         accepted = False
         changed = None  # faces whose corners changed since the last test (None: the first test)
         while np.any(s > 0):
