@@ -284,9 +284,9 @@ def _clear_kernel(
         nx = e1[1] * e2[2] - e1[2] * e2[1]
         ny = e1[2] * e2[0] - e1[0] * e2[2]
         nz = e1[0] * e2[1] - e1[1] * e2[0]
-        length = np.sqrt(nx * nx + ny * ny + nz * nz)
-        if j >= k:
-            length = max(length, 1e-300)
+        # (the new triangles passed _shape_ok: none is degenerate; the floor only keeps
+        # a zero-area one from raising)
+        length = max(np.sqrt(nx * nx + ny * ny + nz * nz), 1e-300)
         unit[j, 0], unit[j, 1], unit[j, 2] = nx / length, ny / length, nz / length
         for d in range(3):
             tlo[j, d] = min(min(corners[j, 0, d], corners[j, 1, d]), corners[j, 2, d])

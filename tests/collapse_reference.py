@@ -1,11 +1,13 @@
-"""The edge-collapse candidates vectorised over edges in numpy: the reference
-that o3dcage.decimate's compiled candidate kernel is checked against (the
-form the project used before the kernel)."""
+"""The edge-collapse steps in numpy / plain Python: the references that the
+compiled kernels of o3dcage.decimate and o3dcage.collapse are checked against
+(the forms the project used before the kernels)."""
 from __future__ import annotations
 
 import numpy as np
 
 from o3dcage.decimate import FaceTerms, star_volume, volume_gradient
+from o3dcage.intersect import triangle_pairs_intersect
+from o3dcage.vec3 import cross
 
 
 def candidates(
@@ -63,24 +65,99 @@ def candidates(
     return best, cost - old
 
 
-def collapse_candidates(
-    v: np.ndarray, f: np.ndarray, edges: np.ndarray, table: np.ndarray, normals: np.ndarray, clearance: float
-) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`_candidates` on groups of edges of similar endpoint degree, each
-    with the incident table cut to its largest degree: a few high-degree
-    vertices would otherwise pad every edge's star to twice the maximum."""
-    degree = (table >= 0).sum(axis=1)
-    need = np.maximum(degree[edges[:, 0]], degree[edges[:, 1]])
-    pos = np.empty((len(edges), 3))
-    cost = np.empty(len(edges))
-    limits = sorted({min(k, table.shape[1]) for k in (6, 8, 12)} | {table.shape[1]})
-    terms = FaceTerms(v, f, normals)
-    lower = 0
-    for k in limits:
-        ids = np.flatnonzero((need > lower) & (need <= k))
-        lower = k
-        if len(ids):
-            pos[ids], cost[ids] = _candidates(v, f, edges[ids], table[:, :k], normals, clearance, terms)
-    return pos, cost
+def independent_collapses(
+    order: np.ndarray, edges: np.ndarray, f: np.ndarray, table: np.ndarray, want: int
+) -> list[int]:
+    """Greedy set of cheapest collapses whose stars share no face, each passing
+    the link condition (a and b share exactly the two opposite vertices).
+
+    Stars are disjoint when no endpoint of one collapse lies in the closed
+    one-ring of another's endpoints."""
+    in_ring = np.zeros(len(table), dtype=bool)  # closed rings of the chosen collapses
+    endpoint = np.zeros(len(table), dtype=bool)  # endpoints of the chosen collapses
+    chosen: list[int] = []
+    for e in order.tolist():  # edges of a cage: hundreds to a few thousand
+        a, b = edges[e]
+        if in_ring[a] or in_ring[b]:
+            continue
+        fa = table[a][table[a] >= 0]
+        fb = table[b][table[b] >= 0]
+        ring_a = set(f[fa].ravel().tolist()) - {a}
+        ring_b = set(f[fb].ravel().tolist()) - {b}
+        if len((ring_a & ring_b) - {a, b}) != 2 or len(ring_a | ring_b) < 5:
+            continue
+        ring = list(ring_a | ring_b | {a, b})
+        if np.any(endpoint[ring]):
+            continue
+        in_ring[ring] = True
+        endpoint[a] = endpoint[b] = True
+        chosen.append(e)
+        if len(chosen) >= want:
+            break
+    return chosen
 
 
+def apply_collapses(
+    f: np.ndarray, v: np.ndarray, edges: np.ndarray, pos: np.ndarray, table: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
+    """Collapse every edge (b into a, a moved to pos); returns new faces, new
+    vertices and, per collapse, (new face index, old face index) of its faces."""
+    v2 = v.copy()
+    v2[edges[:, 0]] = pos
+    mapping = np.arange(len(v))
+    mapping[edges[:, 1]] = edges[:, 0]
+    g = mapping[f]
+    alive = (g[:, 0] != g[:, 1]) & (g[:, 1] != g[:, 2]) & (g[:, 2] != g[:, 0])
+    new_index = np.cumsum(alive) - 1
+    changed = []
+    for (a, b) in edges.tolist():  # the chosen collapses of one round
+        star = np.unique(np.concatenate([table[a], table[b]]))
+        star = star[star >= 0]
+        star = star[alive[star]]
+        changed.append(np.stack([new_index[star], star], axis=1))
+    return g[alive], v2, changed
+
+
+def clear_of_others(v: np.ndarray, f: np.ndarray, alive: np.ndarray, fans, i: int, t: int, eps: float) -> bool:
+    """For a collapse of i into t that passed :func:`_shape_ok`: no fold onto a
+    neighbour, no duplicate triangle and no crossing with any other triangle."""
+    fan_i, fan_t = fans.sets[i], fans.sets[t]
+    old = f[np.array(sorted(fan_i - fan_t), dtype=np.int64)]
+    new = np.where(old == i, t, old)
+    a, b, c = v[new[:, 0]], v[new[:, 1]], v[new[:, 2]]
+    n_new = cross(b - a, c - a)
+    area = np.linalg.norm(n_new, axis=1)
+    # triangles that stay as they are; only those within the new fan's bounding box
+    # can fold onto or cross it
+    pts = v[new].reshape(-1, 3)
+    lo, hi = pts.min(axis=0) - eps, pts.max(axis=0) + eps
+    near_box = alive & np.all((fans.lo <= hi) & (fans.hi >= lo), axis=1)
+    near_box[list(fan_i)] = False
+    rest = f[np.flatnonzero(near_box)]
+    unit = n_new / area[:, None]
+    # folds: a new triangle and one sharing an edge with it face nearly opposite ways
+    tris = np.concatenate([new, rest])
+    n_all = cross(v[tris[:, 1]] - v[tris[:, 0]], v[tris[:, 2]] - v[tris[:, 0]])
+    n_all /= np.maximum(np.linalg.norm(n_all, axis=1), 1e-300)[:, None]
+    shared = (tris[None, :, :, None] == new[:, None, None, :]).any(axis=3).sum(axis=2)  # (k, all)
+    shared[np.arange(len(new)), np.arange(len(new))] = 0
+    edge_nb = shared == 2
+    if np.any(edge_nb & ((unit @ n_all.T) < -0.9)):
+        return False
+    # duplicate triangles (same three vertices) would be non-manifold
+    if np.any(shared == 3):
+        return False
+    # crossings with triangles that share at most a vertex with the new one
+    far = shared <= 1
+    far[:, : len(new)] = False
+    pa, pb = np.nonzero(far)
+    if len(pa) == 0:
+        return True
+    # box overlap first (each triangle's box once, not once per pair)
+    corners = v[tris]  # (all, 3, 3); the new triangles come first
+    lo_t = np.minimum(np.minimum(corners[:, 0], corners[:, 1]), corners[:, 2])
+    hi_t = np.maximum(np.maximum(corners[:, 0], corners[:, 1]), corners[:, 2])
+    near = np.all((lo_t[pa] <= hi_t[pb] + eps) & (lo_t[pb] <= hi_t[pa] + eps), axis=1)
+    if not np.any(near):
+        return True
+    return not bool(triangle_pairs_intersect(corners[pa[near]], corners[pb[near]], eps).any())

@@ -642,3 +642,63 @@ def test_a_split_cage_that_crosses_itself_is_rebuilt_with_robust_hulls(dumbbell,
     assert first["self_intersecting"] and not first["ok"]
     _check(dumbbell, result)
     assert result.stats["method"] == "split"
+
+
+def _noisy_sphere(seed: int, resolution: int = 12) -> tuple[np.ndarray, np.ndarray]:
+    """A closed sphere mesh with jittered vertices (a few folds and crossings near the poles)."""
+    import open3d as o3d
+
+    sphere = o3d.geometry.TriangleMesh.create_sphere(radius=1.0, resolution=resolution)
+    rng = np.random.default_rng(seed)
+    v = np.asarray(sphere.vertices, dtype=np.float64)
+    return v + rng.normal(scale=0.03, size=v.shape), np.asarray(sphere.triangles, dtype=np.int64)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_compiled_collapse_set_and_stars_equal_the_python_reference(seed):
+    """independent_collapses and apply_collapses (kernels) choose the same
+    collapses and list the same stars as the plain-Python forms, in random orders."""
+    import collapse_reference as ref
+
+    from o3dcage.decimate import apply_collapses, face_normals, independent_collapses
+    from o3dcage.topology import undirected_edges
+
+    v, f = _noisy_sphere(seed)
+    table = incident_table(f, len(v))
+    edges, _, _ = undirected_edges(f)
+    rng = np.random.default_rng(seed)
+    for want in (1, 7, 10_000):
+        order = rng.permutation(len(edges))
+        chosen = independent_collapses(order, edges, f, table, want)
+        assert chosen == ref.independent_collapses(order, edges, f, table, want)
+        assert 0 < len(chosen) <= want
+        pos = 0.5 * (v[edges[chosen, 0]] + v[edges[chosen, 1]])
+        got = apply_collapses(f, v, edges[chosen], pos, table)
+        want_ = ref.apply_collapses(f, v, edges[chosen], pos, table)
+        assert np.array_equal(got[0], want_[0]) and np.array_equal(got[1], want_[1])
+        assert len(got[2]) == len(want_[2]) and all(np.array_equal(a, b) for a, b in zip(got[2], want_[2]))
+    assert independent_collapses(np.zeros(0, dtype=np.int64), edges, f, table, 3) == []
+
+
+def test_compiled_fold_and_crossing_test_equals_the_numpy_reference():
+    """collapse._clear_of_others (a kernel) answers as the numpy form on every
+    (vertex, neighbour) collapse of jittered spheres, where some fold or cross."""
+    import collapse_reference as ref
+
+    from o3dcage.collapse import _clear_of_others, _Fans
+
+    answers = []
+    for seed in range(3):
+        v, f = _noisy_sphere(seed, resolution=8)
+        v[::7] *= 1.0 + 0.4 * np.random.default_rng(seed).random((len(v[::7]), 1))  # spikes
+        fans = _Fans(v, f)
+        alive = np.ones(len(f), dtype=bool)
+        eps = 1e-9 * float(np.linalg.norm(v.max(axis=0) - v.min(axis=0)))
+        for i in range(len(v)):
+            for t in sorted({x for face in fans.sets[i] for x in f[face].tolist()} - {i}):
+                if not fans.sets[i] - fans.sets[t]:
+                    continue
+                got = _clear_of_others(v, f, alive, fans, i, t, eps)
+                assert got == ref.clear_of_others(v, f, alive, fans, i, t, eps), (seed, i, t)
+                answers.append(got)
+    assert any(answers) and not all(answers)
