@@ -43,7 +43,7 @@ def test_bench_runs_every_method_and_records_the_broken_mesh(tmp_path, mesh_fold
             r = rows[(mesh, method)]
             assert r["status"] == "ok" and r["watertight"] and r["enclosing"] and not r["self_intersecting"]
             assert r["cv"] == pytest.approx(r["c"] / r["v"], rel=1e-9) and r["cv"] > 1.0
-            assert r["timings"]["total"] >= r["timings"]["load"]
+            assert r["timings"]["total"] >= r["timings"]["load"] + r["timings"]["kernels"]
     assert rows[("brick", "obb")]["f"] == 12
     # the oriented box of a box is the box plus the offset: c/v close to 1
     assert rows[("brick", "obb")]["cv"] < 1.1
@@ -54,7 +54,7 @@ def test_bench_runs_every_method_and_records_the_broken_mesh(tmp_path, mesh_fold
     saved = json.loads((out / "results.json").read_text())
     assert saved["summary"]["obb"]["ok"] == 2 and saved["summary"]["obb"]["failed"] == 1
     md = (out / "results.md").read_text()
-    assert re.search(r"\| mesh \| method \| v \| c \| c/v \| f \| T load \|.*\| T total \| watertight \| enclosing \| "
+    assert re.search(r"\| mesh \| method \| v \| c \| c/v \| f \| T kernels \| T load \|.*\| T total \| watertight \| enclosing \| "
                      r"self-intersecting \| status \|", md)
     assert "open / obb: invalid_input" in md
     page = (out / "results.html").read_text()

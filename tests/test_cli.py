@@ -36,7 +36,7 @@ def test_cli_writes_verified_cage_and_report(tmp_path):
     assert ver["watertight"] and ver["enclosing"] and not ver["self_intersecting"]
     assert ver["volume_ratio"] > 1.0
     assert report["input"]["vertices"] == len(v)
-    assert set(report["timings"]) >= {"load", "cage", "verify", "total"}
+    assert set(report["timings"]) >= {"kernels", "load", "cage", "verify", "total"}
     assert (out / "cage.ply").exists() and (out / "report.md").exists()
     assert report["config"]["cage"]["method"] == "obb"
 
