@@ -22,6 +22,7 @@ def load_kernels() -> float:
     from .decimate import _lp_refine, apply_collapses, collapse_candidates, face_normals, independent_collapses
     from .intersect import triangle_pairs_intersect
     from .topology import undirected_edges
+    from .tridist import point_triangle_distance, point_triangle_pairs
 
     start = time.perf_counter()
     # an octahedron: every vertex of degree 4
@@ -29,6 +30,8 @@ def load_kernels() -> float:
     f = np.array([[0, 2, 4], [2, 1, 4], [1, 3, 4], [3, 0, 4], [2, 0, 5], [1, 2, 5], [3, 1, 5], [0, 3, 5]])
     tri = v[f]
     triangle_pairs_intersect(tri[:4], tri[4:], 1e-9)
+    point_triangle_distance(v, tri)
+    point_triangle_pairs(v[:2], tri[:2])
     lo, hi = tri.min(axis=1), tri.max(axis=1)
     hi[0] += 100.0  # one long box: the range kernel too
     overlapping_pairs(lo, hi)

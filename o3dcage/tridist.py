@@ -1,88 +1,116 @@
-"""Exact point–triangle distances, vectorised over all (point, triangle) pairs."""
+"""Exact point–triangle distances (compiled kernels over pairs / all pairs)."""
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 
-def point_triangle_distance(points: np.ndarray, triangles: np.ndarray, chunk: int = 4096) -> np.ndarray:
+def point_triangle_distance(points: np.ndarray, triangles: np.ndarray) -> np.ndarray:
     """Euclidean distance from every point to every triangle.
 
     points: (k, 3) float64; triangles: (m, 3, 3) float64.
     Returns (k, m) float64.  Closest points by the Voronoi-region method
     (vertex, edge and face regions), degenerate triangles handled as segments.
     """
-    p = np.asarray(points, dtype=np.float64)
-    t = np.asarray(triangles, dtype=np.float64)
-    out = np.empty((len(p), len(t)))
-    if len(p) == 0 or len(t) == 0:
-        return out
-    a, b, c = t[:, 0], t[:, 1], t[:, 2]
-    ab, ac = b - a, c - a
-    for start in range(0, len(p), chunk):
-        q = p[start : start + chunk, None, :]  # (k, 1, 3)
-        out[start : start + chunk] = np.linalg.norm(q - _closest(q, a, b, c, ab, ac), axis=2)
-    return out
+    p = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
+    t = np.ascontiguousarray(triangles, dtype=np.float64).reshape(-1, 3, 3)
+    return _all_pairs_kernel(p, t)
 
 
 def point_triangle_pairs(points: np.ndarray, triangles: np.ndarray) -> np.ndarray:
     """Euclidean distance from point k to triangle k: points (k, 3), triangles
     (k, 3, 3) float64; returns (k,) float64 (same method as
     :func:`point_triangle_distance`)."""
-    q = np.asarray(points, dtype=np.float64)
-    t = np.asarray(triangles, dtype=np.float64)
-    if len(q) == 0:
-        return np.zeros(0)
-    a, b, c = t[:, 0], t[:, 1], t[:, 2]
-    return np.linalg.norm(q - _closest(q, a, b, c, b - a, c - a), axis=-1)
+    q = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
+    t = np.ascontiguousarray(triangles, dtype=np.float64).reshape(-1, 3, 3)
+    if len(q) != len(t):
+        raise ValueError(f"point_triangle_pairs: {len(q)} points and {len(t)} triangles")
+    return _pairs_kernel(q, t)
 
 
-def _closest(q, a, b, c, ab, ac):
-    """(k, m, 3) closest points of triangles (a, b, c) to points q (k, 1, 3)."""
-    dot = lambda u, v: np.einsum("...d,...d->...", u, v)  # noqa: E731
+@numba.njit(cache=True)
+def _pairs_kernel(q: np.ndarray, t: np.ndarray) -> np.ndarray:
+    out = np.empty(len(q))
+    for k in range(len(q)):
+        out[k] = _distance(q[k], t[k])
+    return out
+
+
+@numba.njit(cache=True)
+def _all_pairs_kernel(p: np.ndarray, t: np.ndarray) -> np.ndarray:
+    out = np.empty((len(p), len(t)))
+    for i in range(len(p)):
+        for j in range(len(t)):
+            out[i, j] = _distance(p[i], t[j])
+    return out
+
+
+@numba.njit(cache=True)
+def _dot(u0: float, u1: float, u2: float, v0: float, v1: float, v2: float) -> float:
+    # summed in the order numpy's einsum sums three products ((0 + 2) + 1): the same
+    # floats as the vectorised form (tests/tridist_reference.py), so the same decisions
+    return (u0 * v0 + u2 * v2) + u1 * v1
+
+
+@numba.njit(cache=True)
+def _clip01(x: float) -> float:
+    return min(max(x, 0.0), 1.0)
+
+
+@numba.njit(cache=True)
+def _distance(q: np.ndarray, tri: np.ndarray) -> float:
+    """Distance from q (3,) to triangle tri (3, 3): the closest point by region
+    (the vertex regions first, then the edges ab, ac, bc, then the face), the
+    nearest of the three edges as segments for a degenerate triangle
+    (|twice the signed area terms| <= 1e-30)."""
+    a, b, c = tri[0], tri[1], tri[2]
+    ab = b - a
+    ac = c - a
     ap = q - a
-    d1, d2 = dot(ab, ap), dot(ac, ap)
     bp = q - b
-    d3, d4 = dot(ab, bp), dot(ac, bp)
     cp = q - c
-    d5, d6 = dot(ab, cp), dot(ac, cp)
+    d1 = _dot(ab[0], ab[1], ab[2], ap[0], ap[1], ap[2])
+    d2 = _dot(ac[0], ac[1], ac[2], ap[0], ap[1], ap[2])
+    d3 = _dot(ab[0], ab[1], ab[2], bp[0], bp[1], bp[2])
+    d4 = _dot(ac[0], ac[1], ac[2], bp[0], bp[1], bp[2])
+    d5 = _dot(ab[0], ab[1], ab[2], cp[0], cp[1], cp[2])
+    d6 = _dot(ac[0], ac[1], ac[2], cp[0], cp[1], cp[2])
     va = d3 * d6 - d5 * d4
     vb = d5 * d2 - d1 * d6
     vc = d1 * d4 - d3 * d2
-    with np.errstate(divide="ignore", invalid="ignore"):
-        denom = va + vb + vc
-        v = np.where(denom != 0, vb / denom, 0.0)
-        w = np.where(denom != 0, vc / denom, 0.0)
-        result = a + v[..., None] * ab + w[..., None] * ac  # face region
-        # edge regions
-        t_ab = np.clip(np.where(d1 - d3 != 0, d1 / (d1 - d3), 0.0), 0, 1)
-        t_ac = np.clip(np.where(d2 - d6 != 0, d2 / (d2 - d6), 0.0), 0, 1)
-        t_bc = np.clip(np.where((d4 - d3) + (d5 - d6) != 0, (d4 - d3) / ((d4 - d3) + (d5 - d6)), 0.0), 0, 1)
-    on_ab = (vc <= 0) & (d1 >= 0) & (d3 <= 0)
-    on_ac = (vb <= 0) & (d2 >= 0) & (d6 <= 0)
-    on_bc = (va <= 0) & ((d4 - d3) >= 0) & ((d5 - d6) >= 0)
-    result = np.where(on_bc[..., None], b + t_bc[..., None] * (c - b), result)
-    result = np.where(on_ac[..., None], a + t_ac[..., None] * ac, result)
-    result = np.where(on_ab[..., None], a + t_ab[..., None] * ab, result)
-    # vertex regions
-    at_a = (d1 <= 0) & (d2 <= 0)
-    at_b = (d3 >= 0) & (d4 <= d3)
-    at_c = (d6 >= 0) & (d5 <= d6)
-    shape = result.shape
-    result = np.where(at_c[..., None], np.broadcast_to(c, shape), result)
-    result = np.where(at_b[..., None], np.broadcast_to(b, shape), result)
-    result = np.where(at_a[..., None], np.broadcast_to(a, shape), result)
-    # degenerate (zero-area) triangles: nearest of the three edges as segments
-    degenerate = np.abs(denom) <= 1e-30
-    if np.any(degenerate):
-        best = result
-        bestd = np.full(shape[:-1], np.inf)
-        for u, e in ((a, ab), (a, ac), (b, c - b)):
-            ee = dot(e, e)
-            tt = np.clip(np.where(ee > 0, dot(q - u, e) / np.where(ee > 0, ee, 1.0), 0.0), 0, 1)
-            cand = u + tt[..., None] * e
-            dd = np.linalg.norm(q - cand, axis=-1)
-            better = degenerate & (dd < bestd)
-            best = np.where(better[..., None], cand, best)
-            bestd = np.where(better, dd, bestd)
-        result = best
-    return result
+    denom = va + vb + vc
+    if abs(denom) <= 1e-30:
+        best = np.inf
+        for s in range(3):
+            u = a if s < 2 else b
+            e = ab if s == 0 else (ac if s == 1 else c - b)
+            ee = _dot(e[0], e[1], e[2], e[0], e[1], e[2])
+            tt = 0.0
+            if ee > 0:
+                w = q - u
+                tt = _dot(w[0], w[1], w[2], e[0], e[1], e[2]) / ee
+            tt = _clip01(tt)
+            x = q - (u + tt * e)
+            dd = np.sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2])
+            if dd < best:
+                best = dd
+        return best
+    if d1 <= 0 and d2 <= 0:
+        r = a
+    elif d3 >= 0 and d4 <= d3:
+        r = b
+    elif d6 >= 0 and d5 <= d6:
+        r = c
+    elif vc <= 0 and d1 >= 0 and d3 <= 0:
+        r = a + _clip01(d1 / (d1 - d3) if d1 - d3 != 0 else 0.0) * ab
+    elif vb <= 0 and d2 >= 0 and d6 <= 0:
+        r = a + _clip01(d2 / (d2 - d6) if d2 - d6 != 0 else 0.0) * ac
+    elif va <= 0 and (d4 - d3) >= 0 and (d5 - d6) >= 0:
+        den = (d4 - d3) + (d5 - d6)
+        r = b + _clip01((d4 - d3) / den if den != 0 else 0.0) * (c - b)
+    else:
+        v = vb / denom
+        w = vc / denom
+        r = a + v * ab + w * ac
+    x = q - r
+    return np.sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2])

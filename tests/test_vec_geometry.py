@@ -93,3 +93,34 @@ def test_compiled_pair_test_equals_the_vectorised_reference():
         assert 0 < want.sum() < k
         assert np.array_equal(got, want)
     assert triangle_pairs_intersect(np.zeros((0, 3, 3)), np.zeros((0, 3, 3)), 1e-9).shape == (0,)
+
+
+def test_compiled_point_triangle_distances_equal_the_vectorised_reference():
+    """tridist's kernels give the vectorised numpy distances
+    (tests/tridist_reference.py) in every Voronoi region and on degenerate
+    triangles (a segment, a point): to the last bit on this numpy (the kernel
+    sums three products in einsum's order), to 1e-12 in any case."""
+    import tridist_reference as ref
+
+    rng = np.random.default_rng(4)
+    tri = rng.normal(size=(60, 3, 3))
+    tri[50:55, 2] = tri[50:55, 1]  # segments
+    tri[55:] = tri[55:, :1]  # points
+    pts = np.concatenate([rng.normal(scale=2.0, size=(300, 3)), tri[:20].mean(axis=1), tri[:20, 0]])
+    got = point_triangle_distance(pts, tri)
+    want = ref.point_triangle_distance(pts, tri)
+    assert got.shape == (len(pts), len(tri))
+    assert np.allclose(got, want, rtol=0, atol=1e-12)
+    q = rng.normal(size=(500, 3))
+    t = tri[rng.integers(0, len(tri), 500)]
+    assert np.allclose(point_triangle_pairs(q, t), ref.point_triangle_pairs(q, t), rtol=0, atol=1e-12)
+    # against dense sampling of the triangles: the distances are the true ones
+    u, v = np.meshgrid(np.linspace(0, 1, 201), np.linspace(0, 1, 201))
+    inside = u + v <= 1
+    for j in (0, 7, 51, 57):
+        a, b, c = tri[j]
+        samples = a + u[inside][:, None] * (b - a) + v[inside][:, None] * (c - a)
+        brute = np.linalg.norm(pts[:50, None] - samples[None], axis=2).min(axis=1)
+        assert np.all(got[:50, j] <= brute + 1e-12) and np.all(brute - got[:50, j] <= 0.02)
+    assert point_triangle_distance(np.zeros((0, 3)), tri).shape == (0, 60)
+    assert point_triangle_pairs(np.zeros((0, 3)), np.zeros((0, 3, 3))).shape == (0,)
