@@ -208,4 +208,8 @@ def nearest_face_pairs(
             pos = starts[edge_id] + side
             ok = pos < ends[edge_id]
             pairs.append(np.stack([face_of[order[pos[ok]]], ids[at_edge][ok]], axis=1))
-    return np.unique(np.concatenate(pairs), axis=0)
+    pairs = np.concatenate(pairs)
+    # distinct rows in (face, point id) order: one integer key per row (ids < n_ids)
+    n_ids = int(ids.max()) + 1
+    key = np.unique(pairs[:, 0] * n_ids + pairs[:, 1])
+    return np.stack([key // n_ids, key % n_ids], axis=1)

@@ -2,13 +2,14 @@
 
 The local tests of the mesh collapses ask, per round, which mesh points and
 edges lie near the stars that changed.  Testing every mesh point each round
-costs a ray query per point; the grid marks the cells the boxes touch (a 3-D
-difference array: eight ±1 updates per box, then three cumulative sums) and
-looks each point's precomputed cell up — a superset of the points in the
-boxes, found in a few milliseconds.
+costs a ray query per point; the grid marks the cells the boxes touch (a
+compiled loop over each box's range of cells) and looks each point's
+precomputed cell up — a superset of the points in the boxes, found in a few
+milliseconds.
 """
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 
@@ -35,11 +36,18 @@ class CellGrid:
         """(cells,) bool: the cells that any box (b, 3) lo..hi overlaps (boxes off the grid
         are clamped to it, so a point is marked whenever its clamped cell is); a box with
         lo > hi on an axis is read as the box between the two."""
-        d = self.dims
         lo, hi = np.minimum(lo, hi), np.maximum(lo, hi)
-        a, b = self._index(lo), self._index(hi) + 1
-        acc = np.zeros((d[0] + 1, d[1] + 1, d[2] + 1), dtype=np.int64)
-        for corner in range(8):  # +1 / -1 at the eight corners of every box
-            pick = [(a, b)[(corner >> k) & 1][:, k] for k in range(3)]
-            np.add.at(acc, (pick[0], pick[1], pick[2]), (-1) ** bin(corner).count("1"))
-        return (acc.cumsum(0).cumsum(1).cumsum(2)[: d[0], : d[1], : d[2]] > 0).ravel()
+        return _mark_cells(self._index(lo), self._index(hi), self.dims.astype(np.int64))
+
+
+@numba.njit(cache=True)
+def _mark_cells(first: np.ndarray, last: np.ndarray, dims: np.ndarray) -> np.ndarray:
+    """(cells,) bool: the cells of the index boxes first..last (b, 3), inclusive."""
+    out = np.zeros(dims[0] * dims[1] * dims[2], dtype=np.bool_)
+    for k in range(len(first)):
+        for x in range(first[k, 0], last[k, 0] + 1):
+            for y in range(first[k, 1], last[k, 1] + 1):
+                row = (x * dims[1] + y) * dims[2]
+                for z in range(first[k, 2], last[k, 2] + 1):
+                    out[row + z] = True
+    return out

@@ -19,6 +19,7 @@ def load_kernels() -> float:
     """Compile or load every compiled kernel of the package; returns the seconds it took."""
     from .box_pairs import overlapping_pairs
     from .cage_solve import incident_table
+    from .cell_grid import CellGrid
     from .decimate import _lp_refine, apply_collapses, collapse_candidates, face_normals, independent_collapses
     from .intersect import triangle_pairs_intersect
     from .topology import undirected_edges
@@ -35,6 +36,7 @@ def load_kernels() -> float:
     lo, hi = tri.min(axis=1), tri.max(axis=1)
     hi[0] += 100.0  # one long box: the range kernel too
     overlapping_pairs(lo, hi)
+    CellGrid(v, 4).touched(lo[:2], hi[:2])
     table = incident_table(f, len(v))
     normals, _ = face_normals(v, f)
     edges, _, _ = undirected_edges(f)

@@ -65,3 +65,21 @@ def test_cell_grid_marks_every_point_inside_a_box() -> None:
     assert inside.sum() > 0 and np.all(picked[inside])
     assert picked.sum() < 0.5 * len(pts)  # local: far fewer than all points
     assert not grid.touched(lo[:0], hi[:0]).any()
+
+
+def test_cell_grid_marks_exactly_the_cells_of_the_boxes() -> None:
+    """touched() marks a cell iff some box's (clamped) cell range holds it: the
+    same cells as a direct count of every cell's overlapping boxes."""
+    from o3dcage.cell_grid import CellGrid
+
+    rng = np.random.default_rng(8)
+    grid = CellGrid(rng.uniform(-1, 1, (2000, 3)), 9)
+    lo = rng.uniform(-1.5, 1.2, (25, 3))
+    hi = lo + rng.uniform(-0.2, 0.6, (25, 3))  # some reversed on an axis, some off the grid
+    got = grid.touched(lo, hi).reshape(tuple(grid.dims))
+    a = grid._index(np.minimum(lo, hi))
+    b = grid._index(np.maximum(lo, hi))
+    cells = np.stack(np.meshgrid(*[np.arange(d) for d in grid.dims], indexing="ij"), axis=-1)  # (X, Y, Z, 3)
+    want = np.any(np.all((cells[..., None, :] >= a) & (cells[..., None, :] <= b), axis=-1), axis=-1)
+    assert got.any() and not got.all()
+    assert np.array_equal(got, want)
