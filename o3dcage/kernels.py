@@ -22,6 +22,7 @@ def load_kernels() -> float:
     from .cell_grid import CellGrid
     from .decimate import _lp_refine, apply_collapses, collapse_candidates, face_normals, independent_collapses
     from .intersect import triangle_pairs_intersect
+    from .slicing import plane_loops
     from .topology import undirected_edges
     from .tridist import point_triangle_distance, point_triangle_pairs
 
@@ -37,6 +38,10 @@ def load_kernels() -> float:
     hi[0] += 100.0  # one long box: the range kernel too
     overlapping_pairs(lo, hi)
     CellGrid(v, 4).touched(lo[:2], hi[:2])
+    plane_loops(v, f, np.zeros(3), np.array([0.0, 0.0, 1.0]))
+    frozen = f.copy()
+    frozen.setflags(write=False)  # a Shape's faces are read-only: numba compiles that type apart
+    plane_loops(v, frozen, np.zeros(3), np.array([0.0, 0.0, 1.0]))
     table = incident_table(f, len(v))
     normals, _ = face_normals(v, f)
     edges, _, _ = undirected_edges(f)

@@ -5,12 +5,14 @@ A plane ``(x - origin) . normal = 0`` splits the vertices into a negative side
 vertex lies *on* the plane, so every triangle with mixed sides has exactly two
 crossing edges and, on a closed 2-manifold, the crossings form closed loops.
 Loops are the connected components of the graph "crossing edge — triangle —
-crossing edge"; everything is vectorised over triangles.
+crossing edge"; vectorised over triangles (the triangles that cross, one
+compiled pass).
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
@@ -55,8 +57,7 @@ def plane_loops(
     f = np.asarray(faces, dtype=np.int64)
     d = (v - np.asarray(origin, dtype=np.float64)) @ np.asarray(normal, dtype=np.float64)
     pos = d >= 0.0
-    p0, p1, p2 = pos[f[:, 0]], pos[f[:, 1]], pos[f[:, 2]]
-    mixed = np.flatnonzero((p0 != p1) | (p1 != p2))  # triangles with both sides
+    mixed = _mixed_faces(f, pos)  # triangles with both sides
     empty = (np.zeros((0, 3)), np.zeros((0, 2), np.int64), np.zeros((0, 2), np.int64), np.zeros(0, np.int64))
     if len(mixed) == 0:
         return empty
@@ -78,6 +79,20 @@ def plane_loops(
     graph = coo_matrix((np.ones(len(inverse)), (inverse[:, 0], inverse[:, 1])), shape=(k, k))
     _, loop = connected_components(graph, directed=False)
     return points, edges, inverse, loop.astype(np.int64)
+
+
+@numba.njit(cache=True)
+def _mixed_faces(f: np.ndarray, pos: np.ndarray) -> np.ndarray:
+    """(t,) int64 ascending indices of the faces f (m, 3) whose corners lie on
+    both sides (pos (n,) bool); one compiled pass over the faces."""
+    out = np.empty(len(f), dtype=np.int64)
+    count = 0
+    for t in range(len(f)):
+        a = pos[f[t, 0]]
+        if a != pos[f[t, 1]] or a != pos[f[t, 2]]:
+            out[count] = t
+            count += 1
+    return out[:count]
 
 
 def loop_around(
