@@ -289,6 +289,7 @@ def _independent_kernel(order: np.ndarray, edges: np.ndarray, f: np.ndarray, tab
     seen_a = np.full(n, -1, dtype=np.int64)  # stamp: in the ring of a of edge number `step`
     seen_b = np.full(n, -1, dtype=np.int64)
     ring = np.empty(6 * width + 2, dtype=np.int64)  # the union of both rings (distinct)
+    ring_b = np.empty(3 * width, dtype=np.int64)
     chosen = np.empty(min(max(want, 0), len(order)), dtype=np.int64)
     count = 0
     for step in range(len(order)):
@@ -298,32 +299,15 @@ def _independent_kernel(order: np.ndarray, edges: np.ndarray, f: np.ndarray, tab
         a, b = edges[e, 0], edges[e, 1]
         if in_ring[a] or in_ring[b]:
             continue
-        size = 0
-        for k in range(width):
-            t = table[a, k]
-            if t < 0:
-                continue
-            for c in range(3):
-                x = f[t, c]
-                if x != a and seen_a[x] != step:
-                    seen_a[x] = step
-                    ring[size] = x
-                    size += 1
+        size = _ring_into(a, table, f, seen_a, step, ring)
         common = 0
-        for k in range(width):
-            t = table[b, k]
-            if t < 0:
-                continue
-            for c in range(3):
-                x = f[t, c]
-                if x != b and seen_b[x] != step:
-                    seen_b[x] = step
-                    if seen_a[x] == step:
-                        if x != a:
-                            common += 1
-                    else:
-                        ring[size] = x
-                        size += 1
+        for r in range(_ring_into(b, table, f, seen_b, step, ring_b)):
+            x = ring_b[r]
+            if seen_a[x] == step:
+                common += x != a
+            else:
+                ring[size] = x
+                size += 1
         if common != 2 or size < 5:
             continue
         clash = endpoint[a] or endpoint[b]
@@ -340,6 +324,24 @@ def _independent_kernel(order: np.ndarray, edges: np.ndarray, f: np.ndarray, tab
         chosen[count] = e
         count += 1
     return chosen[:count]
+
+
+@numba.njit(cache=True)
+def _ring_into(w: int, table: np.ndarray, f: np.ndarray, seen: np.ndarray, step: int, out: np.ndarray) -> int:
+    """Write the distinct neighbours of vertex w (the corners of its faces but w)
+    to out, stamping them with ``step`` in ``seen``; returns how many."""
+    size = 0
+    for k in range(table.shape[1]):
+        t = table[w, k]
+        if t < 0:
+            continue
+        for c in range(3):
+            x = f[t, c]
+            if x != w and seen[x] != step:
+                seen[x] = step
+                out[size] = x
+                size += 1
+    return size
 
 
 def apply_collapses(

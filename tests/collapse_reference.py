@@ -97,25 +97,16 @@ def independent_collapses(
     return chosen
 
 
-def apply_collapses(
-    f: np.ndarray, v: np.ndarray, edges: np.ndarray, pos: np.ndarray, table: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
-    """Collapse every edge (b into a, a moved to pos); returns new faces, new
-    vertices and, per collapse, (new face index, old face index) of its faces."""
-    v2 = v.copy()
-    v2[edges[:, 0]] = pos
-    mapping = np.arange(len(v))
-    mapping[edges[:, 1]] = edges[:, 0]
-    g = mapping[f]
-    alive = (g[:, 0] != g[:, 1]) & (g[:, 1] != g[:, 2]) & (g[:, 2] != g[:, 0])
-    new_index = np.cumsum(alive) - 1
+def star_pairs(edges: np.ndarray, table: np.ndarray, alive: np.ndarray, new_index: np.ndarray) -> list[np.ndarray]:
+    """Per collapse (a, b) of ``edges``: (new index, old index) rows of the
+    distinct faces around a or b that stay ``alive``, ascending by old index."""
     changed = []
-    for (a, b) in edges.tolist():  # the chosen collapses of one round
+    for (a, b) in edges.tolist():
         star = np.unique(np.concatenate([table[a], table[b]]))
         star = star[star >= 0]
         star = star[alive[star]]
         changed.append(np.stack([new_index[star], star], axis=1))
-    return g[alive], v2, changed
+    return changed
 
 
 def clear_of_others(v: np.ndarray, f: np.ndarray, alive: np.ndarray, fans, i: int, t: int, eps: float) -> bool:

@@ -55,3 +55,20 @@ def pairs_intersect(a: np.ndarray, b: np.ndarray, eps: float) -> np.ndarray:
         ipu, ipv = unit(in_plane)
         crossing[coplanar] = overlap(a[coplanar], b[coplanar], ipu, ipv).min(axis=1) > eps
     return crossing
+
+
+def random_pairs(k: int, seed: int, scale: float, share: float, flat: float, degenerate: float):
+    """((k, 3, 3), (k, 3, 3), (k,) flat mask) random triangle pairs: b near a
+    (``scale``), sharing a corner with probability ``share``, both flattened
+    onto z = 0 with ``flat``, b's last corner on its second with ``degenerate``."""
+    rng = np.random.default_rng(seed)
+    a = rng.normal(size=(k, 3, 3))
+    b = a + rng.normal(scale=scale, size=(k, 3, 3))
+    shared = rng.random(k) < share
+    b[shared, 0] = a[shared, 0]
+    planar = rng.random(k) < flat
+    a[planar, :, 2] = 0.0
+    b[planar, :, 2] = 0.0
+    bad = rng.random(k) < degenerate
+    b[bad, 2] = b[bad, 1]
+    return a, b, planar

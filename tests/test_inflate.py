@@ -673,10 +673,15 @@ def test_compiled_collapse_set_and_stars_equal_the_python_reference(seed):
         assert chosen == ref.independent_collapses(order, edges, f, table, want)
         assert 0 < len(chosen) <= want
         pos = 0.5 * (v[edges[chosen, 0]] + v[edges[chosen, 1]])
-        got = apply_collapses(f, v, edges[chosen], pos, table)
-        want_ = ref.apply_collapses(f, v, edges[chosen], pos, table)
-        assert np.array_equal(got[0], want_[0]) and np.array_equal(got[1], want_[1])
-        assert len(got[2]) == len(want_[2]) and all(np.array_equal(a, b) for a, b in zip(got[2], want_[2]))
+        f2, v2, changed = apply_collapses(f, v, edges[chosen], pos, table)
+        assert np.array_equal(v2[edges[chosen, 0]], pos) and len(f2) == len(f) - 2 * len(chosen)
+        mapping = np.arange(len(v))
+        mapping[edges[chosen, 1]] = edges[chosen, 0]
+        g = mapping[f]
+        alive = (g[:, 0] != g[:, 1]) & (g[:, 1] != g[:, 2]) & (g[:, 2] != g[:, 0])
+        want_ = ref.star_pairs(edges[chosen], table, alive, np.cumsum(alive) - 1)
+        assert len(changed) == len(want_) and all(np.array_equal(a, b) for a, b in zip(changed, want_))
+        assert all(np.array_equal(f2[c[:, 0]], g[c[:, 1]]) for c in changed)  # each face keeps its slot
     assert independent_collapses(np.zeros(0, dtype=np.int64), edges, f, table, 3) == []
 
 

@@ -68,19 +68,13 @@ def test_compiled_pair_test_equals_the_vectorised_reference():
     exactly the answers of the eleven-axis test vectorised in numpy
     (tests/sat_reference.py) on random, vertex-sharing, coplanar, touching,
     near-coplanar and degenerate pairs, for several eps."""
-    from sat_reference import pairs_intersect
+    from sat_reference import pairs_intersect, random_pairs
 
     from o3dcage.intersect import triangle_pairs_intersect
 
-    rng = np.random.default_rng(11)
     k = 6000
-    a = rng.normal(size=(k, 3, 3))
-    b = a + rng.normal(scale=0.4, size=(k, 3, 3))
-    share = rng.random(k) < 0.3
-    b[share, 0] = a[share, 0]
-    flat = rng.random(k) < 0.15
-    a[flat, :, 2] = 0.0
-    b[flat, :, 2] = 0.0
+    a, b, _ = random_pairs(k, 11, scale=0.4, share=0.3, flat=0.15, degenerate=0.0)
+    rng = np.random.default_rng(12)
     tilt = rng.random(k) < 0.05  # nearly coplanar: within and just outside the parallel test
     b[tilt, :, 2] = rng.choice([1e-13, 1e-7], size=(int(tilt.sum()), 1)) * rng.normal(size=(int(tilt.sum()), 3))
     degenerate = rng.random(k) < 0.03

@@ -82,17 +82,10 @@ def test_pair_test_agrees_with_the_full_separating_axis_set():
         valid = np.concatenate([va[:, None], vb[:, None], cv], axis=1)
         return _overlap(a, b, axes, valid).min(axis=1) > eps
 
-    rng = np.random.default_rng(0)
+    from sat_reference import random_pairs
+
     k = 4000
-    a = rng.normal(size=(k, 3, 3))
-    b = a + rng.normal(scale=0.3, size=(k, 3, 3))
-    share = rng.random(k) < 0.5
-    b[share, 0] = a[share, 0]
-    flat = rng.random(k) < 0.1
-    a[flat, :, 2] = 0.0
-    b[flat, :, 2] = 0.0
-    degenerate = rng.random(k) < 0.02
-    b[degenerate, 2] = b[degenerate, 1]
+    a, b, flat = random_pairs(k, 0, scale=0.3, share=0.5, flat=0.1, degenerate=0.02)
     for eps in (0.0, 1e-3):
         got = triangle_pairs_intersect(a, b, eps)
         assert 0 < got.sum() < k
