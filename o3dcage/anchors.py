@@ -209,7 +209,8 @@ def nearest_face_pairs(
             ok = pos < ends[edge_id]
             pairs.append(np.stack([face_of[order[pos[ok]]], ids[at_edge][ok]], axis=1))
     pairs = np.concatenate(pairs)
-    # distinct rows in (face, point id) order: one integer key per row (ids < n_ids)
-    n_ids = int(ids.max()) + 1
-    key = np.unique(pairs[:, 0] * n_ids + pairs[:, 1])
-    return np.stack([key // n_ids, key % n_ids], axis=1)
+    # distinct rows in (face, point id) order: one integer key per row (ids shifted to 0..span-1)
+    low = int(ids.min())
+    span = int(ids.max()) - low + 1
+    key = np.unique(pairs[:, 0] * span + (pairs[:, 1] - low))
+    return np.stack([key // span, key % span + low], axis=1)

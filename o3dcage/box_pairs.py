@@ -32,6 +32,8 @@ def overlapping_pairs(lo: np.ndarray, hi: np.ndarray, marked: np.ndarray | None 
         raise ValueError("box corners must be finite (and below 1e300 in magnitude)")
     m = len(lo)
     mk = np.ones(m, dtype=bool) if marked is None else np.ascontiguousarray(marked, dtype=bool)
+    if lo.shape != (m, 3) or hi.shape != (m, 3) or mk.shape != (m,):
+        raise ValueError(f"overlapping_pairs: lo {lo.shape}, hi {hi.shape} and marked {mk.shape} do not match (m, 3), (m,)")
     if m < 2 or not np.any(mk):
         return np.zeros((0, 2), dtype=np.int64)
     ext = (hi - lo).max(axis=1)

@@ -272,11 +272,12 @@ def independent_collapses(
 
     Stars are disjoint when no endpoint of one collapse lies in the closed
     one-ring of another's endpoints.  order: (k,) edge ids, cheapest first;
-    edges: (e, 2); f: (m, 3); table: (n, K) incident faces, -1 padded.
+    edges: (e, 2); f: (m, 3); table: (n, K) incident faces, -1 padded; want:
+    at most this many (at least one is taken when any passes).
     Returns the chosen edge ids in order."""
     chosen = _independent_kernel(
         np.ascontiguousarray(order, dtype=np.int64), np.ascontiguousarray(edges, dtype=np.int64),
-        np.ascontiguousarray(f, dtype=np.int64), np.ascontiguousarray(table, dtype=np.int64), int(want),
+        np.ascontiguousarray(f, dtype=np.int64), np.ascontiguousarray(table, dtype=np.int64), max(int(want), 1),
     )
     return chosen.tolist()
 

@@ -74,23 +74,25 @@ def pair_crosses(a: np.ndarray, b: np.ndarray, eps: float) -> bool:
             eb[c, d] = b[nxt, d] - b[c, d]
     nax, nay, naz, va = _unit(*_cross(ea[0, 0], ea[0, 1], ea[0, 2], ea[1, 0], ea[1, 1], ea[1, 2]))
     nbx, nby, nbz, vb = _unit(*_cross(eb[0, 0], eb[0, 1], eb[0, 2], eb[1, 0], eb[1, 1], eb[1, 2]))
-    parallel = abs(nax * nbx + nay * nby + naz * nbz) > 1.0 - 1e-9
-    gap = abs((b[0, 0] - a[0, 0]) * nax + (b[0, 1] - a[0, 1]) * nay + (b[0, 2] - a[0, 2]) * naz)
+    # the dot products summed (x + z) + y, as numpy's einsum sums three products: the
+    # coplanarity decisions of the vectorised form (tests/sat_reference.py), also at eps
+    parallel = abs((nax * nbx + naz * nbz) + nay * nby) > 1.0 - 1e-9
+    gap = abs(((b[0, 0] - a[0, 0]) * nax + (b[0, 2] - a[0, 2]) * naz) + (b[0, 1] - a[0, 1]) * nay)
     if parallel and gap <= eps and va and vb:
         # coplanar: the 3-D overlap has zero thickness; the six in-plane edge normals decide
         for e in (ea, eb):
             for c in range(3):
                 ux, uy, uz, ok = _unit(*_cross(nax, nay, naz, e[c, 0], e[c, 1], e[c, 2]))
-                if ok and _penetration(a, b, ux, uy, uz) <= eps:
+                if ok and not _penetration(a, b, ux, uy, uz) > eps:
                     return False
         return True
     # the two face normals first: they separate most pairs (neighbours sharing a vertex touch)
-    if (va and _penetration(a, b, nax, nay, naz) <= eps) or (vb and _penetration(a, b, nbx, nby, nbz) <= eps):
+    if (va and not _penetration(a, b, nax, nay, naz) > eps) or (vb and not _penetration(a, b, nbx, nby, nbz) > eps):
         return False
     for c in range(3):
         for d in range(3):
             ux, uy, uz, ok = _unit(*_cross(ea[c, 0], ea[c, 1], ea[c, 2], eb[d, 0], eb[d, 1], eb[d, 2]))
-            if ok and _penetration(a, b, ux, uy, uz) <= eps:
+            if ok and not _penetration(a, b, ux, uy, uz) > eps:
                 return False
     return True
 
@@ -107,6 +109,8 @@ def triangle_pairs_intersect(a: np.ndarray, b: np.ndarray, eps: float) -> np.nda
     if len(a) == 0:
         return np.zeros(0, dtype=bool)
     return _pairs_cross(a, b, float(eps))
+
+
 def self_intersecting_pairs(
     vertices: np.ndarray, faces: np.ndarray, eps: float, candidates: np.ndarray | None = None
 ) -> np.ndarray:

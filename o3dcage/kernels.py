@@ -4,9 +4,10 @@ numba compiles a kernel on its first call and keeps the machine code in its
 on-disk cache (``__pycache__`` beside the module, or ``NUMBA_CACHE_DIR``), so
 the first run of an install compiles (a few seconds per kernel), every later
 process only loads (~0.3 s in all, most of it numba's own start-up).
-:func:`load_kernels` calls each kernel once on a tiny input so that this cost
-is the pipeline's ``kernels`` stage instead of hiding in whichever stage
-happens to call a kernel first.
+:func:`load_kernels` calls each kernel once on a tiny input (the slicing one
+also on read-only faces, as a Shape holds them: numba compiles each argument
+type apart) so that this cost is the pipeline's ``kernels`` stage instead of
+hiding in whichever stage happens to call a kernel first.
 """
 from __future__ import annotations
 
@@ -20,6 +21,7 @@ def load_kernels() -> float:
     from .box_pairs import overlapping_pairs
     from .cage_solve import incident_table
     from .cell_grid import CellGrid
+    from .collapse import _clear_of_others, _Fans
     from .decimate import _lp_refine, apply_collapses, collapse_candidates, face_normals, independent_collapses
     from .intersect import triangle_pairs_intersect
     from .slicing import plane_loops
@@ -47,6 +49,7 @@ def load_kernels() -> float:
     edges, _, _ = undirected_edges(f)
     pos, cost = collapse_candidates(v, f, edges, table, normals, 0.0)
     _lp_refine(v, f, edges, table, normals, 0.0, pos, cost)
+    _clear_of_others(v, f, np.ones(len(f), dtype=bool), _Fans(v, f), 0, 2, 1e-9)
     chosen = independent_collapses(np.argsort(cost, kind="stable"), edges, f, table, 2)
     apply_collapses(f, v, edges[chosen], pos[chosen], table)
     return time.perf_counter() - start

@@ -62,7 +62,7 @@ def _distance(q: np.ndarray, tri: np.ndarray) -> float:
     """Distance from q (3,) to triangle tri (3, 3): the closest point by region
     (the vertex regions first, then the edges ab, ac, bc, then the face), the
     nearest of the three edges as segments for a degenerate triangle
-    (|twice the signed area terms| <= 1e-30)."""
+    (|ab x ac|^2, the sum of the three region terms, <= 1e-30)."""
     a, b, c = tri[0], tri[1], tri[2]
     ab = b - a
     ac = c - a

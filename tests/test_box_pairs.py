@@ -83,3 +83,11 @@ def test_cell_grid_marks_exactly_the_cells_of_the_boxes() -> None:
     want = np.any(np.all((cells[..., None, :] >= a) & (cells[..., None, :] <= b), axis=-1), axis=-1)
     assert got.any() and not got.all()
     assert np.array_equal(got, want)
+
+
+def test_boxes_and_marks_of_other_lengths_are_refused() -> None:
+    lo = np.zeros((4, 3))
+    with pytest.raises(ValueError, match="do not match"):
+        overlapping_pairs(lo, lo + 1.0, np.ones(3, dtype=bool))
+    with pytest.raises(ValueError, match="do not match"):
+        overlapping_pairs(lo, np.ones((5, 3)))

@@ -683,6 +683,22 @@ def test_compiled_collapse_set_and_stars_equal_the_python_reference(seed):
         assert len(changed) == len(want_) and all(np.array_equal(a, b) for a, b in zip(changed, want_))
         assert all(np.array_equal(f2[c[:, 0]], g[c[:, 1]]) for c in changed)  # each face keeps its slot
     assert independent_collapses(np.zeros(0, dtype=np.int64), edges, f, table, 3) == []
+    order = np.arange(len(edges))
+    assert independent_collapses(order, edges, f, table, 0) == ref.independent_collapses(order, edges, f, table, 0)
+
+
+def test_nearest_face_pairs_report_any_point_ids():
+    """(face, id) pairs for ids given with an offset (negative ones too) are the
+    pairs for 0..n-1 with the ids moved by that offset."""
+    from o3dcage.anchors import nearest_face_pairs
+
+    v, f = _noisy_sphere(1, resolution=6)
+    pts = np.random.default_rng(2).normal(size=(200, 3))
+    base = nearest_face_pairs(v, f, pts)
+    for shift in (-150, 0, 1000):
+        got = nearest_face_pairs(v, f, pts, np.arange(len(pts)) + shift)
+        assert np.array_equal(got, base + np.array([0, shift]))
+    assert len(np.unique(base, axis=0)) == len(base) and set(base[:, 1].tolist()) == set(range(len(pts)))
 
 
 def test_compiled_fold_and_crossing_test_equals_the_numpy_reference():

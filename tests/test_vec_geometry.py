@@ -87,6 +87,10 @@ def test_compiled_pair_test_equals_the_vectorised_reference():
         assert 0 < want.sum() < k
         assert np.array_equal(got, want)
     assert triangle_pairs_intersect(np.zeros((0, 3, 3)), np.zeros((0, 3, 3)), 1e-9).shape == (0,)
+    # a corner that is not a number crosses nothing, as in the vectorised form
+    a[:5, 0, 0] = np.nan
+    assert np.array_equal(triangle_pairs_intersect(a[:50], b[:50], 1e-9), pairs_intersect(a[:50], b[:50], 1e-9))
+    assert not triangle_pairs_intersect(a[:5], b[:5], 1e-9).any()
 
 
 def test_compiled_point_triangle_distances_equal_the_vectorised_reference():
