@@ -10,9 +10,11 @@ plane.
 The test runs pair by pair in a numba kernel that stops at the first axis
 that separates (most pairs of a broad phase separate along a face normal):
 about 20x faster than the same arithmetic vectorised over all axes in numpy,
-with the same floats (the corner projections, norms and cross products are
-evaluated in numpy's order; tests/sat_reference.py keeps the vectorised form
-the kernel is checked against).
+with the same floats (the corner projections, norms, cross products and the
+coplanarity dots are evaluated in the order numpy evaluates them;
+tests/sat_reference.py keeps the vectorised form the kernel is checked
+against) and the same answer where a penetration is not a number (it
+separates).
 """
 from __future__ import annotations
 
