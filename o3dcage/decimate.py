@@ -6,12 +6,13 @@ outer side of the plane of every face around a or b.  Each new face then lies
 outside the old surface it replaces, so the volume only grows and the
 simplified cage contains the one it came from — and with it the mesh.
 
-Each round (vectorised):
+Each round (compiled per-edge / per-collapse kernels, numpy between them):
 
-1. every edge gets a candidate position: starting points (a, b, their
-   midpoint) pushed along the edge's mean normal just far enough to clear all
-   the planes of the edge's star; the cost is the volume the collapse adds
-   (linear in v);
+1. every edge gets a candidate position: starting points (the midpoint and
+   the least-squares point of the star's planes) pushed along the edge's mean
+   normal or a vertex normal just far enough to clear all the planes of the
+   edge's star; the cheapest ones get the exact LP position; the cost is the
+   volume the collapse adds (linear in v);
 2. the cheapest collapses whose neighbourhoods do not overlap are applied
    (link condition checked, so the mesh stays a closed 2-manifold);
 3. a collapse whose new faces flip, degenerate or cross any other face of the
