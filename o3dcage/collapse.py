@@ -253,25 +253,13 @@ def _clear_kernel(
     blo -= eps
     bhi += eps
     # the triangles to test: the new ones first, then the live ones near them outside i's fan
-    count = 0
-    for face in range(len(f)):
-        if alive[face] and lo[face, 0] <= bhi[0] and lo[face, 1] <= bhi[1] and lo[face, 2] <= bhi[2] \
-                and hi[face, 0] >= blo[0] and hi[face, 1] >= blo[1] and hi[face, 2] >= blo[2]:
-            count += 1
-    tris = np.empty((k + count, 3), dtype=np.int64)
+    tris = np.empty((k + len(f), 3), dtype=np.int64)
     tris[:k] = new
     m = k
     for face in range(len(f)):
-        if alive[face] and lo[face, 0] <= bhi[0] and lo[face, 1] <= bhi[1] and lo[face, 2] <= bhi[2] \
-                and hi[face, 0] >= blo[0] and hi[face, 1] >= blo[1] and hi[face, 2] >= blo[2]:
-            mine = False
-            for q in range(len(fan_i)):
-                if fan_i[q] == face:
-                    mine = True
-                    break
-            if not mine:
-                tris[m] = f[face]
-                m += 1
+        if alive[face] and _box_meets(lo[face], hi[face], blo, bhi) and not _member(fan_i, face):
+            tris[m] = f[face]
+            m += 1
     corners = np.empty((m, 3, 3))
     unit = np.empty((m, 3))
     tlo = np.empty((m, 3))
@@ -316,3 +304,21 @@ def _clear_kernel(
             if not apart and pair_crosses(corners[r], corners[j], eps):
                 return False
     return True
+
+
+@numba.njit(cache=True)
+def _box_meets(lo: np.ndarray, hi: np.ndarray, blo: np.ndarray, bhi: np.ndarray) -> bool:
+    """The box lo..hi (3,) meets the box blo..bhi (3,) (closed)."""
+    for d in range(3):
+        if lo[d] > bhi[d] or hi[d] < blo[d]:
+            return False
+    return True
+
+
+@numba.njit(cache=True)
+def _member(ids: np.ndarray, x: int) -> bool:
+    """x is one of ids (k,) (a face fan: a handful)."""
+    for q in range(len(ids)):
+        if ids[q] == x:
+            return True
+    return False

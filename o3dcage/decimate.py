@@ -346,6 +346,25 @@ def _ring_into(w: int, table: np.ndarray, f: np.ndarray, seen: np.ndarray, step:
     return size
 
 
+@numba.njit(cache=True)
+def _fan_into(w: int, table: np.ndarray, out: np.ndarray, start: int) -> int:
+    """Write the faces around vertex w (table's order) to out from ``start``;
+    returns the end."""
+    end = start
+    for k in range(table.shape[1]):
+        t = table[w, k]
+        if t >= 0:
+            out[end] = t
+            end += 1
+    return end
+
+
+@numba.njit(cache=True)
+def _holds(f: np.ndarray, t: int, x: int) -> bool:
+    """Face t has corner x."""
+    return f[t, 0] == x or f[t, 1] == x or f[t, 2] == x
+
+
 def apply_collapses(
     f: np.ndarray, v: np.ndarray, edges: np.ndarray, pos: np.ndarray, table: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
@@ -378,17 +397,10 @@ def _star_pairs_kernel(
     star = np.empty(2 * width, dtype=np.int64)
     row = 0
     for e in range(len(edges)):
-        size = 0
-        for side in range(2):
-            w = edges[e, side]
-            for k in range(width):
-                t = table[w, k]
-                if t >= 0 and alive[t]:
-                    star[size] = t
-                    size += 1
+        size = _fan_into(edges[e, 1], table, star, _fan_into(edges[e, 0], table, star, 0))
         ordered = np.sort(star[:size])
-        for r in range(size):
-            if r > 0 and ordered[r] == ordered[r - 1]:
+        for r in range(len(ordered)):
+            if not alive[ordered[r]] or (r > 0 and ordered[r] == ordered[r - 1]):
                 continue
             out[row, 0] = new_index[ordered[r]]
             out[row, 1] = ordered[r]
@@ -468,9 +480,7 @@ def _unit3(x: np.ndarray) -> np.ndarray:
 def _star_gradient(f: np.ndarray, corner_cross: np.ndarray, fid: int, a: int, b: int, c: np.ndarray) -> None:
     """Add to c (3,) the volume gradient of face fid when its corner a or b moves
     (nothing for a face on the edge (a, b))."""
-    has_a = f[fid, 0] == a or f[fid, 1] == a or f[fid, 2] == a
-    has_b = f[fid, 0] == b or f[fid, 1] == b or f[fid, 2] == b
-    if has_a and has_b:
+    if _holds(f, fid, a) and _holds(f, fid, b):
         return
     for k in range(3):
         if f[fid, k] == a or f[fid, k] == b:
@@ -498,17 +508,8 @@ def _candidates_kernel(
     dirs = np.empty((3, 3))
     for e in range(ne):
         a, b = edges[e, 0], edges[e, 1]
-        s_count = 0
-        na = 0  # entries from a's fan come first
-        for side in range(2):
-            w = a if side == 0 else b
-            for k in range(width):
-                t = table[w, k]
-                if t >= 0:
-                    sid[s_count] = t
-                    s_count += 1
-            if side == 0:
-                na = s_count
+        na = _fan_into(a, table, sid, 0)  # a's fan first, then b's (a face on the edge twice)
+        s_count = _fan_into(b, table, sid, na)
         u = np.zeros(3)
         ua = np.zeros(3)
         ub = np.zeros(3)
@@ -532,7 +533,7 @@ def _candidates_kernel(
                     gram[d, q] += nrm[s, d] * nrm[s, q]
             _star_gradient(f, corner_cross, t, a, b, c)
             # the old star's volume, each face once (a face of b's fan holding a is in a's fan too)
-            if s < na or not (f[t, 0] == a or f[t, 1] == a or f[t, 2] == a):
+            if s < na or not _holds(f, t, a):
                 old += volume[t]
         c /= 6.0
         for d in range(3):
@@ -598,21 +599,12 @@ def _lp_kernel(
         if not np.isfinite(cost[e]):
             continue
         a, b = edges[e, 0], edges[e, 1]
-        s_count = 0
-        for side in range(2):
-            w = a if side == 0 else b
-            for k in range(width):
-                t = table[w, k]
-                if t < 0:
-                    continue
-                dup = False
-                for s in range(s_count):
-                    if sid[s] == t:
-                        dup = True
-                        break
-                if not dup:
-                    sid[s_count] = t
-                    s_count += 1
+        # the distinct planes: a's fan, then the faces of b's that do not hold a (the others are a's too)
+        s_count = _fan_into(a, table, sid, 0)
+        for r in range(s_count, _fan_into(b, table, sid, s_count)):  # compacted in place (r >= s_count)
+            if not _holds(f, sid[r], a):
+                sid[s_count] = sid[r]
+                s_count += 1
         if s_count < 3 or s_count > max_planes:
             continue
         c = np.zeros(3)
