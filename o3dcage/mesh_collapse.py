@@ -17,7 +17,9 @@ collapse is kept only when:
   the cosine between its normal and its corners' (the gap itself on smooth
   stars, gap/√3 at a box corner; a heuristic margin: the caller's exact
   verification is the guarantee).  Only the points and edges near the changed
-  stars are tested: elsewhere nothing changed;
+  stars are tested: elsewhere nothing changed; and only near the collapses
+  that pass the next test (a ray per point is the dearest test; most
+  collapses a point refuses, an edge refuses too);
 - no mesh edge crosses a new face, no edge of a new face crosses a mesh
   triangle (a mesh triangle crossing the cage crosses it along an edge of one
   of the two);
@@ -53,7 +55,8 @@ def _mesh_refusals(
     collapse, (new face, old face) ids of its star.  Only the mesh points and
     edges near the stars are tested: a point changes sides only inside the
     region between a star's old and new faces, which lies in the bounding box
-    of their corners."""
+    of their corners; the points (the dearer test) only near the collapses
+    whose edge tests passed."""
     import open3d as o3d
 
     from .distance_scene import distance_scene, outside_mask
@@ -69,8 +72,18 @@ def _mesh_refusals(
     hi = np.full((len(changed), 3), -np.inf)
     np.minimum.at(lo, owner, corners.min(axis=1))
     np.maximum.at(hi, owner, corners.max(axis=1))
-    points, edges = mesh.near_boxes(lo - gap, hi + gap)
+    _, edges = mesh.near_boxes(lo - gap, hi + gap)
     new_scene = distance_scene(v, f[ids])
+    if len(edges):
+        e = mesh.edges[edges]
+        _, prim = segment_first_hits(new_scene, mesh.vertices[e[:, 0]], mesh.vertices[e[:, 1]])
+        bad[owner[prim]] = True
+    bad[owner[faces_with_edge_hits(mesh.scene, v, f[ids])]] = True
+    # the points last, near the collapses the edge tests passed (a ray per point; a mesh
+    # crossing a new face crosses it along an edge, so they mostly find the gap only)
+    if np.all(bad):
+        return bad
+    points, _ = mesh.near_boxes(lo[~bad] - gap, hi[~bad] + gap)
     if len(points):
         # outside, or within the gap of a new face: outside the cage whose new stars are
         # moved in by the gap (along their vertex normals); those go to their nearest new face
@@ -81,11 +94,6 @@ def _mesh_refusals(
         if np.any(outside):
             near = new_scene.compute_closest_points(o3d.core.Tensor(mesh.points32[points[outside]]))
             bad[owner[near["primitive_ids"].numpy().astype(np.int64)]] = True
-    if len(edges):
-        e = mesh.edges[edges]
-        _, prim = segment_first_hits(new_scene, mesh.vertices[e[:, 0]], mesh.vertices[e[:, 1]])
-        bad[owner[prim]] = True
-    bad[owner[faces_with_edge_hits(mesh.scene, v, f[ids])]] = True
     return bad
 
 

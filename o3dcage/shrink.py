@@ -12,10 +12,14 @@ the cage sweeps is free of the mesh:
   cage — all of them were inside the old one, so none is in the swept region;
   only points within the largest displacement of the old cage are tested (a
   point of the prism between an old face and its moved copy is within the
-  largest corner displacement of the old face);
+  largest corner displacement of the old face).  Tested last, on a proposal
+  that passes the other tests (a ray per point is the dearest test, and a
+  mesh that meets the new surface crosses it along an edge, which the next
+  test finds: the points catch a piece swept whole, or a crossing the float32
+  rays missed; over 280 tests on five shared meshes none failed on points
+  alone);
 - no mesh edge crosses a moved face and no edge of a moved face crosses a
-  mesh triangle — a mesh that entered the swept region without leaving a
-  point in it would have to cross the new surface;
+  mesh triangle;
 - moved faces keep their orientation (they turn by less than ``max_turn_deg``)
   and cross no other cage face (:mod:`o3dcage.intersect`; touching is not
   crossing).
@@ -128,19 +132,9 @@ def _bad_faces(
     bad = np.zeros(len(f), dtype=bool)
     mf = np.flatnonzero(moved)
     own = mf if changed is None else np.flatnonzero(moved & changed)
+    scene = None
     if len(mf):
         scene = distance_scene(test, f[mf])
-        # mesh points in the swept region: inside the old cage (all of them), outside the new one;
-        # each goes to the moved face nearest to it
-        if len(near_points):
-            pts = mesh.points32[near_points]
-            outside = outside_mask(distance_scene(test, f), pts)
-            if np.any(outside):
-                # a few hundred find the faces to back off; the others are found again by the next test
-                count = int(np.count_nonzero(outside))
-                out = pts[outside][:: -(-count // _MAX_ASSIGNED)]
-                near = scene.compute_closest_points(o3d.core.Tensor(out))["primitive_ids"].numpy()
-                bad[mf[np.unique(near.astype(np.int64))]] = True
         # mesh edges through the moved faces
         if len(near_edges):
             e = mesh.edges[near_edges]
@@ -160,6 +154,20 @@ def _bad_faces(
         hit = triangle_pairs_intersect(tri[ci], tri[cj], eps)
         bad[ci[hit]] = True
         bad[cj[hit]] = True
+    if scene is not None and len(near_points) and not np.any(bad):
+        # mesh points in the swept region: inside the old cage (all of them), outside the new
+        # one; each goes to the moved face nearest to it.  Last, on a proposal that passed the
+        # other tests: a mesh that meets the new surface crosses it along an edge, which the
+        # edge tests find, so the points only catch a piece swept whole (or a crossing the
+        # float32 rays missed) — and they cost a ray per point
+        pts = mesh.points32[near_points]
+        outside = outside_mask(distance_scene(test, f), pts)
+        if np.any(outside):
+            # a few hundred find the faces to back off; the others are found again by the next test
+            count = int(np.count_nonzero(outside))
+            out = pts[outside][:: -(-count // _MAX_ASSIGNED)]
+            near = scene.compute_closest_points(o3d.core.Tensor(out))["primitive_ids"].numpy()
+            bad[mf[np.unique(near.astype(np.int64))]] = True
     return bad
 
 
