@@ -415,9 +415,55 @@ class _Checker:
         return verify_arrays(self.mv, self.mf, v, f, self.cfg, mesh_manifold=self.manifold, mesh_scene=self.scene)
 
 
+class _Presumed:
+    """Stand-in for :class:`_Checker` on the intermediate cages of the decimation
+    ladder: every cage is taken as verified (its c/v measured, nothing else).
+    :func:`_decimate` verifies the cage the ladder ends with exactly and runs the
+    ladder again with the exact checker when that fails."""
+
+    def __init__(self, mesh_volume: float) -> None:
+        self.mesh_volume = float(mesh_volume)
+
+    def __call__(self, v: np.ndarray, f: np.ndarray) -> Verification:
+        cage_volume = mesh_volume(v, f)
+        return Verification(
+            watertight=True, enclosing=True, self_intersecting=False, cage_volume=cage_volume,
+            mesh_volume=self.mesh_volume, volume_ratio=cage_volume / self.mesh_volume, faces=int(len(f)),
+            outside_volume=0.0, max_outside_distance=0.0, min_gap=float("nan"), vertices=int(len(v)),
+            details={"presumed": True},
+        )
+
+
 def _decimate(
     cage: Cage, shape: Shape, probe: MeshProbe, cfg: InflateConfig, verify: _Checker
-) -> tuple[Cage, Verification, dict[str, Any]]:
+) -> tuple[Cage, Verification | None, dict[str, Any]]:
+    """The decimation ladder of :func:`_decimate_ladder` with its intermediate
+    cages presumed verified and the last one verified exactly; when that one
+    fails, the ladder runs again verifying every cage (each one that verifies
+    is then a fallback, a failing one stops the refinement).  On the measured
+    meshes no intermediate cage ever failed (the shrink and the mesh collapses
+    test locally; the decimation encloses the cage it simplifies), and the
+    exact checks were a tenth of the ladder's time; the facts say which way
+    it went (``verified``: ``last`` or ``every``)."""
+    mesh_vol = mesh_volume(np.asarray(shape.vertices, dtype=np.float64), np.asarray(shape.faces, dtype=np.int64))
+    out, ver, facts = _decimate_ladder(cage, shape, probe, cfg, _Presumed(mesh_vol))
+    if ver is not None:
+        exact = verify(out.vertices, out.faces)
+        if exact.ok:
+            facts["verified"] = "last"
+            return out, exact, facts
+        failed = {"faces": exact.faces, "volume_ratio": exact.volume_ratio, "watertight": exact.watertight,
+                  "enclosing": exact.enclosing, "self_intersecting": exact.self_intersecting}
+    else:
+        failed = None
+    out, ver, facts = _decimate_ladder(cage, shape, probe, cfg, verify)
+    facts.update(verified="every", presumed_failed=failed)
+    return out, ver, facts
+
+
+def _decimate_ladder(
+    cage: Cage, shape: Shape, probe: MeshProbe, cfg: InflateConfig, verify
+) -> tuple[Cage, Verification | None, dict[str, Any]]:
     """Enclosing decimation of a verified cage down to ``cfg.max_faces``
     (:mod:`o3dcage.decimate`), interleaved with shrinking back onto the mesh
     (:mod:`o3dcage.shrink`).
@@ -433,7 +479,9 @@ def _decimate(
     leak (``cfg.shrink_repairs`` times) before the shrink is undone.  Every
     intermediate cage that verifies is a fallback; the last verified one is
     returned with its verification; a round whose cage fails stops the
-    refinement.  Face parts follow the nearest face of the input cage."""
+    refinement.  Face parts follow the nearest face of the input cage.
+    ``verify(v, f) -> Verification``: a :class:`_Checker` or a :class:`_Presumed`
+    (leaks are then neither found nor repaired: the caller checks the result)."""
     from scipy.spatial import cKDTree
 
     from .shrink import MeshSide, revert_near, shrink_cage
@@ -465,7 +513,7 @@ def _decimate(
             if ver.ok or not ver.watertight or ver.self_intersecting:
                 break
             # the mesh pokes out somewhere: the vertices around it go back, the rest stay shrunk
-            leaks = outside_points(mv, mf, v3, f2, verify.manifold)
+            leaks = outside_points(mv, mf, v3, f2, verify.manifold)  # (a _Presumed never fails)
             if len(leaks) == 0:
                 break
             v3 = revert_near(v3, v2, f2, leaks, rings=1)

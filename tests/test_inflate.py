@@ -454,6 +454,64 @@ def test_a_leaking_shrink_is_put_back_only_near_the_leak(dumbbell):
     assert verify_arrays(dumbbell.vertices, dumbbell.faces, fixed, f, VerifyConfig()).enclosing
 
 
+def _ladder_inputs(shape: Shape, max_faces: int):
+    """A verified fine cage of ``shape`` and what the decimation ladder takes with it."""
+    from o3dcage.inflate import _Checker
+
+    labels = (shape.vertices[:, 0] > 0).astype(np.int32)
+    coarse = part_boxes_coarse(shape, labels, minor_shrink=0.6, major_grow=1.0)
+    fine = inflate_cage(shape, coarse, InflateConfig(methods=[InflateMethod.parts], max_faces=100000,
+                                                     shrink_sweeps=0, compete=[]), VerifyConfig())
+    assert fine.verification.ok and len(fine.cage.faces) > max_faces
+    mv, mf = np.asarray(shape.vertices), np.asarray(shape.faces)
+    points, _ = surface_points(mv, mf, np.zeros(len(mv), np.int64), 0.01 * shape.bbox_diagonal, 20000)
+    probe = MeshProbe(mv, mf, points)
+    return fine.cage, probe, InflateConfig(max_faces=max_faces), _Checker(mv, mf, VerifyConfig(), probe.scene)
+
+
+def test_the_ladder_verifies_its_last_cage_and_ends_as_the_eager_one(dumbbell):
+    """With every intermediate cage presumed verified, the ladder ends with the
+    cage it reaches when it verifies each of them (none fails here), and that
+    cage is verified exactly."""
+    from o3dcage.inflate import _decimate, _decimate_ladder
+
+    fine, probe, cfg, checker = _ladder_inputs(dumbbell, 60)
+    lazy, lazy_v, facts = _decimate(fine, dumbbell, probe, cfg, checker)
+    eager, eager_v, _ = _decimate_ladder(fine, dumbbell, probe, cfg, checker)
+    assert facts["verified"] == "last"
+    assert lazy_v.ok and "presumed" not in lazy_v.details
+    np.testing.assert_array_equal(lazy.vertices, eager.vertices)
+    np.testing.assert_array_equal(lazy.faces, eager.faces)
+    assert lazy_v.to_dict() == eager_v.to_dict()
+    again = verify_arrays(dumbbell.vertices, dumbbell.faces, lazy.vertices, lazy.faces, VerifyConfig())
+    assert again.ok and len(lazy.faces) < len(fine.faces)
+
+
+def test_a_ladder_whose_last_cage_leaks_runs_again_verifying_every_cage(dumbbell, monkeypatch):
+    """A shrink that lets the mesh out (here: one that pulls every vertex a
+    third of the way to the centre) is not seen while the intermediate cages
+    are presumed; the last cage then fails its exact check and the ladder runs
+    again with every cage verified: the leaking shrinks are put back around
+    the leaks or undone, and the cage returned verifies."""
+    import o3dcage.shrink as shrink_module
+    from o3dcage.inflate import _decimate
+
+    def leaking_shrink(v, f, *args, **kwargs):
+        v = np.asarray(v, dtype=np.float64)
+        return v + (v.mean(axis=0) - v) / 3.0, {"tests": 0, "moved_vertices": len(v), "mean_move": 0.0}
+
+    fine, probe, cfg, checker = _ladder_inputs(dumbbell, 60)
+    monkeypatch.setattr(shrink_module, "shrink_cage", leaking_shrink)
+    cage, verification, facts = _decimate(fine, dumbbell, probe, cfg, checker)
+    assert facts["verified"] == "every"
+    assert facts["presumed_failed"]["enclosing"] is False
+    assert verification is not None and verification.ok
+    again = verify_arrays(dumbbell.vertices, dumbbell.faces, cage.vertices, cage.faces, VerifyConfig())
+    assert again.ok and again.volume_ratio == pytest.approx(verification.volume_ratio)
+    # the eager run saw the leaks: put back around them, or the shrink undone
+    assert any(r.get("shrink_rejected") for r in facts["rounds"]) or any(x.get("repairs") for x in facts["shrink"])
+
+
 def test_weld_fills_an_inner_void():
     from o3dcage.part_union import Piece, weld
     from o3dcage.records import mesh_volume
