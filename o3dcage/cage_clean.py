@@ -99,6 +99,27 @@ def weld_close_vertices(
     return merged[used], g, fp
 
 
+class _EdgeFaces:
+    """Directed edge (a, b) -> face, over one integer-keyed dict (n: vertex count)."""
+
+    __slots__ = ("n", "table")
+
+    def __init__(self, n: int, table: dict[int, int]) -> None:
+        self.n, self.table = n, table
+
+    def get(self, edge: tuple[int, int]) -> int | None:
+        return self.table.get(edge[0] * self.n + edge[1])
+
+    def __contains__(self, edge: tuple[int, int]) -> bool:
+        return edge[0] * self.n + edge[1] in self.table
+
+    def pop(self, edge: tuple[int, int], default=None):
+        return self.table.pop(edge[0] * self.n + edge[1], default)
+
+    def __setitem__(self, edge: tuple[int, int], face: int) -> None:
+        self.table[edge[0] * self.n + edge[1]] = face
+
+
 def flip_caps(
     vertices: np.ndarray, faces: np.ndarray, face_part: np.ndarray, height: float, max_passes: int = 4
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -113,15 +134,14 @@ def flip_caps(
     v = np.asarray(vertices, dtype=np.float64)
     f = np.asarray(faces, dtype=np.int64).copy()
     fp = np.asarray(face_part).copy()
+    n = max(len(v), int(f.max(initial=-1)) + 1)
     for _ in range(max_passes):
         caps = np.flatnonzero(triangle_heights(v, f) < height)
         if len(caps) == 0:
             break
-        edge_face = {}
-        for i, (a, b, c) in enumerate(f.tolist()):  # cage-sized loop (hundreds of faces)
-            edge_face[(a, b)] = i
-            edge_face[(b, c)] = i
-            edge_face[(c, a)] = i
+        # directed edge (a, b), keyed a * n + b -> its face (later faces win, as a loop would)
+        keys = (f * n + np.roll(f, -1, axis=1)).ravel()
+        edge_face = _EdgeFaces(n, dict(zip(keys.tolist(), np.repeat(np.arange(len(f)), 3).tolist())))
         changed = False
         done: set[int] = set()
         for i in caps.tolist():
