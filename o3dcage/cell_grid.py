@@ -39,6 +39,28 @@ class CellGrid:
         lo, hi = np.minimum(lo, hi), np.maximum(lo, hi)
         return _mark_cells(self._index(lo), self._index(hi), self.dims.astype(np.int64))
 
+    def box_max(self, lo: np.ndarray, hi: np.ndarray, values: np.ndarray) -> np.ndarray:
+        """(cells,) float64: per cell, the largest of ``values`` (b,) over the boxes
+        (b, 3) lo..hi that overlap it (clamped as in :meth:`touched`); -inf where none does."""
+        lo, hi = np.minimum(lo, hi), np.maximum(lo, hi)
+        return _max_cells(self._index(lo), self._index(hi), np.asarray(values, dtype=np.float64),
+                          self.dims.astype(np.int64))
+
+
+@numba.njit(cache=True)
+def _max_cells(first: np.ndarray, last: np.ndarray, values: np.ndarray, dims: np.ndarray) -> np.ndarray:
+    """(cells,) the largest value of the index boxes first..last (b, 3), inclusive, over each cell."""
+    out = np.full(dims[0] * dims[1] * dims[2], -np.inf)
+    for k in range(len(first)):
+        val = values[k]
+        for x in range(first[k, 0], last[k, 0] + 1):
+            for y in range(first[k, 1], last[k, 1] + 1):
+                row = (x * dims[1] + y) * dims[2]
+                for z in range(first[k, 2], last[k, 2] + 1):
+                    if val > out[row + z]:
+                        out[row + z] = val
+    return out
+
 
 @numba.njit(cache=True)
 def _mark_cells(first: np.ndarray, last: np.ndarray, dims: np.ndarray) -> np.ndarray:

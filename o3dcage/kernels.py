@@ -40,6 +40,7 @@ def load_kernels() -> float:
     hi[0] += 100.0  # one long box: the range kernel too
     overlapping_pairs(lo, hi)
     CellGrid(v, 4).touched(lo[:2], hi[:2])
+    CellGrid(v, 4).box_max(lo[:2], hi[:2], np.ones(2))
     plane_loops(v, f, np.zeros(3), np.array([0.0, 0.0, 1.0]))
     frozen = f.copy()
     frozen.setflags(write=False)  # a Shape's faces are read-only: numba compiles that type apart

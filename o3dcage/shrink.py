@@ -95,19 +95,38 @@ class MeshSide:
             ends = scene.compute_distance(o3d.core.Tensor(self.edge_mid32)).numpy().astype(np.float64)
         return ends - self.edge_half
 
-    def near_boxes(self, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Indices of the mesh points and of the mesh edges that may lie in
-        (points) or meet (edges) any box (b, 3) lo..hi: a superset, from a
-        :class:`o3dcage.cell_grid.CellGrid` built on first use."""
+    def _cells(self):
+        """(grid, (k,) point cells, (e,) edge-midpoint cells): a
+        :class:`o3dcage.cell_grid.CellGrid` over the points, built on first use."""
         from .cell_grid import CellGrid
 
         if self._grid is None:
             grid = CellGrid(np.concatenate([self.points, self.vertices]))
             self._grid = (grid, grid.cell_of(self.points), grid.cell_of(self.edge_mid32.astype(np.float64)))
-        grid, point_cell, edge_cell = self._grid
+        return self._grid
+
+    def near_boxes(self, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Indices of the mesh points and of the mesh edges that may lie in
+        (points) or meet (edges) any box (b, 3) lo..hi: a superset, from the cell grid."""
+        grid, point_cell, edge_cell = self._cells()
         pad = float(self.edge_half.max(initial=0.0))  # an edge meeting a box has its midpoint this near
         points = np.flatnonzero(grid.touched(lo, hi)[point_cell])
         edges = np.flatnonzero(grid.touched(lo - pad, hi + pad)[edge_cell])
+        return points, edges
+
+    def within_reach(
+        self, lo: np.ndarray, hi: np.ndarray, reach: np.ndarray, point_distance: np.ndarray,
+        edge_distance: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Indices of the mesh points and edges that may lie in (meet) a box (b, 3)
+        lo..hi whose ``reach`` (b,) is at least their distance (``point_distance`` (k,),
+        ``edge_distance`` (e,): lower bounds of their distances to a surface every box
+        point is within its reach of): a superset, from the cell grid (per cell, the
+        largest reach of the boxes over it)."""
+        grid, point_cell, edge_cell = self._cells()
+        pad = float(self.edge_half.max(initial=0.0))
+        points = np.flatnonzero(point_distance <= grid.box_max(lo, hi, reach)[point_cell])
+        edges = np.flatnonzero(edge_distance <= grid.box_max(lo - pad, hi + pad, reach)[edge_cell])
         return points, edges
 
 
@@ -224,7 +243,7 @@ def shrink_cage(
         s[s < min_move] = 0.0
         if not np.any(s > 0):
             break
-        # only mesh points / edges within the largest displacement of the cage can be reached
+        # mesh points / edges are reached only within a moved face's largest corner displacement
         # (a point of a swept prism is within its largest corner displacement of the old face);
         # distances to the first cage, less the displacements since, bound them from below
         if d_pts is None:
@@ -235,13 +254,19 @@ def shrink_cage(
         changed = None  # faces whose corners changed since the last test (None: the first test)
         while np.any(s > 0):
             tests += 1
-            reach_max = float(s.max()) + clearance + 2.0 * eps + 1e-6 * scale
             new = v - s[:, None] * nv
             test = v - (s + np.where(s > 0, clearance, 0.0))[:, None] * nv
             moved = (s[f] > 0).any(axis=1)
+            # a mesh point / edge the move reaches lies in the box of a moved face's old and
+            # tested corners (its swept prism is in their hull), within the face's largest
+            # corner displacement of the old cage
+            corners = np.concatenate([v[f[moved]], test[f[moved]]], axis=1)
+            pad = 2.0 * eps + 1e-6 * scale
+            reach = s[f[moved]].max(axis=1) + clearance + pad
+            near_points, near_edges = mesh.within_reach(
+                corners.min(axis=1) - pad, corners.max(axis=1) + pad, reach, d_pts, d_edges)
             bad = _bad_faces(
-                mesh, new, test, f, moved, normals_old, cos_turn, eps,
-                np.flatnonzero(d_pts <= reach_max), np.flatnonzero(d_edges <= reach_max), changed,
+                mesh, new, test, f, moved, normals_old, cos_turn, eps, near_points, near_edges, changed,
             )
             if not np.any(bad):
                 moved_total += s

@@ -85,6 +85,27 @@ def test_cell_grid_marks_exactly_the_cells_of_the_boxes() -> None:
     assert np.array_equal(got, want)
 
 
+def test_cell_grid_box_max_is_the_largest_value_over_each_cell() -> None:
+    """box_max() gives every cell the largest value of the boxes whose (clamped)
+    cell range holds it, -inf elsewhere: the same as a direct scan."""
+    from o3dcage.cell_grid import CellGrid
+
+    rng = np.random.default_rng(9)
+    grid = CellGrid(rng.uniform(-1, 1, (2000, 3)), 9)
+    lo = rng.uniform(-1.5, 1.2, (25, 3))
+    hi = lo + rng.uniform(-0.2, 0.6, (25, 3))
+    val = rng.uniform(-1, 1, 25)
+    got = grid.box_max(lo, hi, val).reshape(tuple(grid.dims))
+    a = grid._index(np.minimum(lo, hi))
+    b = grid._index(np.maximum(lo, hi))
+    cells = np.stack(np.meshgrid(*[np.arange(d) for d in grid.dims], indexing="ij"), axis=-1)
+    holds = np.all((cells[..., None, :] >= a) & (cells[..., None, :] <= b), axis=-1)  # (X, Y, Z, boxes)
+    want = np.where(holds, val, -np.inf).max(axis=-1)
+    assert np.isfinite(got).any() and not np.isfinite(got).all()
+    assert np.array_equal(got, want)
+    assert np.array_equal(np.isfinite(got), grid.touched(lo, hi).reshape(tuple(grid.dims)))
+
+
 def test_boxes_and_marks_of_other_lengths_are_refused() -> None:
     lo = np.zeros((4, 3))
     with pytest.raises(ValueError, match="do not match"):
