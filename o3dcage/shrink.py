@@ -10,9 +10,12 @@ the cage sweeps is free of the mesh:
 
 - no mesh point (vertices and the dense surface points) lies outside the moved
   cage — all of them were inside the old one, so none is in the swept region;
-  only points within the largest displacement of the old cage are tested (a
-  point of the prism between an old face and its moved copy is within the
-  largest corner displacement of the old face).  Tested last, on a proposal
+  only points in the box of a moved face and within its largest corner
+  displacement of the old cage are tested (a point of the prism between an
+  old face and its moved copy is in the box of their corners and within the
+  largest corner displacement of the old face; the points' distances are
+  bounded below from one query of the mesh vertices' distances, the edges'
+  too, see :meth:`MeshSide.distance_bounds`).  Tested last, on a proposal
   that passes the other tests (a ray per point is the dearest test, and a
   mesh that meets the new surface crosses it along an edge, which the next
   test finds: the points catch a piece swept whole, or a crossing the float32
@@ -79,21 +82,40 @@ class MeshSide:
         self.vertices_first = len(self.points) >= n and np.array_equal(self.points[:n], self.vertices)
         self.scene = scene if scene is not None else distance_scene(self.vertices, self.faces)
         self._grid = None
+        self._anchors = None
 
-    def edge_distance_bounds(self, point_distance: np.ndarray, scene) -> np.ndarray:
-        """(e,) lower bounds of the distance from every mesh edge to the surface
-        of ``scene``, given ``point_distance`` (k,) of the points to it: the
-        nearer endpoint's distance less half the edge's length (every point of
-        the edge is within half its length of an endpoint); from the edge
-        midpoints' distances (a query) when the points do not start with the
-        vertices."""
+    def _point_anchors(self) -> tuple[np.ndarray, np.ndarray]:
+        """((k,) the mesh vertex nearest to every point, (k,) its distance): a point's
+        distance to a surface is at least its vertex's less that (0 for the vertices)."""
+        if self._anchors is None:
+            from scipy.spatial import cKDTree
+
+            r, idx = cKDTree(self.vertices).query(self.points)
+            n = len(self.vertices)
+            idx[:n], r[:n] = np.arange(n), 0.0  # the vertices themselves (a duplicate could be nearer)
+            self._anchors = (idx.astype(np.int64), r)
+        return self._anchors
+
+    def distance_bounds(self, scene) -> tuple[np.ndarray, np.ndarray]:
+        """((k,) points, (e,) edges: lower bounds of their distances to the surface
+        of ``scene``).  When the points start with the vertices, one query of the
+        vertices' distances: a point's bound is its nearest vertex's distance less
+        the way to it (exact for the vertices), an edge's the nearer endpoint's
+        distance less half the edge's length (every point of the edge is within
+        half its length of an endpoint).  Otherwise the points and the edge
+        midpoints are queried."""
         import open3d as o3d
 
         if self.vertices_first:
-            ends = np.minimum(point_distance[self.edges[:, 0]], point_distance[self.edges[:, 1]])
+            n = len(self.vertices)
+            dv = scene.compute_distance(o3d.core.Tensor(self.points32[:n])).numpy().astype(np.float64)
+            idx, r = self._point_anchors()
+            points = dv[idx] - r
+            ends = np.minimum(dv[self.edges[:, 0]], dv[self.edges[:, 1]])
         else:
+            points = scene.compute_distance(o3d.core.Tensor(self.points32)).numpy().astype(np.float64)
             ends = scene.compute_distance(o3d.core.Tensor(self.edge_mid32)).numpy().astype(np.float64)
-        return ends - self.edge_half
+        return points, ends - self.edge_half
 
     def _cells(self):
         """(grid, (k,) point cells, (e,) edge-midpoint cells): a
@@ -247,9 +269,7 @@ def shrink_cage(
         # (a point of a swept prism is within its largest corner displacement of the old face);
         # distances to the first cage, less the displacements since, bound them from below
         if d_pts is None:
-            cage_scene = distance_scene(v, f)
-            d_pts = cage_scene.compute_distance(o3d.core.Tensor(mesh.points32)).numpy().astype(np.float64)
-            d_edges = mesh.edge_distance_bounds(d_pts, cage_scene)
+            d_pts, d_edges = mesh.distance_bounds(distance_scene(v, f))
         accepted = False
         changed = None  # faces whose corners changed since the last test (None: the first test)
         while np.any(s > 0):
