@@ -639,17 +639,34 @@ def inflate_cage(
         InflateMethod.mesh: _inflate_mesh,
     }
 
+    def convex_hull_ratio() -> float:
+        """Volume of the mesh's convex hull over the mesh's (qhull): no cage holding it is tighter."""
+        from scipy.spatial import ConvexHull, QhullError
+
+        try:
+            return float(ConvexHull(mv).volume) / abs(shape.volume)
+        except (QhullError, ValueError):
+            return 0.0
+
     def attempt(method: InflateMethod, beat: float = np.inf, run_cfg: InflateConfig = cfg):
         """Build, refine and verify one method's cage: (cage, verification, rounds, method) or None.
 
         A competitor whose cage as built is already at least as loose as
         ``beat`` (the c/v to beat) stops there (None): decimation only grows
         a cage, and the shrink after it barely moves the vertices of a hull
-        (they sit on the mesh's extreme points).  A parts / split cage that
+        (they sit on the mesh's extreme points).  The hull is not even built
+        when the mesh's convex hull (which it holds) is already that loose.  A parts / split cage that
         fails crossing itself is built once more with qhull's piece hulls
         (``robust_hulls``: manifold3d's hull can fold on near-degenerate
         points); the first try's facts go under ``first_try``."""
         t1 = time.perf_counter()
+        if method is InflateMethod.hull and np.isfinite(beat):
+            # the hull cage holds the mesh's convex hull: when that is already as loose, it is not built
+            bound = convex_hull_ratio()
+            if bound >= beat * (1.0 + 1e-4):
+                stats[method.value] = {"ok": False, "time": time.perf_counter() - t1, "convex_hull_ratio": bound,
+                                       "skipped": f"convex hull c/v {bound:.3f} >= {beat:.3f} to beat"}
+                return None
         try:
             cage, rounds, facts = runners[method](coarse, face_part, points, labels, probe, delta, diag, run_cfg)
         except StageError as exc:  # this method could not build a cage: try the next one

@@ -572,9 +572,12 @@ def test_a_flat_piece_stays_a_thin_slab():
         assert (inside - solid).volume() < 1e-12
 
 
-def test_a_hopeless_competitor_stops_before_decimation(dumbbell):
-    """The hull of a dumbbell is far looser than its split cage: the hull
-    competitor is built, measured and dropped before its decimation."""
+def test_a_hopeless_competitor_stops_before_it_is_built(dumbbell):
+    """The convex hull of a dumbbell is far looser than its split cage: the
+    hull competitor is dropped before it is built (its cage would hold that
+    convex hull), and the hull cage built alone is indeed looser still."""
+    from scipy.spatial import ConvexHull
+
     labels = (dumbbell.vertices[:, 0] > 0).astype(np.int32)
     coarse = part_boxes_coarse(dumbbell, labels, minor_shrink=0.6, major_grow=1.0)
     cfg = InflateConfig(methods=[InflateMethod.split], compete=[InflateMethod.hull])
@@ -582,12 +585,31 @@ def test_a_hopeless_competitor_stops_before_decimation(dumbbell):
     _check(dumbbell, result)
     hull = result.stats["hull"]
     assert result.stats["method"] == "split"
-    assert "skipped" in hull and "decimate" not in hull
-    assert hull["volume_ratio_built"] >= result.verification.volume_ratio
-    # the same hull when it is the only method: verified, and indeed looser
+    assert "skipped" in hull and "decimate" not in hull and "faces_built" not in hull
+    bound = ConvexHull(np.asarray(dumbbell.vertices)).volume / abs(dumbbell.volume)
+    assert hull["convex_hull_ratio"] == pytest.approx(bound)
+    assert bound >= result.verification.volume_ratio
+    # the same hull when it is the only method: verified, and looser than the convex hull
     alone = inflate_cage(dumbbell, coarse, InflateConfig(methods=[InflateMethod.hull], compete=[]), VerifyConfig())
     _check(dumbbell, alone)
-    assert alone.verification.volume_ratio >= hull["volume_ratio_built"] - 1e-9
+    assert alone.stats["hull"]["volume_ratio_built"] >= bound
+    assert alone.verification.volume_ratio >= bound
+
+
+def test_a_competitor_looser_as_built_stops_before_decimation(blob):
+    """Where the convex hull does not already lose (a convex-ish blob), the hull
+    competitor is built; one whose built cage is looser than the cage to beat
+    stops before its decimation."""
+    coarse = hull_coarse(blob, points=40, shrink=0.85)
+    cfg = InflateConfig(methods=[InflateMethod.split], compete=[InflateMethod.hull])
+    result = inflate_cage(blob, coarse, cfg, VerifyConfig())
+    _check(blob, result)
+    hull = result.stats["hull"]
+    assert "convex_hull_ratio" not in hull and "faces_built" in hull
+    if "skipped" in hull:
+        assert "decimate" not in hull and hull["volume_ratio_built"] >= result.verification.volume_ratio
+    else:
+        assert "decimate" in hull
 
 
 def test_collapses_against_the_mesh_keep_it_inside(dumbbell):
