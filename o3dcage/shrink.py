@@ -32,10 +32,12 @@ keep about that distance from the mesh.  Every vertex starts with a step of
 ``step`` × its distance to the mesh along −normal (ray cast); the vertices of
 a failing face scale their step by ``backoff`` (to zero below 2·10⁻⁴ of the
 cage size) and the whole proposal is tested again, so every sweep ends
-with a cage that passes every test.  After a failed test the mesh points and
-edges are tested again against every moved face, but the faces' own tests
-(shape, their edges through the mesh, crossings with the other faces) only
-for the faces whose corners backed off: the others have not changed.
+with a cage that passes every test.  The faces' own tests (shape, their edges
+through the mesh: a few rays per face) run first, and the swept-region tests
+(mesh edges and points, crossings) only on a proposal whose faces all pass
+them; after a failed test the own tests and the crossings are run again only
+for the faces whose corners backed off since (the others have not changed),
+the mesh edges and points against every moved face.
 Vectorised over all vertices.  The tests
 are local and in float32 ray precision: the caller verifies the result
 (:func:`o3dcage.verify.verify_arrays`) and keeps it only if it verifies.
@@ -152,27 +154,42 @@ class MeshSide:
         return points, edges
 
 
-def _bad_faces(
-    mesh: MeshSide, new: np.ndarray, test: np.ndarray, f: np.ndarray, moved: np.ndarray,
-    normals_old: np.ndarray, cos_turn: float, eps: float, near_points: np.ndarray, near_edges: np.ndarray,
-    changed: np.ndarray | None = None,
+def _own_bad(
+    mesh: MeshSide, new: np.ndarray, test: np.ndarray, f: np.ndarray, own: np.ndarray,
+    normals_old: np.ndarray, cos_turn: float, eps: float,
 ) -> np.ndarray:
-    """(m,) True for moved faces that fail a test (see module doc).
+    """(m,) True for the faces ``own`` (indices) whose own tests fail: they
+    degenerate or turn by more than the allowed angle at ``new``, or one of
+    their edges at ``test`` (the move extended by the clearance) crosses a mesh
+    triangle.  A few rays per face: the cheap tests, run before the others."""
+    bad = np.zeros(len(f), dtype=bool)
+    if len(own):
+        n_new, area2 = face_normals(new, f[own])
+        bad[own] |= area2 <= eps * eps
+        bad[own] |= np.einsum("kd,kd->k", n_new, normals_old[own]) < cos_turn
+        bad[own[np.unique(faces_with_edge_hits(mesh.scene, test, f[own]))]] = True
+    return bad
+
+
+def _swept_bad(
+    mesh: MeshSide, new: np.ndarray, test: np.ndarray, f: np.ndarray, moved: np.ndarray, eps: float,
+    near_points: np.ndarray, near_edges: np.ndarray, changed: np.ndarray | None = None,
+) -> np.ndarray:
+    """(m,) True for moved faces that let the mesh into the swept region or cross
+    another cage face (see module doc).
 
     new: (n, 3) cage vertices after the move; test: (n, 3) the move extended by
     the clearance (used for the mesh tests); moved: (m,) bool, the faces that
     moved; changed: (m,) bool, the faces whose corners changed since the last
-    test of this proposal (None: all of them) — only their own shape, their
-    edges against the mesh and their crossings are tested again; near_points /
-    near_edges: indices of the mesh points / edges close enough to be reached
-    (always tested against every moved face)."""
+    such test of this proposal (None: all of them) — only their crossings are
+    tested again; near_points / near_edges: indices of the mesh points / edges
+    close enough to be reached (always tested against every moved face)."""
     import open3d as o3d
 
     from .distance_scene import distance_scene, outside_mask
 
     bad = np.zeros(len(f), dtype=bool)
     mf = np.flatnonzero(moved)
-    own = mf if changed is None else np.flatnonzero(moved & changed)
     scene = None
     if len(mf):
         scene = distance_scene(test, f[mf])
@@ -181,12 +198,6 @@ def _bad_faces(
             e = mesh.edges[near_edges]
             _, prim = segment_first_hits(scene, mesh.vertices[e[:, 0]], mesh.vertices[e[:, 1]])
             bad[mf[np.unique(prim)]] = True
-    if len(own):
-        # the faces' own shape, and their edges through mesh triangles
-        n_new, area2 = face_normals(new, f[own])
-        bad[own] |= area2 <= eps * eps
-        bad[own] |= np.einsum("kd,kd->k", n_new, normals_old[own]) < cos_turn
-        bad[own[np.unique(faces_with_edge_hits(mesh.scene, test, f[own]))]] = True
     # crossings with the rest of the cage (new positions); a changed face that no longer
     # moves is back at its old position, which the moved faces were not tested against
     tri = new[f]
@@ -252,7 +263,7 @@ def shrink_cage(
     used = np.zeros(len(v), dtype=bool)
     used[f.ravel()] = True
     moved_total = np.zeros(len(v))
-    tests = 0
+    tests = pretests = 0
     d_pts = d_edges = None
     for _sweep in range(sweeps):
         normals_old, _ = face_normals(v, f)
@@ -271,39 +282,45 @@ def shrink_cage(
         if d_pts is None:
             d_pts, d_edges = mesh.distance_bounds(distance_scene(v, f))
         accepted = False
-        changed = None  # faces whose corners changed since the last test (None: the first test)
+        own_at = swept_at = None  # the steps at the last own / swept test of this proposal
         while np.any(s > 0):
-            tests += 1
             new = v - s[:, None] * nv
             test = v - (s + np.where(s > 0, clearance, 0.0))[:, None] * nv
             moved = (s[f] > 0).any(axis=1)
-            # a mesh point / edge the move reaches lies in the box of a moved face's old and
-            # tested corners (its swept prism is in their hull), within the face's largest
-            # corner displacement of the old cage
-            corners = np.concatenate([v[f[moved]], test[f[moved]]], axis=1)
-            pad = 2.0 * eps + 1e-6 * scale
-            reach = s[f[moved]].max(axis=1) + clearance + pad
-            near_points, near_edges = mesh.within_reach(
-                corners.min(axis=1) - pad, corners.max(axis=1) + pad, reach, d_pts, d_edges)
-            bad = _bad_faces(
-                mesh, new, test, f, moved, normals_old, cos_turn, eps, near_points, near_edges, changed,
-            )
-            if not np.any(bad):
-                moved_total += s
-                d_pts = d_pts - float(s.max())
-                d_edges = d_edges - float(s.max())
-                v = new
-                accepted = True
-                break
+            # the cheap own tests first (faces whose corners changed since they last passed them);
+            # the swept-region tests only on a proposal whose faces all pass theirs
+            own = moved if own_at is None else moved & (s[f] != own_at[f]).any(axis=1)
+            bad = _own_bad(mesh, new, test, f, np.flatnonzero(own), normals_old, cos_turn, eps)
+            own_at = s.copy()
+            if np.any(bad):
+                pretests += 1
+            else:
+                tests += 1
+                # a mesh point / edge the move reaches lies in the box of a moved face's old and
+                # tested corners (its swept prism is in their hull), within the face's largest
+                # corner displacement of the old cage
+                corners = np.concatenate([v[f[moved]], test[f[moved]]], axis=1)
+                pad = 2.0 * eps + 1e-6 * scale
+                reach = s[f[moved]].max(axis=1) + clearance + pad
+                near_points, near_edges = mesh.within_reach(
+                    corners.min(axis=1) - pad, corners.max(axis=1) + pad, reach, d_pts, d_edges)
+                changed = None if swept_at is None else (s[f] != swept_at[f]).any(axis=1)
+                bad = _swept_bad(mesh, new, test, f, moved, eps, near_points, near_edges, changed)
+                swept_at = s.copy()
+                if not np.any(bad):
+                    moved_total += s
+                    d_pts = d_pts - float(s.max())
+                    d_edges = d_edges - float(s.max())
+                    v = new
+                    accepted = True
+                    break
             culprits = np.unique(f[bad].ravel())
-            before = s.copy()
             s[culprits] *= backoff
             s[s < min_move] = 0.0
-            changed = (s[f] != before[f]).any(axis=1)
         if not accepted or float(s[used].mean()) < min_move:
             break
     facts = {
-        "tests": tests, "moved_vertices": int(np.count_nonzero(moved_total)),
+        "tests": tests, "own_tests": pretests, "moved_vertices": int(np.count_nonzero(moved_total)),
         "mean_move": float(moved_total[used].mean()),
     }
     return v, facts
