@@ -22,7 +22,8 @@ collapse is kept only when:
   collapses a point refuses, an edge refuses too);
 - no mesh edge crosses a new face, no edge of a new face crosses a mesh
   triangle (a mesh triangle crossing the cage crosses it along an edge of one
-  of the two);
+  of the two); the new faces' edges first (three rays a face), the mesh edges
+  only near the collapses those pass (the same first hits);
 - the new faces neither degenerate, turn over against the faces they replace,
   nor cross any other cage face (the tests of :func:`o3dcage.decimate.bad_collapses`).
 
@@ -72,13 +73,18 @@ def _mesh_refusals(
     hi = np.full((len(changed), 3), -np.inf)
     np.minimum.at(lo, owner, corners.min(axis=1))
     np.maximum.at(hi, owner, corners.max(axis=1))
-    _, edges = mesh.near_boxes(lo - gap, hi + gap)
+    # the new faces' edges through the mesh first (three rays a face), then the mesh edges
+    # near the collapses that passed, against every new face (an edge meeting a new face
+    # lies near its collapse, and its first hit is the same as with every edge cast)
+    bad[owner[faces_with_edge_hits(mesh.scene, v, f[ids])]] = True
+    if np.all(bad):
+        return bad
+    _, edges = mesh.near_boxes(lo[~bad] - gap, hi[~bad] + gap)
     new_scene = distance_scene(v, f[ids])
     if len(edges):
         e = mesh.edges[edges]
         _, prim = segment_first_hits(new_scene, mesh.vertices[e[:, 0]], mesh.vertices[e[:, 1]])
         bad[owner[prim]] = True
-    bad[owner[faces_with_edge_hits(mesh.scene, v, f[ids])]] = True
     # the points last, near the collapses the edge tests passed (a ray per point; a mesh
     # crossing a new face crosses it along an edge, so they mostly find the gap only)
     if np.all(bad):
