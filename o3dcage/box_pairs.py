@@ -107,14 +107,16 @@ def _cell_pairs_kernel(
                     r += 1
     order = np.argsort(key)
     key, box = key[order], box[order]
-    out = np.empty((0, 2), dtype=np.int64)
-    for fill in range(2):  # count, then fill
-        count = 0
-        s = 0
-        while s < total:
-            e = s + 1
-            while e < total and key[e] == key[s]:
-                e += 1
+    out = np.empty((max(64, total), 2), dtype=np.int64)  # grown by doubling
+    count = 0
+    s = 0
+    while s < total:
+        e = s + 1
+        any_marked = mk[box[s]]
+        while e < total and key[e] == key[s]:
+            any_marked = any_marked or mk[box[e]]
+            e += 1
+        if any_marked:  # a cell of unmarked boxes only holds no pair to report
             for p in range(s, e):
                 i = box[p]
                 for q in range(p + 1, e):
@@ -129,13 +131,14 @@ def _cell_pairs_kernel(
                     )
                     if own != key[s]:
                         continue
-                    if fill:
-                        out[count, 0], out[count, 1] = min(i, j), max(i, j)
+                    if count == len(out):
+                        grown = np.empty((2 * len(out), 2), dtype=np.int64)
+                        grown[:count] = out[:count]
+                        out = grown
+                    out[count, 0], out[count, 1] = min(i, j), max(i, j)
                     count += 1
-            s = e
-        if not fill:
-            out = np.empty((count, 2), dtype=np.int64)
-    return out
+        s = e
+    return out[:count].copy()
 
 
 def _direct_pairs(lo: np.ndarray, hi: np.ndarray, mk: np.ndarray, big: np.ndarray) -> np.ndarray:
