@@ -18,6 +18,7 @@ import numpy as np
 _MAX_SPAN = 6  # boxes covering more cells than this along an axis are tested directly
 _CELL_QUANTILE = 50.0
 _CELL_FACTOR = 2.0
+_MARKED_GRID = 0.5  # at most this fraction of the boxes marked: bin the marked ones only
 
 
 def overlapping_pairs(lo: np.ndarray, hi: np.ndarray, marked: np.ndarray | None = None) -> np.ndarray:
@@ -28,21 +29,24 @@ def overlapping_pairs(lo: np.ndarray, hi: np.ndarray, marked: np.ndarray | None 
     Rows come sorted (lexicographically), so the output is deterministic."""
     lo = np.ascontiguousarray(lo, dtype=np.float64)
     hi = np.ascontiguousarray(hi, dtype=np.float64)
-    if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(np.abs(np.r_[lo, hi]) < 1e300)):
-        raise ValueError("box corners must be finite (and below 1e300 in magnitude)")
     m = len(lo)
     mk = np.ones(m, dtype=bool) if marked is None else np.ascontiguousarray(marked, dtype=bool)
     if lo.shape != (m, 3) or hi.shape != (m, 3) or mk.shape != (m,):
         raise ValueError(f"overlapping_pairs: lo {lo.shape}, hi {hi.shape} and marked {mk.shape} do not match (m, 3), (m,)")
-    if m < 2 or not np.any(mk):
+    if m:
+        # one pass each: a NaN makes the largest magnitude NaN, an infinity makes it inf
+        largest = max(float(np.abs(lo).max()), float(np.abs(hi).max()))
+        if not largest < 1e300:
+            raise ValueError("box corners must be finite (and below 1e300 in magnitude)")
+    if m < 2 or not mk.any():
         return np.zeros((0, 2), dtype=np.int64)
     ext = (hi - lo).max(axis=1)
     h = _CELL_FACTOR * float(np.percentile(ext, _CELL_QUANTILE))
-    span_all = float((hi.max(axis=0) - lo.min(axis=0)).max())
+    origin = lo.min(axis=0)
+    span_all = float((hi.max(axis=0) - origin).max())
     if not np.isfinite(h) or h <= 1e-12 * max(span_all, 1e-300):
         h = max(span_all, 1e-300) / 64.0
     h = max(h, span_all / 2.0**20)  # at most ~2^20 cells per axis: cell keys fit in int64
-    origin = lo.min(axis=0)
     c0 = np.floor((lo - origin) / h).astype(np.int64)
     c1 = np.floor((hi - origin) / h).astype(np.int64)
     span = c1 - c0 + 1  # (m, 3) cells covered per axis
@@ -66,7 +70,10 @@ def _grid_pairs(
     if len(ids) < 2:
         return np.zeros((0, 2), dtype=np.int64)
     dims = c0[ids].max(axis=0) + _MAX_SPAN + 1
-    return _cell_pairs_kernel(lo, hi, mk, c0, span, ids.astype(np.int64), origin, float(h), dims.astype(np.int64))
+    args = (lo, hi, mk, c0, span, ids.astype(np.int64), origin, float(h), dims.astype(np.int64))
+    if np.count_nonzero(mk[ids]) <= _MARKED_GRID * len(ids):
+        return _marked_pairs_kernel(*args)  # few marked: only they are binned, the others look them up
+    return _cell_pairs_kernel(*args)
 
 
 @numba.njit(cache=True)
@@ -138,6 +145,73 @@ def _cell_pairs_kernel(
                     out[count, 0], out[count, 1] = min(i, j), max(i, j)
                     count += 1
         s = e
+    return out[:count].copy()
+
+
+@numba.njit(cache=True)
+def _marked_pairs_kernel(
+    lo: np.ndarray, hi: np.ndarray, mk: np.ndarray, c0: np.ndarray, span: np.ndarray, ids: np.ndarray,
+    origin: np.ndarray, h: float, dims: np.ndarray,
+) -> np.ndarray:
+    """The pairs of :func:`_cell_pairs_kernel` with only the marked boxes of
+    ``ids`` entered into their cells: every box of ``ids`` looks up the marked
+    boxes in each cell it covers (a marked-marked pair from its larger index),
+    and a pair is kept in the cell holding the low corner of its overlap."""
+    total = 0
+    for t in range(len(ids)):
+        i = ids[t]
+        if mk[i]:
+            total += span[i, 0] * span[i, 1] * span[i, 2]
+    key = np.empty(total, dtype=np.int64)
+    box = np.empty(total, dtype=np.int64)
+    r = 0
+    for t in range(len(ids)):
+        i = ids[t]
+        if not mk[i]:
+            continue
+        for x in range(span[i, 0]):
+            for y in range(span[i, 1]):
+                for z in range(span[i, 2]):
+                    key[r] = _cell_key(c0[i, 0] + x, c0[i, 1] + y, c0[i, 2] + z, dims)
+                    box[r] = i
+                    r += 1
+    order = np.argsort(key)
+    key, box = key[order], box[order]
+    out = np.empty((max(64, total), 2), dtype=np.int64)  # grown by doubling
+    count = 0
+    for t in range(len(ids)):
+        j = ids[t]
+        for x in range(span[j, 0]):
+            for y in range(span[j, 1]):
+                for z in range(span[j, 2]):
+                    cell = _cell_key(c0[j, 0] + x, c0[j, 1] + y, c0[j, 2] + z, dims)
+                    a, b = 0, total  # first entry of the cell (bisection)
+                    while a < b:
+                        mid = (a + b) // 2
+                        if key[mid] < cell:
+                            a = mid + 1
+                        else:
+                            b = mid
+                    p = a
+                    while p < total and key[p] == cell:
+                        i = box[p]
+                        p += 1
+                        if i == j or (mk[j] and i > j) or not _boxes_meet(lo, hi, i, j):
+                            continue
+                        own = _cell_key(
+                            int(np.floor((max(lo[i, 0], lo[j, 0]) - origin[0]) / h)),
+                            int(np.floor((max(lo[i, 1], lo[j, 1]) - origin[1]) / h)),
+                            int(np.floor((max(lo[i, 2], lo[j, 2]) - origin[2]) / h)),
+                            dims,
+                        )
+                        if own != cell:
+                            continue
+                        if count == len(out):
+                            grown = np.empty((2 * len(out), 2), dtype=np.int64)
+                            grown[:count] = out[:count]
+                            out = grown
+                        out[count, 0], out[count, 1] = min(i, j), max(i, j)
+                        count += 1
     return out[:count].copy()
 
 

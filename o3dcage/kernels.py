@@ -39,6 +39,7 @@ def load_kernels() -> float:
     lo, hi = tri.min(axis=1), tri.max(axis=1)
     hi[0] += 100.0  # one long box: the range kernel too
     overlapping_pairs(lo, hi)
+    overlapping_pairs(lo, hi, np.arange(len(lo)) == 0)  # few marked: the marked-boxes grid
     CellGrid(v, 4).touched(lo[:2], hi[:2])
     CellGrid(v, 4).box_max(lo[:2], hi[:2], np.ones(2))
     plane_loops(v, f, np.zeros(3), np.array([0.0, 0.0, 1.0]))

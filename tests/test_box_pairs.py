@@ -25,12 +25,37 @@ def test_grid_pairs_equal_the_brute_force_pairs(seed: int) -> None:
     hi = lo + size
     hi[:7] = lo[:7]  # duplicates of one box
     lo[1:7], hi[1:7] = lo[0], hi[0]
+    # all marked / 30 %: the all-boxes grid and the marked-boxes grid (at most half marked)
     marked = rng.random(m) < (0.3 if seed % 2 else 1.0)
     got = overlapping_pairs(lo, hi, marked)
     assert got.dtype == np.int64 and np.all(got[:, 0] < got[:, 1])
     assert len(np.unique(got, axis=0)) == len(got)  # each pair once
     assert set(map(tuple, got.tolist())) == _brute(lo, hi, marked)
     assert np.array_equal(got, got[np.lexsort((got[:, 1], got[:, 0]))])
+
+
+@pytest.mark.parametrize("fraction", [0.02, 0.3, 0.5, 0.51])
+def test_both_grid_kernels_give_the_same_pairs(fraction: float) -> None:
+    """The grid of the marked boxes only (at most half marked) and the grid of
+    every box give the same pairs, also for touching and duplicate boxes."""
+    from o3dcage import box_pairs
+
+    rng = np.random.default_rng(int(fraction * 100))
+    m = 600
+    lo = np.round(rng.uniform(-1, 1, (m, 3)), 2)  # on a lattice: many touching boxes
+    hi = lo + np.round(rng.exponential(0.04, (m, 3)), 2)
+    lo[5:9], hi[5:9] = lo[4], hi[4]
+    marked = np.zeros(m, dtype=bool)
+    marked[rng.permutation(m)[: int(round(fraction * m))]] = True
+    got = overlapping_pairs(lo, hi, marked)
+    assert set(map(tuple, got.tolist())) == _brute(lo, hi, marked)
+    saved = box_pairs._MARKED_GRID
+    try:
+        for limit in (0.0, 1.0):  # force the all-boxes grid, then the marked-boxes grid
+            box_pairs._MARKED_GRID = limit
+            assert np.array_equal(overlapping_pairs(lo, hi, marked), got)
+    finally:
+        box_pairs._MARKED_GRID = saved
 
 
 def test_a_long_box_finds_a_box_that_touches_it_to_the_last_bit() -> None:
