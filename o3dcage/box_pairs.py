@@ -34,9 +34,8 @@ def overlapping_pairs(lo: np.ndarray, hi: np.ndarray, marked: np.ndarray | None 
     if lo.shape != (m, 3) or hi.shape != (m, 3) or mk.shape != (m,):
         raise ValueError(f"overlapping_pairs: lo {lo.shape}, hi {hi.shape} and marked {mk.shape} do not match (m, 3), (m,)")
     if m:
-        # one pass each: a NaN makes the largest magnitude NaN, an infinity makes it inf
-        largest = max(float(np.abs(lo).max()), float(np.abs(hi).max()))
-        if not largest < 1e300:
+        # one pass each: a NaN makes its array's largest magnitude NaN, an infinity inf
+        if not (float(np.abs(lo).max()) < 1e300 and float(np.abs(hi).max()) < 1e300):
             raise ValueError("box corners must be finite (and below 1e300 in magnitude)")
     if m < 2 or not mk.any():
         return np.zeros((0, 2), dtype=np.int64)
@@ -90,22 +89,23 @@ def _boxes_meet(lo: np.ndarray, hi: np.ndarray, i: int, j: int) -> bool:
 
 
 @numba.njit(cache=True)
-def _cell_pairs_kernel(
-    lo: np.ndarray, hi: np.ndarray, mk: np.ndarray, c0: np.ndarray, span: np.ndarray, ids: np.ndarray,
-    origin: np.ndarray, h: float, dims: np.ndarray,
-) -> np.ndarray:
-    """Every box of ``ids`` entered into the cells it covers; within each cell
-    its pairs that overlap (and have a marked box), kept in the one cell that
-    holds the low corner of the overlap: (c, 2) int64, i < j per row."""
+def _binned(
+    ids: np.ndarray, take: np.ndarray, c0: np.ndarray, span: np.ndarray, dims: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """((r,) cell keys, (r,) boxes), sorted by key: every box of ``ids`` with
+    ``take`` entered into each cell it covers."""
     total = 0
     for t in range(len(ids)):
         i = ids[t]
-        total += span[i, 0] * span[i, 1] * span[i, 2]
+        if take[i]:
+            total += span[i, 0] * span[i, 1] * span[i, 2]
     key = np.empty(total, dtype=np.int64)
     box = np.empty(total, dtype=np.int64)
     r = 0
     for t in range(len(ids)):
         i = ids[t]
+        if not take[i]:
+            continue
         for x in range(span[i, 0]):
             for y in range(span[i, 1]):
                 for z in range(span[i, 2]):
@@ -113,7 +113,41 @@ def _cell_pairs_kernel(
                     box[r] = i
                     r += 1
     order = np.argsort(key)
-    key, box = key[order], box[order]
+    return key[order], box[order]
+
+
+@numba.njit(cache=True)
+def _owner_cell(lo: np.ndarray, i: int, j: int, origin: np.ndarray, h: float, dims: np.ndarray) -> int:
+    """The key of the cell holding the low corner of the overlap of boxes i and j."""
+    return _cell_key(
+        int(np.floor((max(lo[i, 0], lo[j, 0]) - origin[0]) / h)),
+        int(np.floor((max(lo[i, 1], lo[j, 1]) - origin[1]) / h)),
+        int(np.floor((max(lo[i, 2], lo[j, 2]) - origin[2]) / h)),
+        dims,
+    )
+
+
+@numba.njit(cache=True)
+def _append_pair(out: np.ndarray, count: int, i: int, j: int) -> np.ndarray:
+    """``out`` (c, 2) with row ``count`` set to (min, max) of i, j; doubled first when full."""
+    if count == len(out):
+        grown = np.empty((2 * len(out), 2), dtype=np.int64)
+        grown[:count] = out[:count]
+        out = grown
+    out[count, 0], out[count, 1] = min(i, j), max(i, j)
+    return out
+
+
+@numba.njit(cache=True)
+def _cell_pairs_kernel(
+    lo: np.ndarray, hi: np.ndarray, mk: np.ndarray, c0: np.ndarray, span: np.ndarray, ids: np.ndarray,
+    origin: np.ndarray, h: float, dims: np.ndarray,
+) -> np.ndarray:
+    """Every box of ``ids`` entered into the cells it covers; within each cell
+    its pairs that overlap (and have a marked box), kept in the one cell that
+    holds the low corner of the overlap: (c, 2) int64, i < j per row."""
+    key, box = _binned(ids, np.ones(len(mk), dtype=np.bool_), c0, span, dims)
+    total = len(key)
     out = np.empty((max(64, total), 2), dtype=np.int64)  # grown by doubling
     count = 0
     s = 0
@@ -130,19 +164,9 @@ def _cell_pairs_kernel(
                     j = box[q]
                     if not (mk[i] or mk[j]) or not _boxes_meet(lo, hi, i, j):
                         continue
-                    own = _cell_key(
-                        int(np.floor((max(lo[i, 0], lo[j, 0]) - origin[0]) / h)),
-                        int(np.floor((max(lo[i, 1], lo[j, 1]) - origin[1]) / h)),
-                        int(np.floor((max(lo[i, 2], lo[j, 2]) - origin[2]) / h)),
-                        dims,
-                    )
-                    if own != key[s]:
+                    if _owner_cell(lo, i, j, origin, h, dims) != key[s]:
                         continue
-                    if count == len(out):
-                        grown = np.empty((2 * len(out), 2), dtype=np.int64)
-                        grown[:count] = out[:count]
-                        out = grown
-                    out[count, 0], out[count, 1] = min(i, j), max(i, j)
+                    out = _append_pair(out, count, i, j)
                     count += 1
         s = e
     return out[:count].copy()
@@ -157,26 +181,8 @@ def _marked_pairs_kernel(
     ``ids`` entered into their cells: every box of ``ids`` looks up the marked
     boxes in each cell it covers (a marked-marked pair from its larger index),
     and a pair is kept in the cell holding the low corner of its overlap."""
-    total = 0
-    for t in range(len(ids)):
-        i = ids[t]
-        if mk[i]:
-            total += span[i, 0] * span[i, 1] * span[i, 2]
-    key = np.empty(total, dtype=np.int64)
-    box = np.empty(total, dtype=np.int64)
-    r = 0
-    for t in range(len(ids)):
-        i = ids[t]
-        if not mk[i]:
-            continue
-        for x in range(span[i, 0]):
-            for y in range(span[i, 1]):
-                for z in range(span[i, 2]):
-                    key[r] = _cell_key(c0[i, 0] + x, c0[i, 1] + y, c0[i, 2] + z, dims)
-                    box[r] = i
-                    r += 1
-    order = np.argsort(key)
-    key, box = key[order], box[order]
+    key, box = _binned(ids, mk, c0, span, dims)
+    total = len(key)
     out = np.empty((max(64, total), 2), dtype=np.int64)  # grown by doubling
     count = 0
     for t in range(len(ids)):
@@ -198,19 +204,9 @@ def _marked_pairs_kernel(
                         p += 1
                         if i == j or (mk[j] and i > j) or not _boxes_meet(lo, hi, i, j):
                             continue
-                        own = _cell_key(
-                            int(np.floor((max(lo[i, 0], lo[j, 0]) - origin[0]) / h)),
-                            int(np.floor((max(lo[i, 1], lo[j, 1]) - origin[1]) / h)),
-                            int(np.floor((max(lo[i, 2], lo[j, 2]) - origin[2]) / h)),
-                            dims,
-                        )
-                        if own != cell:
+                        if _owner_cell(lo, i, j, origin, h, dims) != cell:
                             continue
-                        if count == len(out):
-                            grown = np.empty((2 * len(out), 2), dtype=np.int64)
-                            grown[:count] = out[:count]
-                            out = grown
-                        out[count, 0], out[count, 1] = min(i, j), max(i, j)
+                        out = _append_pair(out, count, i, j)
                         count += 1
     return out[:count].copy()
 

@@ -113,7 +113,7 @@ class _EdgeFaces:
     def __contains__(self, edge: tuple[int, int]) -> bool:
         return edge[0] * self.n + edge[1] in self.table
 
-    def pop(self, edge: tuple[int, int], default=None):
+    def pop(self, edge: tuple[int, int], default: int | None = None) -> int | None:
         return self.table.pop(edge[0] * self.n + edge[1], default)
 
     def __setitem__(self, edge: tuple[int, int], face: int) -> None:

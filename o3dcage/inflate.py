@@ -48,22 +48,27 @@ capped at ``cfg.decimate_max_cost`` × the mesh volume, the cap growing when
 the collapses stall above the target) each followed by a shrink
 (:mod:`o3dcage.shrink`: vertices moved back towards the mesh while the swept
 region stays free of it; ``cfg.shrink_sweeps`` sweeps, ``cfg.shrink_sweeps_between``
-while the cage is still above the target).  Every round's cage is verified with
-:func:`o3dcage.verify.verify_arrays`; a shrunk cage the mesh pokes out of
-gets the vertices around the leak (the parts of ``mesh - cage``) put back
-and is verified again (``cfg.shrink_repairs`` times), after that the
-decimated cage it came from is verified instead; the last one that verifies
-is kept.  A cage stuck above ``cfg.max_faces`` at a cap level (from
-``cfg.mesh_collapse_level`` on) first gets collapses tested against the mesh
-rather than the old cage (:mod:`o3dcage.mesh_collapse`, ``cfg.mesh_collapse``;
-they may cut into the old cage, so they cost far less volume), a shrink and
-a verification of its own, before the cap is raised; a cage still above the
-target after the last level gets the full ``cfg.shrink_sweeps`` shrink too.
-When none does, the cage as built is verified instead.  The first method
-whose cage verifies is kept; the methods of ``cfg.compete`` (cheap ones:
-the decimated hull wins on blobby shapes) then run too — one whose cage as
-built is already at least as loose as the best stops before its decimation —
-and the best verified cage (lowest c/v, then fewest faces) is returned.
+while the cage is still above the target).  A cage stuck above
+``cfg.max_faces`` at a cap level (from ``cfg.mesh_collapse_level`` on) first
+gets collapses tested against the mesh rather than the old cage
+(:mod:`o3dcage.mesh_collapse`, ``cfg.mesh_collapse``; they may cut into the
+old cage, so they cost far less volume) and a shrink of its own, before the
+cap is raised; a cage still above the target after the last level gets the
+full ``cfg.shrink_sweeps`` shrink too.  This ladder first runs with its
+intermediate cages presumed verified and the cage it ends with verified
+exactly (:func:`o3dcage.verify.verify_arrays`); when that one fails, the
+ladder runs again with every round's cage verified: a shrunk cage the mesh
+pokes out of gets the vertices around the leak (the parts of ``mesh -
+cage``) put back and is verified again (``cfg.shrink_repairs`` times), after
+that the decimated cage it came from is verified instead; the last one that
+verifies is kept (a failing round stops the refinement).  When none does,
+the cage as built is verified instead.  The first method whose cage
+verifies is kept; the methods of ``cfg.compete`` (cheap ones: the decimated
+hull wins on blobby shapes) then run too — the hull not at all when the
+mesh's convex hull (which it holds) is already at least as loose as the
+best, any one whose cage as built is already that loose stops before its
+decimation — and the best verified cage (lowest c/v, then fewest faces) is
+returned.
 When no method verifies, the last cage is returned with its failing facts
 (``verification.ok`` False) — the pipeline reports it, never silently.
 ``stats`` holds, per method tried, ``ok``, ``volume_ratio``, ``faces``,
@@ -73,7 +78,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -421,8 +426,8 @@ class _Presumed:
     :func:`_decimate` verifies the cage the ladder ends with exactly and runs the
     ladder again with the exact checker when that fails."""
 
-    def __init__(self, mesh_volume: float) -> None:
-        self.mesh_volume = float(mesh_volume)
+    def __init__(self, volume: float) -> None:
+        self.mesh_volume = float(volume)
 
     def __call__(self, v: np.ndarray, f: np.ndarray) -> Verification:
         cage_volume = mesh_volume(v, f)
@@ -443,14 +448,19 @@ def _decimate(
     is then a fallback, a failing one stops the refinement).  On the measured
     meshes no intermediate cage ever failed (the shrink and the mesh collapses
     test locally; the decimation encloses the cage it simplifies), and the
-    exact checks were a tenth of the ladder's time; the facts say which way
-    it went (``verified``: ``last`` or ``every``)."""
+    exact checks were a tenth of the ladder's time.  The cage returned is
+    always verified exactly; it is the eager ladder's cage whenever no
+    intermediate cage would fail (one that would is not repaired on the
+    presumed run: when the cages after it still end verified, those are
+    kept).  The facts say which way it went (``verified``: ``last`` or
+    ``every``; ``presumed_failed``: the facts of a presumed run's failing
+    last cage, else None; rows of a presumed run carry ``presumed``)."""
     mesh_vol = mesh_volume(np.asarray(shape.vertices, dtype=np.float64), np.asarray(shape.faces, dtype=np.int64))
     out, ver, facts = _decimate_ladder(cage, shape, probe, cfg, _Presumed(mesh_vol))
     if ver is not None:
         exact = verify(out.vertices, out.faces)
         if exact.ok:
-            facts["verified"] = "last"
+            facts.update(verified="last", presumed_failed=None)
             return out, exact, facts
         failed = {"faces": exact.faces, "volume_ratio": exact.volume_ratio, "watertight": exact.watertight,
                   "enclosing": exact.enclosing, "self_intersecting": exact.self_intersecting}
@@ -462,7 +472,8 @@ def _decimate(
 
 
 def _decimate_ladder(
-    cage: Cage, shape: Shape, probe: MeshProbe, cfg: InflateConfig, verify
+    cage: Cage, shape: Shape, probe: MeshProbe, cfg: InflateConfig,
+    verify: Callable[[np.ndarray, np.ndarray], Verification],
 ) -> tuple[Cage, Verification | None, dict[str, Any]]:
     """Enclosing decimation of a verified cage down to ``cfg.max_faces``
     (:mod:`o3dcage.decimate`), interleaved with shrinking back onto the mesh
@@ -538,6 +549,8 @@ def _decimate_ladder(
             return None
         v2, ver, rejected = shrink_and_verify(v2, f2)
         mfacts.update(faces=int(len(f2)), volume_ratio=ver.volume_ratio, ok=ver.ok, shrink_rejected=rejected)
+        if ver.details.get("presumed"):
+            mfacts["presumed"] = True
         if not ver.ok:
             mfacts.update(watertight=ver.watertight, enclosing=ver.enclosing,
                           self_intersecting=ver.self_intersecting, outside_volume=ver.outside_volume,
@@ -559,6 +572,8 @@ def _decimate_ladder(
                 v2, f2 = v, f  # already at the target: shrink it once
             v2, ver, rejected = shrink_and_verify(v2, f2)
             row = {"faces": int(len(f2)), "volume_ratio": ver.volume_ratio, "ok": ver.ok}
+            if ver.details.get("presumed"):
+                row["presumed"] = True
             if rejected:
                 row["shrink_rejected"] = True
             facts["rounds"].append(row)
@@ -589,6 +604,8 @@ def _decimate_ladder(
         # stalled above the target: the last cage gets the full shrink too
         v3, ver3, rejected = shrink_and_verify(v, f, sweeps=cfg.shrink_sweeps)
         facts["final_shrink"] = {"ok": ver3.ok, "rejected": rejected, "volume_ratio": ver3.volume_ratio}
+        if ver3.details.get("presumed"):
+            facts["final_shrink"]["presumed"] = True
         if ver3.ok:
             v, ver = v3, ver3
     _, nearest = cKDTree(np.asarray(cage.vertices)[np.asarray(cage.faces)].mean(axis=1)).query(v[f].mean(axis=1))

@@ -79,7 +79,7 @@ def _mesh_refusals(
     bad[owner[faces_with_edge_hits(mesh.scene, v, f[ids])]] = True
     if np.all(bad):
         return bad
-    _, edges = mesh.near_boxes(lo[~bad] - gap, hi[~bad] + gap)
+    edges = mesh.near_edges(lo[~bad] - gap, hi[~bad] + gap)
     new_scene = distance_scene(v, f[ids])
     if len(edges):
         e = mesh.edges[edges]
@@ -89,7 +89,7 @@ def _mesh_refusals(
     # crossing a new face crosses it along an edge, so they mostly find the gap only)
     if np.all(bad):
         return bad
-    points, _ = mesh.near_boxes(lo[~bad] - gap, hi[~bad] + gap)
+    points = mesh.near_points(lo[~bad] - gap, hi[~bad] + gap)
     if len(points):
         # outside, or within the gap of a new face: outside the cage whose new stars are
         # moved in by the gap (along their vertex normals); those go to their nearest new face

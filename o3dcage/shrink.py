@@ -11,9 +11,9 @@ the cage sweeps is free of the mesh:
 - no mesh point (vertices and the dense surface points) lies outside the moved
   cage — all of them were inside the old one, so none is in the swept region;
   only points in the box of a moved face and within its largest corner
-  displacement of the old cage are tested (a point of the prism between an
-  old face and its moved copy is in the box of their corners and within the
-  largest corner displacement of the old face; the points' distances are
+  displacement (plus the clearance: the tested move) of the old cage are
+  tested (a point of the prism between an old face and its tested copy is in
+  the box of their corners and within that of the old face; the points' distances are
   bounded below from one query of the mesh vertices' distances, the edges'
   too, see :meth:`MeshSide.distance_bounds`).  Tested last, on a proposal
   that passes the other tests (a ray per point is the dearest test, and a
@@ -46,6 +46,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .cell_grid import CellGrid
 from .decimate import box_pairs, face_normals
 from .intersect import triangle_pairs_intersect
 from .topology import undirected_edges
@@ -78,8 +79,8 @@ class MeshSide:
         a, b = self.vertices[self.edges[:, 0]], self.vertices[self.edges[:, 1]]
         self.edge_mid32 = (0.5 * (a + b)).astype(np.float32)
         self.edge_half = 0.5 * np.linalg.norm(b - a, axis=1)
-        # the points start with the vertices (as surface_points builds them): an edge's
-        # distance to a surface is then bounded by its endpoints', no query of its own
+        # the points start with the vertices (as surface_points builds them): the distances
+        # of the points and edges to a surface are then bounded from the vertices' alone
         n = len(self.vertices)
         self.vertices_first = len(self.points) >= n and np.array_equal(self.points[:n], self.vertices)
         self.scene = scene if scene is not None else distance_scene(self.vertices, self.faces)
@@ -119,24 +120,27 @@ class MeshSide:
             ends = scene.compute_distance(o3d.core.Tensor(self.edge_mid32)).numpy().astype(np.float64)
         return points, ends - self.edge_half
 
-    def _cells(self):
+    def _cells(self) -> tuple[CellGrid, np.ndarray, np.ndarray]:
         """(grid, (k,) point cells, (e,) edge-midpoint cells): a
         :class:`o3dcage.cell_grid.CellGrid` over the points, built on first use."""
-        from .cell_grid import CellGrid
-
         if self._grid is None:
             grid = CellGrid(np.concatenate([self.points, self.vertices]))
             self._grid = (grid, grid.cell_of(self.points), grid.cell_of(self.edge_mid32.astype(np.float64)))
         return self._grid
 
-    def near_boxes(self, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Indices of the mesh points and of the mesh edges that may lie in
-        (points) or meet (edges) any box (b, 3) lo..hi: a superset, from the cell grid."""
-        grid, point_cell, edge_cell = self._cells()
-        pad = float(self.edge_half.max(initial=0.0))  # an edge meeting a box has its midpoint this near
-        points = np.flatnonzero(grid.touched(lo, hi)[point_cell])
-        edges = np.flatnonzero(grid.touched(lo - pad, hi + pad)[edge_cell])
-        return points, edges
+    def near_points(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        """Indices of the mesh points that may lie in any box (b, 3) lo..hi: a
+        superset, from the cell grid."""
+        grid, point_cell, _ = self._cells()
+        return np.flatnonzero(grid.touched(lo, hi)[point_cell])
+
+    def near_edges(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        """Indices of the mesh edges that may meet any box (b, 3) lo..hi: a superset,
+        from the cell grid (an edge meeting a box has its midpoint within half its
+        length, at most ``edge_half.max()``, of it)."""
+        grid, _, edge_cell = self._cells()
+        pad = float(self.edge_half.max(initial=0.0))
+        return np.flatnonzero(grid.touched(lo - pad, hi + pad)[edge_cell])
 
     def within_reach(
         self, lo: np.ndarray, hi: np.ndarray, reach: np.ndarray, point_distance: np.ndarray,
@@ -263,7 +267,7 @@ def shrink_cage(
     used = np.zeros(len(v), dtype=bool)
     used[f.ravel()] = True
     moved_total = np.zeros(len(v))
-    tests = pretests = 0
+    tests = own_failures = 0
     d_pts = d_edges = None
     for _sweep in range(sweeps):
         normals_old, _ = face_normals(v, f)
@@ -276,9 +280,8 @@ def shrink_cage(
         s[s < min_move] = 0.0
         if not np.any(s > 0):
             break
-        # mesh points / edges are reached only within a moved face's largest corner displacement
-        # (a point of a swept prism is within its largest corner displacement of the old face);
-        # distances to the first cage, less the displacements since, bound them from below
+        # lower bounds of the mesh points' / edges' distances to the cage (see the test below):
+        # to the first cage, less the displacements since
         if d_pts is None:
             d_pts, d_edges = mesh.distance_bounds(distance_scene(v, f))
         accepted = False
@@ -293,12 +296,12 @@ def shrink_cage(
             bad = _own_bad(mesh, new, test, f, np.flatnonzero(own), normals_old, cos_turn, eps)
             own_at = s.copy()
             if np.any(bad):
-                pretests += 1
+                own_failures += 1
             else:
                 tests += 1
                 # a mesh point / edge the move reaches lies in the box of a moved face's old and
                 # tested corners (its swept prism is in their hull), within the face's largest
-                # corner displacement of the old cage
+                # tested corner move (step + clearance) of the old cage
                 corners = np.concatenate([v[f[moved]], test[f[moved]]], axis=1)
                 pad = 2.0 * eps + 1e-6 * scale
                 reach = s[f[moved]].max(axis=1) + clearance + pad
@@ -320,7 +323,7 @@ def shrink_cage(
         if not accepted or float(s[used].mean()) < min_move:
             break
     facts = {
-        "tests": tests, "own_tests": pretests, "moved_vertices": int(np.count_nonzero(moved_total)),
+        "tests": tests, "own_failures": own_failures, "moved_vertices": int(np.count_nonzero(moved_total)),
         "mean_move": float(moved_total[used].mean()),
     }
     return v, facts

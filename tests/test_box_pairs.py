@@ -35,7 +35,7 @@ def test_grid_pairs_equal_the_brute_force_pairs(seed: int) -> None:
 
 
 @pytest.mark.parametrize("fraction", [0.02, 0.3, 0.5, 0.51])
-def test_both_grid_kernels_give_the_same_pairs(fraction: float) -> None:
+def test_both_grid_kernels_give_the_same_pairs(fraction: float, monkeypatch) -> None:
     """The grid of the marked boxes only (at most half marked) and the grid of
     every box give the same pairs, also for touching and duplicate boxes."""
     from o3dcage import box_pairs
@@ -49,13 +49,9 @@ def test_both_grid_kernels_give_the_same_pairs(fraction: float) -> None:
     marked[rng.permutation(m)[: int(round(fraction * m))]] = True
     got = overlapping_pairs(lo, hi, marked)
     assert set(map(tuple, got.tolist())) == _brute(lo, hi, marked)
-    saved = box_pairs._MARKED_GRID
-    try:
-        for limit in (0.0, 1.0):  # force the all-boxes grid, then the marked-boxes grid
-            box_pairs._MARKED_GRID = limit
-            assert np.array_equal(overlapping_pairs(lo, hi, marked), got)
-    finally:
-        box_pairs._MARKED_GRID = saved
+    for limit in (0.0, 1.0):  # force the all-boxes grid, then the marked-boxes grid
+        monkeypatch.setattr(box_pairs, "_MARKED_GRID", limit)
+        assert np.array_equal(overlapping_pairs(lo, hi, marked), got)
 
 
 def test_a_long_box_finds_a_box_that_touches_it_to_the_last_bit() -> None:
@@ -65,8 +61,12 @@ def test_a_long_box_finds_a_box_that_touches_it_to_the_last_bit() -> None:
     got = set(map(tuple, overlapping_pairs(lo, hi).tolist()))
     assert got == _brute(lo, hi, np.ones(len(lo), dtype=bool))
     assert (0, 1) in got
-    with pytest.raises(ValueError, match="finite"):
-        overlapping_pairs(np.array([[0.0, 0, np.nan]] * 2), np.ones((2, 3)))
+    for bad in (np.nan, np.inf, -np.inf, 2e300):
+        with pytest.raises(ValueError, match="finite"):
+            overlapping_pairs(np.array([[0.0, 0, bad]] * 2), np.ones((2, 3)))
+        with pytest.raises(ValueError, match="finite"):  # in hi alone too
+            overlapping_pairs(np.zeros((2, 3)), np.array([[1.0, 1, 1], [1, bad, 1]]))
+    assert len(overlapping_pairs(np.zeros((0, 3)), np.zeros((0, 3)))) == 0
 
 
 def test_touching_boxes_overlap_and_nothing_marked_gives_no_pairs() -> None:

@@ -340,7 +340,7 @@ def test_face_terms_are_planes_cone_volumes_and_their_gradients():
     np.testing.assert_allclose(star_volume(v, f, sid, valid), [terms.volume[[0, 1, 2]].sum(), terms.volume[[3, 4, 0]].sum()])
 
 
-def test_mesh_side_near_boxes_holds_every_point_and_edge_in_the_boxes(dumbbell):
+def test_mesh_side_near_points_and_edges_hold_every_point_and_edge_in_the_boxes(dumbbell):
     from o3dcage.shrink import MeshSide
 
     mv, mf = np.asarray(dumbbell.vertices), np.asarray(dumbbell.faces)
@@ -348,7 +348,7 @@ def test_mesh_side_near_boxes_holds_every_point_and_edge_in_the_boxes(dumbbell):
     rng = np.random.default_rng(5)
     lo = rng.uniform(mv.min(axis=0), mv.max(axis=0), (6, 3))
     hi = lo + 0.1
-    points, edges = side.near_boxes(lo, hi)
+    points, edges = side.near_points(lo, hi), side.near_edges(lo, hi)
     inside = np.any(np.all((mv[:, None] >= lo[None]) & (mv[:, None] <= hi[None]), axis=2), axis=1)
     assert inside.sum() > 0 and set(np.flatnonzero(inside)) <= set(points.tolist())
     assert len(points) < len(mv)  # local
@@ -359,6 +359,49 @@ def test_mesh_side_near_boxes_holds_every_point_and_edge_in_the_boxes(dumbbell):
     meets = np.any(np.all((samples[:, :, None] >= lo[None, None]) & (samples[:, :, None] <= hi[None, None]), axis=3),
                    axis=(1, 2))
     assert meets.sum() > 0 and set(np.flatnonzero(meets)) <= set(edges.tolist())
+
+
+def test_mesh_side_distance_bounds_and_reach_filter(dumbbell):
+    """The bounds of the points' and edges' distances to a cage are lower bounds
+    (exact for the vertices), and within_reach keeps every point / edge sample
+    that lies in a box within that box's reach of the cage."""
+    import open3d as o3d
+
+    from o3dcage.distance_scene import distance_scene
+    from o3dcage.shrink import MeshSide
+
+    mv, mf = np.asarray(dumbbell.vertices), np.asarray(dumbbell.faces)
+    points, _ = surface_points(mv, mf, np.zeros(len(mv), np.int64), 0.01 * dumbbell.bbox_diagonal, 20000)
+    side = MeshSide(mv, mf, points)
+    assert side.vertices_first and len(points) > len(mv)
+    labels = (dumbbell.vertices[:, 0] > 0).astype(np.int32)
+    coarse = part_boxes_coarse(dumbbell, labels, minor_shrink=0.6, major_grow=1.0)
+    cage = inflate_cage(dumbbell, coarse, InflateConfig(methods=[InflateMethod.hull], shrink_sweeps=0,
+                                                        compete=[]), VerifyConfig()).cage
+    scene = distance_scene(cage.vertices, cage.faces)
+    d_pts, d_edges = side.distance_bounds(scene)
+    exact = scene.compute_distance(o3d.core.Tensor(points.astype(np.float32))).numpy().astype(np.float64)
+    tol = 1e-6
+    assert np.all(d_pts <= exact + tol)
+    np.testing.assert_allclose(d_pts[: len(mv)], exact[: len(mv)], atol=tol)  # the vertices: exact
+    a, b = mv[side.edges[:, 0]], mv[side.edges[:, 1]]
+    t = np.linspace(0, 1, 7)[None, :, None]
+    samples = (a[:, None] + t * (b - a)[:, None]).reshape(-1, 3)
+    d_samples = scene.compute_distance(o3d.core.Tensor(samples.astype(np.float32))).numpy().reshape(len(a), -1)
+    assert np.all(d_edges <= d_samples.min(axis=1) + tol)
+    # the reach filter: boxes with their own reach; every point in a box within its reach is kept
+    rng = np.random.default_rng(3)
+    lo = rng.uniform(mv.min(axis=0), mv.max(axis=0), (8, 3))
+    hi = lo + 0.15
+    reach = rng.uniform(0.0, 0.1, 8)
+    near_p, near_e = side.within_reach(lo, hi, reach, d_pts, d_edges)
+    in_box = np.all((points[:, None] >= lo[None]) & (points[:, None] <= hi[None]), axis=2)  # (k, b)
+    want = np.flatnonzero(np.any(in_box & (exact[:, None] <= reach[None]), axis=1))
+    assert len(want) > 0 and set(want.tolist()) <= set(near_p.tolist())
+    assert len(near_p) < len(side.near_points(lo, hi))  # the reach drops some of the points near the boxes
+    s_in = np.all((samples[:, None] >= lo[None]) & (samples[:, None] <= hi[None]), axis=2).reshape(len(a), -1, len(lo))
+    meets = np.any(s_in & (d_samples[:, :, None] <= reach[None, None]), axis=(1, 2))
+    assert meets.sum() > 0 and set(np.flatnonzero(meets).tolist()) <= set(near_e.tolist())
 
 
 def test_lp_placement_is_feasible_exact_and_never_dearer(dumbbell):
@@ -478,7 +521,8 @@ def test_the_ladder_verifies_its_last_cage_and_ends_as_the_eager_one(dumbbell):
     fine, probe, cfg, checker = _ladder_inputs(dumbbell, 60)
     lazy, lazy_v, facts = _decimate(fine, dumbbell, probe, cfg, checker)
     eager, eager_v, _ = _decimate_ladder(fine, dumbbell, probe, cfg, checker)
-    assert facts["verified"] == "last"
+    assert facts["verified"] == "last" and facts["presumed_failed"] is None
+    assert all(r.get("presumed") for r in facts["rounds"] if "ok" in r)
     assert lazy_v.ok and "presumed" not in lazy_v.details
     np.testing.assert_array_equal(lazy.vertices, eager.vertices)
     np.testing.assert_array_equal(lazy.faces, eager.faces)
@@ -505,6 +549,7 @@ def test_a_ladder_whose_last_cage_leaks_runs_again_verifying_every_cage(dumbbell
     cage, verification, facts = _decimate(fine, dumbbell, probe, cfg, checker)
     assert facts["verified"] == "every"
     assert facts["presumed_failed"]["enclosing"] is False
+    assert not any(r.get("presumed") for r in facts["rounds"])
     assert verification is not None and verification.ok
     again = verify_arrays(dumbbell.vertices, dumbbell.faces, cage.vertices, cage.faces, VerifyConfig())
     assert again.ok and again.volume_ratio == pytest.approx(verification.volume_ratio)
@@ -596,20 +641,17 @@ def test_a_hopeless_competitor_stops_before_it_is_built(dumbbell):
     assert alone.verification.volume_ratio >= bound
 
 
-def test_a_competitor_looser_as_built_stops_before_decimation(blob):
-    """Where the convex hull does not already lose (a convex-ish blob), the hull
-    competitor is built; one whose built cage is looser than the cage to beat
-    stops before its decimation."""
+def test_the_hull_competitor_is_built_where_the_convex_hull_does_not_lose(blob):
+    """On a convex-ish blob the mesh's convex hull is tighter than the split
+    cage: the hull competitor is built, decimated, and wins."""
     coarse = hull_coarse(blob, points=40, shrink=0.85)
     cfg = InflateConfig(methods=[InflateMethod.split], compete=[InflateMethod.hull])
     result = inflate_cage(blob, coarse, cfg, VerifyConfig())
     _check(blob, result)
     hull = result.stats["hull"]
-    assert "convex_hull_ratio" not in hull and "faces_built" in hull
-    if "skipped" in hull:
-        assert "decimate" not in hull and hull["volume_ratio_built"] >= result.verification.volume_ratio
-    else:
-        assert "decimate" in hull
+    assert "convex_hull_ratio" not in hull and "skipped" not in hull and "decimate" in hull
+    assert result.stats["method"] == "hull"
+    assert result.verification.volume_ratio <= result.stats["split"]["volume_ratio"]
 
 
 def test_collapses_against_the_mesh_keep_it_inside(dumbbell):
