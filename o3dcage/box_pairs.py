@@ -247,18 +247,14 @@ def _range_pairs_kernel(
     """Big box big_ids[t] against the boxes orders[narrow[t], first[t]:last[t]]:
     the overlapping pairs with a marked box, a big-big pair only from its
     smaller index; (c, 2) int64, i < j per row."""
-    out = np.empty((0, 2), dtype=np.int64)
-    for fill in range(2):  # count, then fill
-        count = 0
-        for t in range(len(big_ids)):
-            i = big_ids[t]
-            for p in range(first[t], last[t]):
-                j = orders[narrow[t], p]
-                if i == j or (big[j] and j < i) or not (mk[i] or mk[j]) or not _boxes_meet(lo, hi, i, j):
-                    continue
-                if fill:
-                    out[count, 0], out[count, 1] = min(i, j), max(i, j)
-                count += 1
-        if not fill:
-            out = np.empty((count, 2), dtype=np.int64)
-    return out
+    out = np.empty((64, 2), dtype=np.int64)  # grown by doubling
+    count = 0
+    for t in range(len(big_ids)):
+        i = big_ids[t]
+        for p in range(first[t], last[t]):
+            j = orders[narrow[t], p]
+            if i == j or (big[j] and j < i) or not (mk[i] or mk[j]) or not _boxes_meet(lo, hi, i, j):
+                continue
+            out = _append_pair(out, count, i, j)
+            count += 1
+    return out[:count].copy()

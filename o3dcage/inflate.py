@@ -455,8 +455,7 @@ def _decimate(
     kept).  The facts say which way it went (``verified``: ``last`` or
     ``every``; ``presumed_failed``: the facts of a presumed run's failing
     last cage, else None; rows of a presumed run carry ``presumed``)."""
-    mesh_vol = mesh_volume(np.asarray(shape.vertices, dtype=np.float64), np.asarray(shape.faces, dtype=np.int64))
-    out, ver, facts = _decimate_ladder(cage, shape, probe, cfg, _Presumed(mesh_vol))
+    out, ver, facts = _decimate_ladder(cage, shape, probe, cfg, _Presumed(shape.volume))
     if ver is not None:
         exact = verify(out.vertices, out.faces)
         if exact.ok:
