@@ -103,6 +103,32 @@ def _mesh_refusals(
     return bad
 
 
+class _EdgeCosts:
+    """The per-edge terms of one round of :func:`collapse_against_mesh` over
+    cage v (n, 3), f (m, 3): ``table`` (n, K) incident faces, ``normals``
+    (m, 3), ``edges`` (e, 2), ``cands`` (e, 4, 3) the candidate positions (a,
+    b, the midpoint, the enclosing decimation's position; 0 where it has
+    none) and ``dv`` (e, 4) the volume change of each (inf where none).  A
+    round that accepts nothing leaves the cage as it was: the next one reuses
+    these."""
+
+    def __init__(self, v: np.ndarray, f: np.ndarray, n: int) -> None:
+        self.table = incident_table(f, n)
+        self.normals, _ = face_normals(v, f)
+        self.edges, _, _ = undirected_edges(f)
+        edges = self.edges
+        sid, valid = star_faces(self.table, edges)
+        grad = volume_gradient(v, f, edges, sid, valid)
+        before = star_volume(v, f, sid, valid)
+        # candidates: a, b, the midpoint and the enclosing decimation's own position
+        # (outside every plane of the star; inf cost where there is none)
+        hull_pos, hull_cost = collapse_candidates(v, f, edges, self.table, self.normals, 0.0)
+        self.cands = np.stack([v[edges[:, 0]], v[edges[:, 1]], 0.5 * (v[edges[:, 0]] + v[edges[:, 1]]),
+                               np.where(np.isfinite(hull_cost)[:, None], hull_pos, 0.0)], axis=1)
+        self.dv = np.einsum("ed,ekd->ek", grad, self.cands) - before[:, None]
+        self.dv[~np.isfinite(hull_cost), 3] = np.inf
+
+
 def collapse_against_mesh(
     cage_vertices: np.ndarray,
     cage_faces: np.ndarray,
@@ -132,29 +158,20 @@ def collapse_against_mesh(
     eps = 1e-9 * scale
     refused: set[tuple[int, int, int]] = set()  # (a, b, candidate) refused since the star last changed
     rounds = collapses = undone = idle = refused_cage = refused_mesh = 0
+    geometry = None  # the round's per-edge terms: kept while the cage stays the same
     for rounds in range(1, max_rounds + 1):
         if len(f) <= target_faces or idle >= patience:
             break
-        table = incident_table(f, n)
-        normals, _ = face_normals(v, f)
-        edges, _, _ = undirected_edges(f)
-        sid, valid = star_faces(table, edges)
-        grad = volume_gradient(v, f, edges, sid, valid)
-        before = star_volume(v, f, sid, valid)
-        # candidates: a, b, the midpoint and the enclosing decimation's own position
-        # (outside every plane of the star; inf cost where there is none)
-        hull_pos, hull_cost = collapse_candidates(v, f, edges, table, normals, 0.0)
-        cands = np.stack([v[edges[:, 0]], v[edges[:, 1]], 0.5 * (v[edges[:, 0]] + v[edges[:, 1]]),
-                          np.where(np.isfinite(hull_cost)[:, None], hull_pos, 0.0)], axis=1)
-        dv = np.einsum("ed,ekd->ek", grad, cands) - before[:, None]  # (e, 4) volume change
-        dv[~np.isfinite(hull_cost), 3] = np.inf
+        if geometry is None:
+            geometry = _EdgeCosts(v, f, n)
+        table, normals, edges, cands = geometry.table, geometry.normals, geometry.edges, geometry.cands
+        dv = geometry.dv
         if refused:
-            key = np.array(sorted(refused), dtype=np.int64)
-            hit = np.isin(edges[:, 0] * n + edges[:, 1], key[:, 0] * n + key[:, 1])
-            for e in np.flatnonzero(hit).tolist():
-                for k in range(cands.shape[1]):
-                    if (int(edges[e, 0]), int(edges[e, 1]), k) in refused:
-                        dv[e, k] = np.inf
+            # each refused (a, b, candidate) as one code, matched against every edge's four
+            key = np.array(list(refused), dtype=np.int64)
+            width = cands.shape[1]
+            codes = (edges[:, 0] * n + edges[:, 1])[:, None] * width + np.arange(width)
+            dv = np.where(np.isin(codes, (key[:, 0] * n + key[:, 1]) * width + key[:, 2]), np.inf, dv)
         pick = np.argmin(np.abs(dv), axis=1)
         cost = dv[np.arange(len(edges)), pick]
         order = np.argsort(np.abs(cost), kind="stable")
@@ -193,6 +210,7 @@ def collapse_against_mesh(
         ring = set(np.unique(f[star[star >= 0]]).tolist())
         refused = {r for r in refused if r[0] not in ring and r[1] not in ring}
         f, v = f_new, v_new
+        geometry = None
     used = np.unique(f)
     remap = np.full(len(v), -1, dtype=np.int64)
     remap[used] = np.arange(len(used))
