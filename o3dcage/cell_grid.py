@@ -39,6 +39,23 @@ class CellGrid:
         lo, hi = np.minimum(lo, hi), np.maximum(lo, hi)
         return _mark_cells(self._index(lo), self._index(hi), self.dims.astype(np.int64))
 
+    def items_meeting(
+        self, item_cell: np.ndarray, item_lo: np.ndarray, item_hi: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+        pad: float,
+    ) -> np.ndarray:
+        """Indices of the items whose boxes (k, 3) item_lo..item_hi meet any box (b, 3)
+        lo..hi (closed boxes), ascending.  ``item_cell`` (k,): each item's cell
+        (:meth:`cell_of`) of a point within ``pad`` on every axis of every point of
+        its box (an edge: its midpoint, pad its largest half-length); only the boxes
+        over that cell, grown by ``pad``, are compared with it (clamped as in
+        :meth:`touched`; lo > hi as there)."""
+        lo, hi = np.minimum(lo, hi), np.maximum(lo, hi)
+        return _items_meeting(
+            np.asarray(item_cell, dtype=np.int64), np.asarray(item_lo, dtype=np.float64),
+            np.asarray(item_hi, dtype=np.float64), self._index(lo - pad), self._index(hi + pad),
+            np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64), self.dims.astype(np.int64),
+        )
+
     def box_max(self, lo: np.ndarray, hi: np.ndarray, values: np.ndarray) -> np.ndarray:
         """(cells,) float64: per cell, the largest of ``values`` (b,) over the boxes
         (b, 3) lo..hi that overlap it (clamped as in :meth:`touched`); -inf where none does."""
@@ -73,3 +90,42 @@ def _mark_cells(first: np.ndarray, last: np.ndarray, dims: np.ndarray) -> np.nda
                 for z in range(first[k, 2], last[k, 2] + 1):
                     out[row + z] = True
     return out
+
+
+@numba.njit(cache=True)
+def _items_meeting(
+    item_cell: np.ndarray, item_lo: np.ndarray, item_hi: np.ndarray, first: np.ndarray, last: np.ndarray,
+    lo: np.ndarray, hi: np.ndarray, dims: np.ndarray,
+) -> np.ndarray:
+    """Indices of the items (boxes item_lo..item_hi (k, 3) in cells item_cell (k,))
+    meeting any box lo..hi (b, 3); box k is listed in the cells first[k]..last[k]."""
+    start = np.zeros(dims[0] * dims[1] * dims[2] + 1, dtype=np.int64)
+    for k in range(len(first)):  # the boxes over each cell, as one sorted list (counts, then fill)
+        for x in range(first[k, 0], last[k, 0] + 1):
+            for y in range(first[k, 1], last[k, 1] + 1):
+                row = (x * dims[1] + y) * dims[2]
+                for z in range(first[k, 2], last[k, 2] + 1):
+                    start[row + z + 1] += 1
+    for c in range(1, len(start)):
+        start[c] += start[c - 1]
+    fill = start[:-1].copy()
+    boxes = np.empty(start[-1], dtype=np.int64)
+    for k in range(len(first)):
+        for x in range(first[k, 0], last[k, 0] + 1):
+            for y in range(first[k, 1], last[k, 1] + 1):
+                row = (x * dims[1] + y) * dims[2]
+                for z in range(first[k, 2], last[k, 2] + 1):
+                    boxes[fill[row + z]] = k
+                    fill[row + z] += 1
+    out = np.empty(len(item_cell), dtype=np.int64)
+    count = 0
+    for e in range(len(item_cell)):
+        c = item_cell[e]
+        for j in range(start[c], start[c + 1]):
+            k = boxes[j]
+            if (item_lo[e, 0] <= hi[k, 0] and item_hi[e, 0] >= lo[k, 0] and item_lo[e, 1] <= hi[k, 1]
+                    and item_hi[e, 1] >= lo[k, 1] and item_lo[e, 2] <= hi[k, 2] and item_hi[e, 2] >= lo[k, 2]):
+                out[count] = e
+                count += 1
+                break
+    return out[:count]

@@ -79,7 +79,8 @@ def _mesh_refusals(
     bad[owner[faces_with_edge_hits(mesh.scene, v, f[ids])]] = True
     if np.all(bad):
         return bad
-    edges = mesh.near_edges(lo[~bad] - gap, hi[~bad] + gap)
+    tri = v[f[ids[~bad[owner]]]]  # the new faces of the collapses that passed: only they can be hit
+    edges = mesh.near_edges(tri.min(axis=1) - gap, tri.max(axis=1) + gap)
     new_scene = distance_scene(v, f[ids])
     if len(edges):
         e = mesh.edges[edges]

@@ -86,6 +86,7 @@ class MeshSide:
         self.scene = scene if scene is not None else distance_scene(self.vertices, self.faces)
         self._grid = None
         self._anchors = None
+        self._edge_box = None
 
     def _point_anchors(self) -> tuple[np.ndarray, np.ndarray]:
         """((k,) the mesh vertex nearest to every point, (k,) its distance): a point's
@@ -135,12 +136,16 @@ class MeshSide:
         return np.flatnonzero(grid.touched(lo, hi)[point_cell])
 
     def near_edges(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-        """Indices of the mesh edges that may meet any box (b, 3) lo..hi: a superset,
-        from the cell grid (an edge meeting a box has its midpoint within half its
-        length, at most ``edge_half.max()``, of it)."""
+        """Indices of the mesh edges whose bounding boxes meet any box (b, 3) lo..hi
+        (every edge that meets a box), ascending: the cell grid picks the edges
+        whose midpoints are within their largest half-length of a box, their own
+        boxes are then compared."""
         grid, _, edge_cell = self._cells()
+        if self._edge_box is None:
+            a, b = self.vertices[self.edges[:, 0]], self.vertices[self.edges[:, 1]]
+            self._edge_box = (np.minimum(a, b), np.maximum(a, b))
         pad = float(self.edge_half.max(initial=0.0))
-        return np.flatnonzero(grid.touched(lo - pad, hi + pad)[edge_cell])
+        return grid.items_meeting(edge_cell, *self._edge_box, lo, hi, pad)
 
     def within_reach(
         self, lo: np.ndarray, hi: np.ndarray, reach: np.ndarray, point_distance: np.ndarray,

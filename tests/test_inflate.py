@@ -361,6 +361,29 @@ def test_mesh_side_near_points_and_edges_hold_every_point_and_edge_in_the_boxes(
     assert meets.sum() > 0 and set(np.flatnonzero(meets)) <= set(edges.tolist())
 
 
+def test_mesh_side_near_edges_are_exactly_the_edges_whose_boxes_meet_a_box(dumbbell):
+    """The grid only picks candidates: the edges returned are exactly those whose
+    bounding boxes meet a box (brute force), for boxes inside, across and off the
+    grid, given with lo > hi on an axis too."""
+    from o3dcage.shrink import MeshSide
+
+    mv, mf = np.asarray(dumbbell.vertices), np.asarray(dumbbell.faces)
+    side = MeshSide(mv, mf, mv)
+    a, b = mv[side.edges[:, 0]], mv[side.edges[:, 1]]
+    e_lo, e_hi = np.minimum(a, b), np.maximum(a, b)
+    rng = np.random.default_rng(11)
+    span = mv.max(axis=0) - mv.min(axis=0)
+    lo = rng.uniform(mv.min(axis=0) - 0.3 * span, mv.max(axis=0) + 0.3 * span, (40, 3))
+    hi = lo + rng.uniform(0.0, 0.2, (40, 3)) * span
+    hi[::7, 1], lo[::7, 1] = lo[::7, 1], hi[::7, 1]  # some boxes given with lo > hi
+    for boxes in (slice(0, 1), slice(0, 40), slice(3, 9)):
+        bl, bh = np.minimum(lo[boxes], hi[boxes]), np.maximum(lo[boxes], hi[boxes])
+        meets = np.any(np.all((e_lo[:, None] <= bh[None]) & (e_hi[:, None] >= bl[None]), axis=2), axis=1)
+        np.testing.assert_array_equal(side.near_edges(lo[boxes], hi[boxes]), np.flatnonzero(meets))
+    assert len(side.near_edges(lo, hi)) < len(side.edges)
+    assert len(side.near_edges(np.zeros((0, 3)), np.zeros((0, 3)))) == 0
+
+
 def test_mesh_side_distance_bounds_and_reach_filter(dumbbell):
     """The bounds of the points' and edges' distances to a cage are lower bounds
     (exact for the vertices), and within_reach keeps every point / edge sample
