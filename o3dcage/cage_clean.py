@@ -185,6 +185,8 @@ def tidy_cage(cage: Cage, tolerance: float) -> Cage:
     if welded is not None:
         v, f, fp = welded
     f2, fp2 = flip_caps(v, f, fp, tolerance)
+    if np.array_equal(f2, f) and np.array_equal(fp2, fp):  # nothing flipped: nothing to check
+        return Cage(vertices=v, faces=f, face_part=fp)
     if _is_closed_manifold(f2, len(v)):
         f, fp = f2, fp2
     return Cage(vertices=v, faces=f, face_part=fp)

@@ -340,13 +340,14 @@ def _inflate_parts_once(
         for piece in pieces:
             inflate_piece(piece, piece.points, delta + simplify, cfg.inward)
     support = [piece.points for piece in pieces]
-    v, f, fp, fk = weld(pieces, simplify, cfg.robust_hulls)
+    solids: dict[int, tuple] = {}  # the pieces' solids, reused by the welds while a piece is unchanged
+    v, f, fp, fk = weld(pieces, simplify, cfg.robust_hulls, solids)
     weld_simplify = simplify
     if simplify > 0 and len(cage_self_crossings(v, f)):
         # manifold3d's simplification made the union cross itself: these pieces (inflated
         # with the simplification's margin too) are welded without it from here on
         weld_simplify = 0.0
-        v, f, fp, fk = weld(pieces, 0.0, cfg.robust_hulls)
+        v, f, fp, fk = weld(pieces, 0.0, cfg.robust_hulls, solids)
     history, rounds = [], 0
     for rounds in range(1, cfg.repair_budget + 1):
         faces_o, pts_o, facts = probe.offenders(v, f)
@@ -362,7 +363,7 @@ def _inflate_parts_once(
             touched.append(k)
         if not touched:
             break
-        v, f, fp, fk = weld(pieces, weld_simplify, cfg.robust_hulls)
+        v, f, fp, fk = weld(pieces, weld_simplify, cfg.robust_hulls, solids)
     stats = {"repair_history": history, "pieces": len(pieces)}
     if weld_simplify != simplify:
         stats["weld_simplify"] = weld_simplify

@@ -256,20 +256,37 @@ def inflate_piece(piece: Piece, points: np.ndarray, delta: float, inward: bool) 
     piece.offsets = support if inward else np.maximum(support, piece.base)
 
 
+def _piece_key(piece: Piece, robust: bool) -> tuple:
+    """Everything :func:`piece_manifold` reads of a piece (its solid is the same when this is)."""
+    return (robust, float(piece.margin), piece.normals.tobytes(), piece.offsets.tobytes(), piece.center.tobytes(),
+            piece.corners.tobytes(), piece.points.tobytes())
+
+
 def weld(
-    pieces: list[Piece], simplify: float, robust: bool = False
+    pieces: list[Piece], simplify: float, robust: bool = False, solids_cache: dict[int, tuple] | None = None
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Union of the pieces: ((c, 3) vertices, (f, 3) int32 faces, (f,) int32
     part, (f,) int64 index of the piece each face came from; -1 if unknown).
-    ``robust``: every piece's hull from qhull (:func:`hull_manifold`)."""
+    ``robust``: every piece's hull from qhull (:func:`hull_manifold`).
+    ``solids_cache``: piece index -> (key, solid) of earlier welds of the same
+    pieces (filled here); a piece unchanged since (same planes, offsets,
+    points, margin) reuses its solid instead of intersecting its half-spaces again."""
     import manifold3d as m3d
 
     solids, piece_of = [], {}
     for k, piece in enumerate(pieces):
-        try:
-            solid = piece_manifold(piece, robust).as_original()
-        except StageError:
-            continue  # a degenerate piece: what it should cover is left to the repair rounds
+        key = _piece_key(piece, robust) if solids_cache is not None else None
+        cached = solids_cache.get(k) if solids_cache is not None else None
+        if cached is not None and cached[0] == key:
+            solid = cached[1]
+        else:
+            try:
+                solid = piece_manifold(piece, robust)
+            except StageError:
+                continue  # a degenerate piece: what it should cover is left to the repair rounds
+            if solids_cache is not None:
+                solids_cache[k] = (key, solid)
+        solid = solid.as_original()  # a fresh id per weld, in piece order
         piece_of[int(solid.original_id())] = k
         solids.append(solid)
     if not solids:
