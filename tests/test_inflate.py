@@ -602,6 +602,31 @@ def test_weld_fills_an_inner_void():
     assert face_components(f).max() == 0  # no inner shell left
 
 
+def test_weld_reuses_only_the_solids_of_unchanged_pieces(dumbbell):
+    """A weld served from the solids of an earlier weld gives the union a fresh
+    weld gives; a piece changed since (its offsets moved out) gets a new solid."""
+    from o3dcage.part_union import coarse_pieces, inflate_piece, weld
+    from o3dcage.records import mesh_volume
+
+    labels = (dumbbell.vertices[:, 0] > 0).astype(np.int32)
+    coarse = part_boxes_coarse(dumbbell, labels, minor_shrink=0.6, major_grow=1.0)
+    pieces = coarse_pieces(coarse.cage.vertices, coarse.cage.faces, coarse.cage.face_part, 16.0)
+    assert len(pieces) >= 2
+    cache: dict = {}
+    first = weld(pieces, 0.0, False, cache)
+    assert set(cache) == set(range(len(pieces)))
+    for a, b in zip(first, weld(pieces, 0.0)):
+        np.testing.assert_array_equal(a, b)
+    stale = cache[0][1]
+    inflate_piece(pieces[0], np.asarray(dumbbell.vertices), 0.05, inward=False)  # piece 0 grows
+    again = weld(pieces, 0.0, False, cache)
+    assert cache[0][1] is not stale and cache[1][1] is not None
+    fresh = weld(pieces, 0.0)
+    for a, b in zip(again, fresh):
+        np.testing.assert_array_equal(a, b)
+    assert mesh_volume(again[0], again[1]) > mesh_volume(first[0], first[1])
+
+
 def test_a_coarse_mesh_is_its_own_cage():
     """A low-poly mesh (a table of five boxes, < 160 faces) is offset by Δd."""
     top = m3d.Manifold.cube((2.0, 1.2, 0.1), center=True).translate((0.0, 0.0, 0.75))
@@ -767,8 +792,8 @@ def test_a_split_cage_that_crosses_itself_is_rebuilt_with_robust_hulls(dumbbell,
     real_weld = inflate_module.weld
     calls = []
 
-    def crossing_weld(pieces, simplify, robust=False):
-        v, f, fp, fk = real_weld(pieces, simplify, robust)
+    def crossing_weld(pieces, simplify, robust=False, solids_cache=None):
+        v, f, fp, fk = real_weld(pieces, simplify, robust, solids_cache)
         calls.append(robust)
         if robust:
             return v, f, fp, fk
