@@ -5,7 +5,9 @@ edges lie near the stars that changed.  Testing every mesh point each round
 costs a ray query per point; the grid marks the cells the boxes touch (a
 compiled loop over each box's range of cells) and looks each point's
 precomputed cell up — a superset of the points in the boxes, found in a few
-milliseconds.
+milliseconds.  Items with an extent (mesh edges) are picked by the cell of a
+point within ``pad`` of all of them and then compared with the boxes over that
+cell (:meth:`CellGrid.items_meeting`): exactly the items whose boxes meet a box.
 """
 from __future__ import annotations
 
