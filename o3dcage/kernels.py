@@ -42,6 +42,8 @@ def load_kernels() -> float:
     overlapping_pairs(lo, hi, np.arange(len(lo)) == 0)  # few marked: the marked-boxes grid
     CellGrid(v, 4).touched(lo[:2], hi[:2])
     CellGrid(v, 4).box_max(lo[:2], hi[:2], np.ones(2))
+    grid = CellGrid(v, 4)
+    grid.items_meeting(grid.cell_of(tri.mean(axis=1)), lo, hi, lo[:2], hi[:2], 1.0)
     plane_loops(v, f, np.zeros(3), np.array([0.0, 0.0, 1.0]))
     frozen = f.copy()
     frozen.setflags(write=False)  # a Shape's faces are read-only: numba compiles that type apart

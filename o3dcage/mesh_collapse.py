@@ -67,12 +67,6 @@ def _mesh_refusals(
         return bad
     ids = np.concatenate([c[:, 0] for c in changed])
     owner = np.repeat(np.arange(len(changed)), [len(c) for c in changed])
-    # per collapse: the box of its old and new star corners, grown by the gap
-    corners = np.concatenate([v_old[f_old[np.concatenate([c[:, 1] for c in changed])]], v[f[ids]]], axis=1)
-    lo = np.full((len(changed), 3), np.inf)
-    hi = np.full((len(changed), 3), -np.inf)
-    np.minimum.at(lo, owner, corners.min(axis=1))
-    np.maximum.at(hi, owner, corners.max(axis=1))
     # the new faces' edges through the mesh first (three rays a face), then the mesh edges
     # near the collapses that passed, against every new face (an edge meeting a new face
     # lies near its collapse, and its first hit is the same as with every edge cast)
@@ -90,6 +84,12 @@ def _mesh_refusals(
     # crossing a new face crosses it along an edge, so they mostly find the gap only)
     if np.all(bad):
         return bad
+    # per collapse: the box of its old and new star corners, grown by the gap
+    corners = np.concatenate([v_old[f_old[np.concatenate([c[:, 1] for c in changed])]], v[f[ids]]], axis=1)
+    lo = np.full((len(changed), 3), np.inf)
+    hi = np.full((len(changed), 3), -np.inf)
+    np.minimum.at(lo, owner, corners.min(axis=1))
+    np.maximum.at(hi, owner, corners.max(axis=1))
     points = mesh.near_points(lo[~bad] - gap, hi[~bad] + gap)
     if len(points):
         # outside, or within the gap of a new face: outside the cage whose new stars are

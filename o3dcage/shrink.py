@@ -79,6 +79,8 @@ class MeshSide:
         a, b = self.vertices[self.edges[:, 0]], self.vertices[self.edges[:, 1]]
         self.edge_mid32 = (0.5 * (a + b)).astype(np.float32)
         self.edge_half = 0.5 * np.linalg.norm(b - a, axis=1)
+        self.edge_lo, self.edge_hi = np.minimum(a, b), np.maximum(a, b)  # (e, 3) the edges' boxes
+        self.edge_pad = float(self.edge_half.max(initial=0.0))  # an edge's midpoint is this near its box
         # the points start with the vertices (as surface_points builds them): the distances
         # of the points and edges to a surface are then bounded from the vertices' alone
         n = len(self.vertices)
@@ -86,7 +88,6 @@ class MeshSide:
         self.scene = scene if scene is not None else distance_scene(self.vertices, self.faces)
         self._grid = None
         self._anchors = None
-        self._edge_box = None
 
     def _point_anchors(self) -> tuple[np.ndarray, np.ndarray]:
         """((k,) the mesh vertex nearest to every point, (k,) its distance): a point's
@@ -141,11 +142,7 @@ class MeshSide:
         whose midpoints are within their largest half-length of a box, their own
         boxes are then compared."""
         grid, _, edge_cell = self._cells()
-        if self._edge_box is None:
-            a, b = self.vertices[self.edges[:, 0]], self.vertices[self.edges[:, 1]]
-            self._edge_box = (np.minimum(a, b), np.maximum(a, b))
-        pad = float(self.edge_half.max(initial=0.0))
-        return grid.items_meeting(edge_cell, *self._edge_box, lo, hi, pad)
+        return grid.items_meeting(edge_cell, self.edge_lo, self.edge_hi, lo, hi, self.edge_pad)
 
     def within_reach(
         self, lo: np.ndarray, hi: np.ndarray, reach: np.ndarray, point_distance: np.ndarray,
@@ -157,7 +154,7 @@ class MeshSide:
         point is within its reach of): a superset, from the cell grid (per cell, the
         largest reach of the boxes over it)."""
         grid, point_cell, edge_cell = self._cells()
-        pad = float(self.edge_half.max(initial=0.0))
+        pad = self.edge_pad
         points = np.flatnonzero(point_distance <= grid.box_max(lo, hi, reach)[point_cell])
         edges = np.flatnonzero(edge_distance <= grid.box_max(lo - pad, hi + pad, reach)[edge_cell])
         return points, edges
