@@ -72,6 +72,16 @@ vertices are then (almost) only the section-quad corners, about ``8 × sections`
 triangles for a genus-0 cage, whatever the overlaps between parts were.  Each final triangle takes the part
 whose surface it lies on (nearest part triangle; on a leaf quad the flat cap).
 
+Buried tubes: a tube can lie wholly inside its neighbours (a junction hull
+bulging past the tube's quad plane, a short tube between two junctions, a
+tapered tube beside a wider limb) and own no face of the union.  The cage is
+then built again with the junctions next to it *clipped*: each junction's hull
+cut back to its own side of its quad planes, reaching ``_CLIP_OVERLAPS`` past
+them into the tubes (:func:`_clipped_junction`, :func:`_expose_buried_tubes`);
+the first rebuild that is valid, one shell and buries no branch is kept (else
+the one burying the fewest, when fewer).  A branch counts as buried when none
+of its tubes owns a face.  Cages that bury no branch are untouched.
+
 Mesh parts (``vertex_part``): every section's contour loop (the one around
 its origin, as in :mod:`o3dcage.sections`) cuts the mesh edges it crosses;
 the connected pieces of the remaining surface are matched to the parts that
@@ -187,14 +197,101 @@ def build_coarse_cage(
             parts=len(parts),
         )
     vertices, faces = result
-    surfaces = _part_surfaces(parts, meshes, sections)
-    flat = np.array([p.flat for p in parts])
-    face_part = _nearest_part(vertices[faces].mean(axis=1), surfaces, flat)
-    _claim_apex_faces(face_part, vertices, faces, parts, 1e-5 + 10 * jitter)
+    surfaces, face_part = _face_parts(parts, meshes, sections, vertices, faces, jitter)
+    buried = _buried_tubes(parts, face_part)
+    if buried:
+        exposed = _expose_buried_tubes(parts, meshes, sections, merge_tolerance, jitter, buried)
+        if exposed is not None:
+            vertices, faces, meshes, surfaces, face_part = exposed
     alive = set(np.unique(face_part).tolist())
     vertex_part = _vertex_parts(shape, sections, parts, surfaces, alive)
     cage = Cage(vertices=vertices, faces=faces, face_part=face_part.astype(np.int32))
     return CoarseCage(cage=cage, vertex_part=vertex_part.astype(np.int32), part_kind=tuple(p.kind for p in parts))
+
+
+def _face_parts(
+    parts: list[Part], meshes: list[Mesh | None], sections: tuple[Section, ...], vertices: np.ndarray,
+    faces: np.ndarray, jitter: float,
+) -> tuple[list[np.ndarray], np.ndarray]:
+    """(the parts' surface triangles, (f,) the part of every cage face): the part
+    whose surface the face's centroid lies nearest, the faces at an apex its part."""
+    surfaces = _part_surfaces(parts, meshes, sections)
+    flat = np.array([p.flat for p in parts])
+    face_part = _nearest_part(vertices[faces].mean(axis=1), surfaces, flat)
+    _claim_apex_faces(face_part, vertices, faces, parts, 1e-5 + 10 * jitter)
+    return surfaces, face_part
+
+
+def _buried_tubes(parts: list[Part], face_part: np.ndarray) -> list[int]:
+    """The tube parts of the skeleton branches none of whose tubes owns a face of
+    the cage (buried in their neighbours).  A branch that keeps one tube keeps its
+    control sections: its other tubes' faces went to that tube or a neighbour."""
+    alive = set(np.unique(face_part).tolist())
+    kept = {p.branch for k, p in enumerate(parts) if p.kind == "tube" and k in alive}
+    return [k for k, p in enumerate(parts) if p.kind == "tube" and p.branch not in kept]
+
+
+def _expose_buried_tubes(
+    parts: list[Part], meshes: list[Mesh | None], sections: tuple[Section, ...], merge_tolerance: float,
+    jitter: float, buried: list[int],
+):
+    """Rebuild a cage whose ``buried`` tubes own no face with the junctions next to
+    them clipped (:func:`_clipped_junction`).  Tried in turn, for each overlap of
+    ``_CLIP_OVERLAPS``: clipped by the buried tubes' own quad planes, sparing the
+    planes that cut through a junction's other quads; the same without sparing;
+    by every quad plane of those junctions, without sparing (a trial whose clipped
+    junctions equal an earlier one's is skipped).  A rebuild counts when its union
+    is one shell and, as in :func:`_assemble`, closed and free of crossings after
+    the collapses.  Returns
+    (vertices, faces, meshes, surfaces, face_part) of the first that buries no
+    tube, else of the one burying the fewest (then with the fewest faces) when
+    that is fewer than ``buried``, else None.
+
+    The order puts the larger overlap first (fewer faces: the union's cut faces
+    merge with their neighbours more often) and the shell test before the
+    collapses (the costly half of a rebuild, which cannot join shells)."""
+    planes = {i for k in buried for i, _ in parts[k].borders}
+    near = [k for k, p in enumerate(parts)
+            if p.kind == "junction" and not p.apexes and any(i in planes for i, _ in p.borders)]
+    best = None
+    seen: list[list[Mesh | None]] = []
+    for overlap in _CLIP_OVERLAPS:
+        for only, spare in ((planes, True), (planes, False), (None, False)):
+            trial = list(meshes)
+            for k in near:
+                clipped = _clipped_junction(parts[k], sections, only, overlap, spare)
+                if clipped is not None:
+                    trial[k] = clipped
+            if all(trial[k] is meshes[k] for k in near) or any(_same_meshes(trial, t, near) for t in seen):
+                continue  # no junction could be clipped, or clipped as before
+            seen.append(trial)
+            united = _unite(parts, trial, sections, merge_tolerance, jitter)
+            if united is None or united[3] != 1:
+                continue  # not closed, or clipped junctions that no longer hold on to a neighbour
+            result = _collapse_union(parts, sections, *united[:3], jitter)
+            if result is None:
+                continue
+            vertices, faces = result
+            surfaces, face_part = _face_parts(parts, trial, sections, vertices, faces, jitter)
+            rank = (len(_buried_tubes(parts, face_part)), len(faces))
+            if rank[0] < len(buried) and (best is None or rank < best[0]):
+                best = (rank, (vertices, faces, trial, surfaces, face_part))
+            if rank[0] == 0:
+                return best[1]
+    return None if best is None else best[1]
+
+
+def _same_meshes(a: list[Mesh | None], b: list[Mesh | None], indices: list[int]) -> bool:
+    """Whether the part meshes ``a[k]`` and ``b[k]`` are equal for every k of ``indices``."""
+    for k in indices:
+        x, y = a[k], b[k]
+        if x is y:
+            continue
+        if x is None or y is None or x[0].shape != y[0].shape or x[1].shape != y[1].shape:
+            return False
+        if not (np.array_equal(x[0], y[0]) and np.array_equal(x[1], y[1])):
+            return False
+    return True
 
 
 def _assemble(
@@ -207,6 +304,24 @@ def _assemble(
     ``rescue``: a union that crosses itself may still be kept when the collapses
     remove the crossings (without it, such a union is None at once).
     """
+    united = _unite(parts, meshes, sections, merge_tolerance, jitter)
+    if united is None:
+        return None
+    vertices, faces, crossing, _ = united
+    if crossing and not (collapse and rescue):
+        return None
+    return _collapse_union(parts, sections, vertices, faces, crossing, jitter) if collapse else (vertices, faces)
+
+
+def _unite(
+    parts: list[Part], meshes: list[Mesh | None], sections: tuple[Section, ...], merge_tolerance: float,
+    jitter: float = 0.0,
+):
+    """The first half of :func:`_assemble`: weld, unite, merge coplanar triangles.
+
+    Returns (vertices (n, 3), faces (m, 3), crossing: the result crosses itself,
+    shells: its connected components) or None when the union is not a closed
+    manifold of positive volume."""
     solids = _weld(parts, meshes, sections)
     if jitter > 0:
         scaled = []
@@ -221,7 +336,8 @@ def _assemble(
     shells = union.decompose()
     if len(shells) > 1 and any(sh.volume() < 0 for sh in shells):
         # parts that close around an empty pocket leave an inner, inverted shell: fill it
-        union = m3d.Manifold.compose([sh for sh in shells if sh.volume() > 0])
+        shells = [sh for sh in shells if sh.volume() > 0]
+        union = m3d.Manifold.compose(shells)
     vertices, faces = from_manifold(union)
     crossing = None  # of the union: tested only when its merged copy is not taken
     if merge_tolerance > 0:
@@ -236,20 +352,26 @@ def _assemble(
             vertices, faces, crossing = mv, mf, False
     if crossing is None:
         crossing = len(self_intersecting_pairs(vertices, faces, eps=1e-9)) > 0
-    if crossing and not (collapse and rescue):
-        return None
-    # a union that still crosses (slivers with coincident corners along an intersection
-    # curve, which manifold3d accepts) may lose them with the union's own vertices below
-    if collapse:
-        corners = np.concatenate(
-            [np.asarray(s.quad) for s in sections] + [np.asarray(a)[None] for p in parts for _, a in p.apexes]
-        )
-        scale = float(np.linalg.norm(vertices.max(axis=0) - vertices.min(axis=0)))
-        near = point_triangle_distance(vertices, np.repeat(corners[:, None, :], 3, axis=1)).min(axis=1)
-        protected = near <= 1e-5 * max(scale, 1e-12) + 10 * jitter * scale
-        cv, cf = collapse_unprotected(vertices, faces, protected)
-        if len(cf) < len(faces) and _valid((cv, cf)):
-            vertices, faces, crossing = cv, cf, False
+    return vertices, faces, crossing, len(shells)
+
+
+def _collapse_union(
+    parts: list[Part], sections: tuple[Section, ...], vertices: np.ndarray, faces: np.ndarray, crossing: bool,
+    jitter: float = 0.0,
+):
+    """The second half of :func:`_assemble`: collapse the union's own vertices (all
+    but those on a quad corner or apex).  A union that still crosses (slivers with
+    coincident corners along an intersection curve, which manifold3d accepts) may
+    lose the crossings so; None when it does not."""
+    corners = np.concatenate(
+        [np.asarray(s.quad) for s in sections] + [np.asarray(a)[None] for p in parts for _, a in p.apexes]
+    )
+    scale = float(np.linalg.norm(vertices.max(axis=0) - vertices.min(axis=0)))
+    near = point_triangle_distance(vertices, np.repeat(corners[:, None, :], 3, axis=1)).min(axis=1)
+    protected = near <= 1e-5 * max(scale, 1e-12) + 10 * jitter * scale
+    cv, cf = collapse_unprotected(vertices, faces, protected)
+    if len(cf) < len(faces) and _valid((cv, cf)):
+        vertices, faces, crossing = cv, cf, False
     if crossing:
         return None
     return vertices, faces
@@ -459,6 +581,49 @@ def _swallows(part: Part, sections: tuple[Section, ...]) -> bool:
         return False
     depth = min(sections[i].half_size for i in own) * _SWALLOW_DEPTH
     return bool((hull_depth(np.concatenate(others), part.points) < -depth).any())
+
+
+#: how far (unit space) a clipped junction reaches past its quad planes into the tubes
+#: beyond, tried in turn: the union then overlaps them instead of touching them face to face
+#: (well above the union's merge tolerance, which would close a thinner overlap)
+_CLIP_OVERLAPS = (1e-3, 1e-5)
+
+
+def _clipped_junction(
+    part: Part, sections: tuple[Section, ...], only: set[int] | None = None, overlap: float = _CLIP_OVERLAPS[0],
+    spare_quads: bool = True,
+) -> Mesh | None:
+    """The convex hull of a junction's points and of its quads pushed ``overlap``
+    into their tubes, cut back to its own side of its quad planes (those of
+    ``only``; None: every one), each cut ``overlap`` beyond the plane.  A junction
+    hull that bulges past a quad plane covers the tube beyond it; clipped, it
+    cannot.  The cut face holds the quad but can be larger, so the parts are united
+    by booleans there (the overlap keeps that robust: no face merely touches a
+    tube's).  ``spare_quads``: a plane that would cut off a corner of another of the
+    junction's (pushed) quads, and so its tube, is not cut; when every plane is
+    spared the result is the hull with the quads pushed into their tubes only.
+    None when nothing valid is left."""
+    # every quad also pushed by the overlap into its tube, so that the junction overlaps
+    # each tube (a hull face lying exactly on a quad would only touch it)
+    borders = list(dict.fromkeys(part.borders))
+    points = [np.asarray(part.points, dtype=np.float64)]
+    for i, side in borders:
+        points.append(np.asarray(sections[i].quad, dtype=np.float64)
+                      - overlap * side * np.asarray(sections[i].normal, dtype=np.float64))
+    solid = m3d.Manifold.hull_points(np.concatenate(points))
+    for i, side in borders:
+        if only is not None and i not in only:
+            continue
+        normal = side * np.asarray(sections[i].normal, dtype=np.float64)  # away from the plane, into the junction
+        offset = float(normal @ np.asarray(sections[i].origin, dtype=np.float64)) - overlap
+        others = [q for c, q in enumerate(points[1:]) if borders[c][0] != i]  # its own quad lies on the cut
+        if spare_quads and others and np.any(np.concatenate(others) @ normal < offset - 1e-9):
+            continue  # the plane cuts through the junction's other quads: it would cut their tubes off
+        solid = solid.trim_by_plane(normal.tolist(), offset)
+    if solid.is_empty() or status_name(solid) != "NoError":
+        return None
+    mesh = from_manifold(solid)
+    return mesh if _valid(mesh) else None
 
 
 def _cone_junction(part: Part, sections: tuple[Section, ...]) -> Mesh | None:

@@ -303,3 +303,62 @@ def test_cone_junction_keeps_a_section_the_hull_would_swallow_outside():
         outer = np.asarray(s.origin) + 2e-3 * np.asarray(s.normal)
         assert holds(cones, inner) and not holds(cones, outer)
     assert mesh_volume(*cones) < 0.5 * mesh_volume(*hull)
+
+
+def test_clipped_junction_stays_on_its_side_of_the_cut_quad_planes():
+    """A T junction whose +y arm is wide (half 1.4) bulges past the +x arm's plane
+    x = 1, over the tube beyond it.  Clipped by that plane it ends ``overlap`` past
+    it, is valid, smaller than the hull and still reaches ``overlap`` into every
+    tube; sparing the planes that cut another quad leaves that bulge (the +y quad's
+    corners are beyond x = 1), and only the quads' push into their tubes."""
+    import manifold3d as m3d
+
+    from o3dcage.coarse import Part, _clipped_junction, _hull_mesh, _valid
+
+    sections = (square_section((1, 0, 0), (1, 0, 0), 0.2), square_section((-1, 0, 0), (-1, 0, 0), 0.2),
+                square_section((0, 1, 0), (0, 1, 0), 1.4))
+    part = Part("junction", np.concatenate([s.quad for s in sections]), ((0, -1), (1, -1), (2, -1)),
+                nodes=(0,), center=np.zeros(3))
+    overlap = 1e-3
+
+    def holds(mesh, point) -> bool:
+        probe = m3d.Manifold.cube((1e-4, 1e-4, 1e-4), True).translate(tuple(point))
+        return (to_manifold(*mesh) ^ probe).volume() > 0.5e-12
+
+    hull = _hull_mesh(part.points)
+    clipped = _clipped_junction(part, sections, only={0}, overlap=overlap, spare_quads=False)
+    assert clipped is not None and _valid(clipped)
+    assert clipped[0][:, 0].max() <= 1 + overlap + 1e-9
+    assert hull[0][:, 0].max() == pytest.approx(1.4)
+    assert mesh_volume(*clipped) < mesh_volume(*hull)
+    for s in sections:  # every quad's centre pushed half the overlap into its tube is inside
+        assert holds(clipped, np.asarray(s.origin) + 0.5 * overlap * np.asarray(s.normal))
+    # the -x side was not asked for: the hull's bulge past x = -1 stays
+    assert clipped[0][:, 0].min() == pytest.approx(-1.4)
+    everywhere = _clipped_junction(part, sections, only=None, overlap=overlap, spare_quads=False)
+    assert everywhere is not None and np.abs(everywhere[0][:, 0]).max() <= 1 + overlap + 1e-9
+    # sparing: the x = 1 cut would cut the +y quad's corners off, so it is not made
+    spared = _clipped_junction(part, sections, only={0}, overlap=overlap, spare_quads=True)
+    assert spared is not None and _valid(spared)
+    assert spared[0][:, 0].max() == pytest.approx(1.4)
+    assert spared[0][:, 1].max() == pytest.approx(1 + overlap)  # the +y quad pushed into its tube
+
+
+def test_buried_tube_is_exposed_by_clipping_its_junctions(monkeypatch):
+    """A quadruped (seed 20, ground-truth skeleton) whose short branch's tube lies
+    inside the junction hulls next to it: without the clipped-junction rebuild that
+    branch owns no face; with it every branch keeps a tube, and the cage is still
+    one closed shell without crossings."""
+    from data_synth.families import make_shape
+
+    from o3dcage import coarse as coarse_module
+
+    shape, skel, joints = from_synth(make_shape("quadruped", 20))
+    sections = cut_sections(shape, skel, joints, SectionsConfig())
+    every = {p.index for p in branch_paths(skel)}
+    exposed = build_coarse_cage(shape, skel, sections)
+    assert _check_cage(shape, skel, sections, exposed, 0) == every
+    with monkeypatch.context() as m:
+        m.setattr(coarse_module, "_expose_buried_tubes", lambda *args: None)
+        plain = build_coarse_cage(shape, skel, sections)
+    assert _check_cage(shape, skel, sections, plain, 0) < every
