@@ -200,7 +200,9 @@ def build_coarse_cage(
     surfaces, face_part = _face_parts(parts, meshes, sections, vertices, faces, jitter)
     buried = _buried_tubes(parts, face_part)
     if buried:
-        exposed = _expose_buried_tubes(parts, meshes, sections, merge_tolerance, jitter, buried)
+        # a cone junction stays one: its hull (which clipping starts from) would swallow a section
+        cone_junctions = swallowing if cones else set()
+        exposed = _expose_buried_tubes(parts, meshes, sections, merge_tolerance, jitter, buried, cone_junctions)
         if exposed is not None:
             vertices, faces, meshes, surfaces, face_part = exposed
     alive = set(np.unique(face_part).tolist())
@@ -233,7 +235,7 @@ def _buried_tubes(parts: list[Part], face_part: np.ndarray) -> list[int]:
 
 def _expose_buried_tubes(
     parts: list[Part], meshes: list[Mesh | None], sections: tuple[Section, ...], merge_tolerance: float,
-    jitter: float, buried: list[int],
+    jitter: float, buried: list[int], keep: set[int] = frozenset(),
 ):
     """Rebuild a cage whose ``buried`` tubes own no face with the junctions next to
     them clipped (:func:`_clipped_junction`).  Tried in turn, for each overlap of
@@ -245,14 +247,15 @@ def _expose_buried_tubes(
     the collapses.  Returns
     (vertices, faces, meshes, surfaces, face_part) of the first that buries no
     tube, else of the one burying the fewest (then with the fewest faces) when
-    that is fewer than ``buried``, else None.
+    that is fewer than ``buried``, else None.  The junctions of ``keep`` are never
+    clipped.
 
     The order puts the larger overlap first (fewer faces: the union's cut faces
     merge with their neighbours more often) and the shell test before the
     collapses (the costly half of a rebuild, which cannot join shells)."""
     planes = {i for k in buried for i, _ in parts[k].borders}
     near = [k for k, p in enumerate(parts)
-            if p.kind == "junction" and not p.apexes and any(i in planes for i, _ in p.borders)]
+            if p.kind == "junction" and not p.apexes and k not in keep and any(i in planes for i, _ in p.borders)]
     best = None
     seen: list[list[Mesh | None]] = []
     for overlap in _CLIP_OVERLAPS:
