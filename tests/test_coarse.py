@@ -362,3 +362,33 @@ def test_buried_tube_is_exposed_by_clipping_its_junctions(monkeypatch):
         m.setattr(coarse_module, "_expose_buried_tubes", lambda *args: None)
         plain = build_coarse_cage(shape, skel, sections)
     assert _check_cage(shape, skel, sections, plain, 0) < every
+
+
+def test_buried_tube_rebuild_leaves_kept_junctions_alone(monkeypatch):
+    """The rebuild clips only junctions outside ``keep`` (the cone junctions, whose
+    hull would swallow a section): with every junction kept it has nothing to try."""
+    from data_synth.families import make_shape
+
+    from o3dcage import coarse as coarse_module
+
+    shape, skel, joints = from_synth(make_shape("quadruped", 20))
+    sections = cut_sections(shape, skel, joints, SectionsConfig())
+    calls = []
+    real = coarse_module._expose_buried_tubes
+
+    def spy(*args):
+        calls.append(args)
+        return real(*args)
+
+    monkeypatch.setattr(coarse_module, "_expose_buried_tubes", spy)
+    build_coarse_cage(shape, skel, sections)
+    assert len(calls) == 1
+    parts, meshes, secs, merge_tolerance, jitter, buried, keep = calls[0]
+    assert buried and keep == set()
+    exposed = real(parts, meshes, secs, merge_tolerance, jitter, buried, set())
+    assert exposed is not None
+    junctions = {k for k, p in enumerate(parts) if p.kind == "junction"}
+    assert real(parts, meshes, secs, merge_tolerance, jitter, buried, junctions) is None
+    # the junctions it clipped are new meshes; every other part's mesh is the one it was given
+    clipped = {k for k, (a, b) in enumerate(zip(meshes, exposed[2])) if a is not b}
+    assert clipped and clipped <= junctions
