@@ -200,7 +200,7 @@ def build_coarse_cage(
     surfaces, face_part = _face_parts(parts, meshes, sections, vertices, faces, jitter)
     buried = _buried_tubes(parts, face_part)
     if buried:
-        # a cone junction stays one: its hull (which clipping starts from) would swallow a section
+        # a cone junction is clipped only where that no longer swallows a section
         cone_junctions = swallowing if cones else set()
         exposed = _expose_buried_tubes(parts, meshes, sections, merge_tolerance, jitter, buried, cone_junctions)
         if exposed is not None:
@@ -247,40 +247,45 @@ def _expose_buried_tubes(
     the collapses.  Returns
     (vertices, faces, meshes, surfaces, face_part) of the first that buries no
     tube, else of the one burying the fewest (then with the fewest faces) when
-    that is fewer than ``buried``, else None.  The junctions of ``keep`` are never
-    clipped.
+    that is fewer than ``buried``, else None.  A junction of ``keep`` (a cone
+    junction: its hull would swallow a section) is first clipped only where the
+    clipped hull swallows none; the same trials with it clipped all the same come
+    last, when none of those keeps every branch (a tube of its own for the buried
+    branch weighs more than a section corner inside the junction, and a branch
+    the clipped hull would bury counts against the rebuild).
 
     The order puts the larger overlap first (fewer faces: the union's cut faces
     merge with their neighbours more often) and the shell test before the
     collapses (the costly half of a rebuild, which cannot join shells)."""
     planes = {i for k in buried for i, _ in parts[k].borders}
     near = [k for k, p in enumerate(parts)
-            if p.kind == "junction" and not p.apexes and k not in keep and any(i in planes for i, _ in p.borders)]
+            if p.kind == "junction" and not p.apexes and any(i in planes for i, _ in p.borders)]
     best = None
     seen: list[list[Mesh | None]] = []
-    for overlap in _CLIP_OVERLAPS:
-        for only, spare in ((planes, True), (planes, False), (None, False)):
-            trial = list(meshes)
-            for k in near:
-                clipped = _clipped_junction(parts[k], sections, only, overlap, spare)
-                if clipped is not None:
-                    trial[k] = clipped
-            if all(trial[k] is meshes[k] for k in near) or any(_same_meshes(trial, t, near) for t in seen):
-                continue  # no junction could be clipped, or clipped as before
-            seen.append(trial)
-            united = _unite(parts, trial, sections, merge_tolerance, jitter)
-            if united is None or united[3] != 1:
-                continue  # not closed, or clipped junctions that no longer hold on to a neighbour
-            result = _collapse_union(parts, sections, *united[:3], jitter)
-            if result is None:
-                continue
-            vertices, faces = result
-            surfaces, face_part = _face_parts(parts, trial, sections, vertices, faces, jitter)
-            rank = (len(_buried_tubes(parts, face_part)), len(faces))
-            if rank[0] < len(buried) and (best is None or rank < best[0]):
-                best = (rank, (vertices, faces, trial, surfaces, face_part))
-            if rank[0] == 0:
-                return best[1]
+    trials = [(strict, overlap, only, spare) for strict in ((True, False) if keep else (True,))
+              for overlap in _CLIP_OVERLAPS for only, spare in ((planes, True), (planes, False), (None, False))]
+    for strict, overlap, only, spare in trials:
+        trial = list(meshes)
+        for k in near:
+            clipped = _clipped_junction(parts[k], sections, only, overlap, spare)
+            if clipped is not None and not (strict and k in keep and _swallows(parts[k], sections, clipped[0])):
+                trial[k] = clipped
+        if all(trial[k] is meshes[k] for k in near) or any(_same_meshes(trial, t, near) for t in seen):
+            continue  # no junction could be clipped, or clipped as before
+        seen.append(trial)
+        united = _unite(parts, trial, sections, merge_tolerance, jitter)
+        if united is None or united[3] != 1:
+            continue  # not closed, or clipped junctions that no longer hold on to a neighbour
+        result = _collapse_union(parts, sections, *united[:3], jitter)
+        if result is None:
+            continue
+        vertices, faces = result
+        surfaces, face_part = _face_parts(parts, trial, sections, vertices, faces, jitter)
+        rank = (len(_buried_tubes(parts, face_part)), len(faces))
+        if rank[0] < len(buried) and (best is None or rank < best[0]):
+            best = (rank, (vertices, faces, trial, surfaces, face_part))
+        if rank[0] == 0:
+            return best[1]
     return None if best is None else best[1]
 
 
@@ -575,15 +580,17 @@ _SWALLOW_DEPTH = 0.05
 _CONE_CORES = (0.25, 0.1)
 
 
-def _swallows(part: Part, sections: tuple[Section, ...]) -> bool:
-    """Whether the convex hull of a junction's quads holds a corner of a section
-    that is not one of its own (a neighbouring tube or junction would vanish in it)."""
+def _swallows(part: Part, sections: tuple[Section, ...], points: np.ndarray | None = None) -> bool:
+    """Whether the convex hull of a junction's quads (of ``points`` (k, 3) when
+    given) holds a corner of a section that is not one of its own (a neighbouring
+    tube or junction would vanish in it)."""
     own = {i for i, _ in part.borders}
     others = [np.asarray(sec.quad) for k, sec in enumerate(sections) if k not in own]
     if not others:
         return False
     depth = min(sections[i].half_size for i in own) * _SWALLOW_DEPTH
-    return bool((hull_depth(np.concatenate(others), part.points) < -depth).any())
+    hull = part.points if points is None else points
+    return bool((hull_depth(np.concatenate(others), hull) < -depth).any())
 
 
 #: how far (unit space) a clipped junction reaches past its quad planes into the tubes
