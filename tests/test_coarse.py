@@ -364,9 +364,11 @@ def test_buried_tube_is_exposed_by_clipping_its_junctions(monkeypatch):
     assert _check_cage(shape, skel, sections, plain, 0) < every
 
 
-def test_buried_tube_rebuild_leaves_kept_junctions_alone(monkeypatch):
-    """The rebuild clips only junctions outside ``keep`` (the cone junctions, whose
-    hull would swallow a section): with every junction kept it has nothing to try."""
+def test_buried_tube_rebuild_clips_cone_junctions_last_when_they_would_swallow(monkeypatch):
+    """A junction of ``keep`` (a cone junction) is clipped in the first round of
+    trials only where its clipped hull swallows no section, in the last round
+    anyway.  With every junction kept and every clipped hull swallowing, the first
+    round has nothing to try and the last one is the plain rebuild, trial for trial."""
     from data_synth.families import make_shape
 
     from o3dcage import coarse as coarse_module
@@ -384,11 +386,36 @@ def test_buried_tube_rebuild_leaves_kept_junctions_alone(monkeypatch):
     build_coarse_cage(shape, skel, sections)
     assert len(calls) == 1
     parts, meshes, secs, merge_tolerance, jitter, buried, keep = calls[0]
-    assert buried and keep == set()
-    exposed = real(parts, meshes, secs, merge_tolerance, jitter, buried, set())
-    assert exposed is not None
+    assert buried and keep == set()  # no cone junction in this cage
     junctions = {k for k, p in enumerate(parts) if p.kind == "junction"}
-    assert real(parts, meshes, secs, merge_tolerance, jitter, buried, junctions) is None
+
+    unions, events = [], []
+    real_unite = coarse_module._unite
+
+    def unite(parts_, trial, *args):
+        unions.append([trial[k] for k in sorted(junctions)])
+        events.append("unite")
+        return real_unite(parts_, trial, *args)
+
+    def swallows(*args):
+        events.append("swallows")
+        return True
+
+    monkeypatch.setattr(coarse_module, "_unite", unite)
+    plain = real(parts, meshes, secs, merge_tolerance, jitter, buried, set())
+    plain_unions, unions[:] = list(unions), []
+    assert "swallows" not in events  # nothing kept: never asked
+    events.clear()
+    monkeypatch.setattr(coarse_module, "_swallows", swallows)
+    kept = real(parts, meshes, secs, merge_tolerance, jitter, buried, junctions)
+    assert plain is not None and kept is not None
+    # the first round asks and builds nothing; the last one builds without asking
+    first = events.index("unite")
+    assert first > 0 and set(events[:first]) == {"swallows"} and set(events[first:]) == {"unite"}
+    assert len(unions) == len(plain_unions) > 0
+    for a, b in zip(unions, plain_unions):
+        assert all(np.array_equal(x[0], y[0]) and np.array_equal(x[1], y[1]) for x, y in zip(a, b))
+    assert np.array_equal(kept[0], plain[0]) and np.array_equal(kept[1], plain[1])
     # the junctions it clipped are new meshes; every other part's mesh is the one it was given
-    clipped = {k for k, (a, b) in enumerate(zip(meshes, exposed[2])) if a is not b}
+    clipped = {k for k, (a, b) in enumerate(zip(meshes, kept[2])) if a is not b}
     assert clipped and clipped <= junctions
