@@ -80,7 +80,9 @@ cut back to its own side of its quad planes, reaching ``_CLIP_OVERLAPS`` past
 them into the tubes (:func:`_clipped_junction`, :func:`_expose_buried_tubes`);
 the first rebuild that is valid, one shell and buries no branch is kept (else
 the one burying the fewest, when fewer).  A branch counts as buried when none
-of its tubes owns a face.  Cages that bury no branch are untouched.
+of its tubes owns a face.  A cone junction is first clipped only where its
+clipped hull swallows no section, and anyway only when no such rebuild keeps
+every branch.  Cages that bury no branch are untouched.
 
 Mesh parts (``vertex_part``): every section's contour loop (the one around
 its origin, as in :mod:`o3dcage.sections`) cuts the mesh edges it crosses;
@@ -235,7 +237,7 @@ def _buried_tubes(parts: list[Part], face_part: np.ndarray) -> list[int]:
 
 def _expose_buried_tubes(
     parts: list[Part], meshes: list[Mesh | None], sections: tuple[Section, ...], merge_tolerance: float,
-    jitter: float, buried: list[int], keep: set[int] = frozenset(),
+    jitter: float, buried: list[int], keep: set[int] | frozenset[int] = frozenset(),
 ):
     """Rebuild a cage whose ``buried`` tubes own no face with the junctions next to
     them clipped (:func:`_clipped_junction`).  Tried in turn, for each overlap of
