@@ -264,13 +264,22 @@ def _expose_buried_tubes(
             if p.kind == "junction" and not p.apexes and any(i in planes for i, _ in p.borders)]
     best = None
     seen: list[list[Mesh | None]] = []
+    clips: dict[tuple, tuple[Mesh | None, bool]] = {}  # (k, overlap, only, spare) -> (clipped, it swallows)
+
+    def clip(k: int, overlap: float, only: set[int] | None, spare: bool) -> tuple[Mesh | None, bool]:
+        key = (k, overlap, only is None, spare)  # the last round repeats the first one's clips
+        if key not in clips:
+            mesh = _clipped_junction(parts[k], sections, only, overlap, spare)
+            clips[key] = (mesh, mesh is not None and k in keep and _swallows(parts[k], sections, mesh[0]))
+        return clips[key]
+
     trials = [(strict, overlap, only, spare) for strict in ((True, False) if keep else (True,))
               for overlap in _CLIP_OVERLAPS for only, spare in ((planes, True), (planes, False), (None, False))]
     for strict, overlap, only, spare in trials:
         trial = list(meshes)
         for k in near:
-            clipped = _clipped_junction(parts[k], sections, only, overlap, spare)
-            if clipped is not None and not (strict and k in keep and _swallows(parts[k], sections, clipped[0])):
+            clipped, swallows = clip(k, overlap, only, spare)
+            if clipped is not None and not (strict and swallows):
                 trial[k] = clipped
         if all(trial[k] is meshes[k] for k in near) or any(_same_meshes(trial, t, near) for t in seen):
             continue  # no junction could be clipped, or clipped as before
@@ -293,15 +302,11 @@ def _expose_buried_tubes(
 
 def _same_meshes(a: list[Mesh | None], b: list[Mesh | None], indices: list[int]) -> bool:
     """Whether the part meshes ``a[k]`` and ``b[k]`` are equal for every k of ``indices``."""
-    for k in indices:
-        x, y = a[k], b[k]
-        if x is y:
-            continue
-        if x is None or y is None or x[0].shape != y[0].shape or x[1].shape != y[1].shape:
-            return False
-        if not (np.array_equal(x[0], y[0]) and np.array_equal(x[1], y[1])):
-            return False
-    return True
+    return all(
+        a[k] is b[k]
+        or (a[k] is not None and b[k] is not None and all(np.array_equal(x, y) for x, y in zip(a[k], b[k])))
+        for k in indices
+    )
 
 
 def _assemble(

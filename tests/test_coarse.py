@@ -26,6 +26,16 @@ CASES = {
 
 
 @pytest.fixture(scope="module")
+def buried_quadruped():
+    """(shape, skeleton, sections) of quadruped seed 20 on its ground-truth skeleton:
+    one branch's tube lies inside the junction hulls beside it."""
+    from data_synth.families import make_shape
+
+    shape, skel, joints = from_synth(make_shape("quadruped", 20))
+    return shape, skel, cut_sections(shape, skel, joints, SectionsConfig())
+
+
+@pytest.fixture(scope="module")
 def tpose():
     from data_synth.character import tpose_character
 
@@ -344,17 +354,14 @@ def test_clipped_junction_stays_on_its_side_of_the_cut_quad_planes():
     assert spared[0][:, 1].max() == pytest.approx(1 + overlap)  # the +y quad pushed into its tube
 
 
-def test_buried_tube_is_exposed_by_clipping_its_junctions(monkeypatch):
+def test_buried_tube_is_exposed_by_clipping_its_junctions(monkeypatch, buried_quadruped):
     """A quadruped (seed 20, ground-truth skeleton) whose short branch's tube lies
     inside the junction hulls next to it: without the clipped-junction rebuild that
     branch owns no face; with it every branch keeps a tube, and the cage is still
     one closed shell without crossings."""
-    from data_synth.families import make_shape
-
     from o3dcage import coarse as coarse_module
 
-    shape, skel, joints = from_synth(make_shape("quadruped", 20))
-    sections = cut_sections(shape, skel, joints, SectionsConfig())
+    shape, skel, sections = buried_quadruped
     every = {p.index for p in branch_paths(skel)}
     exposed = build_coarse_cage(shape, skel, sections)
     assert _check_cage(shape, skel, sections, exposed, 0) == every
@@ -364,17 +371,14 @@ def test_buried_tube_is_exposed_by_clipping_its_junctions(monkeypatch):
     assert _check_cage(shape, skel, sections, plain, 0) < every
 
 
-def test_buried_tube_rebuild_clips_cone_junctions_last_when_they_would_swallow(monkeypatch):
+def test_buried_tube_rebuild_clips_cone_junctions_last_when_they_would_swallow(monkeypatch, buried_quadruped):
     """A junction of ``keep`` (a cone junction) is clipped in the first round of
     trials only where its clipped hull swallows no section, in the last round
     anyway.  With every junction kept and every clipped hull swallowing, the first
     round has nothing to try and the last one is the plain rebuild, trial for trial."""
-    from data_synth.families import make_shape
-
     from o3dcage import coarse as coarse_module
 
-    shape, skel, joints = from_synth(make_shape("quadruped", 20))
-    sections = cut_sections(shape, skel, joints, SectionsConfig())
+    shape, skel, sections = buried_quadruped
     calls = []
     real = coarse_module._expose_buried_tubes
 
