@@ -1,4 +1,4 @@
-# Config of `o3dcage-bench` (typed by o3dcage.bench.BenchConfig).
+# Config of `o3dcage-bench` (typed by o3dcage.apps.bench.BenchConfig).
 #   o3dcage-bench                         # ../shared/meshes when present, else a synthetic set
 #   o3dcage-bench meshes=DIR out=DIR limit=5 methods=[default,obb]
 #   o3dcage-bench 'overrides=[verify.self_intersection=false]'

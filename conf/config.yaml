@@ -27,4 +27,4 @@ hydra:
   callbacks:
     # after `o3dcage -m ...`: sweep_summary.json/.md (+ pareto.png) in the sweep dir
     sweep_summary:
-      _target_: o3dcage.sweep.SweepSummary
+      _target_: o3dcage.apps.sweep.SweepSummary

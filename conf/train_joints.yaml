@@ -1,5 +1,5 @@
 # Training of the PointNet++ joint regressor (scripts/train_joints.py).
-# Typed by o3dcage.joints.training.TrainJointsConfig.
+# Typed by o3dcage.joints.train.training.TrainJointsConfig.
 defaults:
   - base_train_joints
   - override hydra/job_logging: stdout

@@ -21,7 +21,7 @@ class SynthMedialConfig(MedialConfig):
     On the command line ``medial=false`` is shorthand for ``medial.enabled=false``.
     """
 
-    #: compute the medial axis of every shape (needs o3dcage.sampling / o3dcage.medial)
+    #: compute the medial axis of every shape (needs o3dcage.mesh.sampling / o3dcage.medial.shrinking_ball)
     enabled: bool = True
     #: keep at most this many medial balls per shape (seeded subsample); 0 = all
     keep: int = 4096

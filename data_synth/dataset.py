@@ -26,7 +26,7 @@ import numpy as np
 
 from o3dcage.config import MedialConfig, SamplingConfig
 from o3dcage.errors import ConfigError
-from o3dcage.io import write_json, write_mesh, write_npz, write_text
+from o3dcage.mesh.io import write_json, write_mesh, write_npz, write_text
 from o3dcage.records import Normalization, Shape
 
 from .config import SynthConfig, SynthMedialConfig
@@ -46,11 +46,11 @@ def shape_plan(n: int, families: Iterable[str], seed: int) -> list[tuple[str, in
 def medial_functions() -> tuple[Callable[..., Any], Callable[..., Any]]:
     """``(sample_surface, compute_medial_axis)`` from o3dcage; ConfigError when missing."""
     try:
-        from o3dcage.medial import compute_medial_axis
-        from o3dcage.sampling import sample_surface
+        from o3dcage.medial.shrinking_ball import compute_medial_axis
+        from o3dcage.mesh.sampling import sample_surface
     except ImportError as exc:
         raise ConfigError(
-            f"medial=true needs o3dcage.sampling.sample_surface and o3dcage.medial.compute_medial_axis, "
+            f"medial=true needs o3dcage.mesh.sampling.sample_surface and o3dcage.medial.shrinking_ball.compute_medial_axis, "
             f"which cannot be imported ({exc}); run with medial=false to skip the medial stage"
         ) from exc
     return sample_surface, compute_medial_axis

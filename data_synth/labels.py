@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-from o3dcage.manifold_ops import status_name, to_manifold
+from o3dcage.geometry.manifold_ops import status_name, to_manifold
 from o3dcage.records import Normalization, _frozen, mesh_volume
 
 

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from o3dcage.manifold_ops import status_name
+from o3dcage.geometry.manifold_ops import status_name
 
 from .labels import SynthShape
 from .primitives import Capsule, Primitive, build_solids, close_pairs, union_solids

@@ -8,10 +8,10 @@ Public API::
     shape = o3dcage.load_mesh("mesh.obj")
     facts = o3dcage.verify_cage("mesh.obj", "cage.obj")
 """
-from .api import generate_cage, load_mesh, verify_cage
-from .config import compose
-from .errors import ConfigError, InvalidMeshError, O3dcageError, StageError
-from .records import (
+from o3dcage.api import generate_cage, load_mesh, verify_cage
+from o3dcage.config import compose
+from o3dcage.errors import ConfigError, InvalidMeshError, O3dcageError, StageError
+from o3dcage.records import (
     Cage,
     CageResult,
     CoarseCage,

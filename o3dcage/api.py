@@ -7,14 +7,14 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from .config import InputConfig, VerifyConfig, compose, to_object
-from .errors import ConfigError, InvalidMeshError
-from .io import read_mesh
-from .pipeline import generate_cage
-from .records import Cage, Shape, Verification
-from .report import build_report, config_dict, input_facts
-from .shape import load_shape, make_shape
-from .verify import verify_arrays
+from o3dcage.config import InputConfig, VerifyConfig, compose, to_object
+from o3dcage.errors import ConfigError, InvalidMeshError
+from o3dcage.mesh.io import read_mesh
+from o3dcage.pipeline import generate_cage
+from o3dcage.records import Cage, Shape, Verification
+from o3dcage.report.summary import build_report, config_dict, input_facts
+from o3dcage.mesh.shape import load_shape, make_shape
+from o3dcage.verify.checks import verify_arrays
 
 __all__ = ["generate_cage", "load_mesh", "verify_cage", "verification_report"]
 
@@ -75,7 +75,7 @@ def verification_report(
                       "method": "external"}
     report["verification"] = verification.to_dict()
     if not verification.ok:
-        from .report import verification_failure
+        from o3dcage.report.summary import verification_failure
 
         report["error"] = {"type": "VerificationFailed", "message": verification_failure(verification), "facts": {}}
     report["config"] = config_dict(cfg)

@@ -7,10 +7,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .convex_hull import qhull_mesh
-from .errors import StageError
-from .manifold_ops import from_manifold
-from .records import Cage, Shape
+from o3dcage.geometry.hulls import qhull_mesh
+from o3dcage.errors import StageError
+from o3dcage.geometry.manifold_ops import from_manifold
+from o3dcage.records import Cage, Shape
 
 
 def hull_cage(shape: Shape, offset: float) -> Cage:
@@ -71,7 +71,7 @@ def obb_cage(shape: Shape, offset: float) -> Cage:
     )
     if np.linalg.det(R) < 0:
         faces = faces[:, ::-1]
-    from .records import mesh_volume
+    from o3dcage.records import mesh_volume
 
     if mesh_volume(vertices, faces) < 0:
         faces = faces[:, ::-1]

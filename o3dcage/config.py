@@ -13,7 +13,7 @@ import os
 from dataclasses import dataclass, field
 from typing import Any, Optional, Sequence
 
-from .errors import ConfigError
+from o3dcage.errors import ConfigError
 
 #: Hydra's name for our config package (``conf/`` in a checkout)
 CONFIG_MODULE = "o3dcage.conf"
@@ -74,7 +74,7 @@ class InflateMethod(str, enum.Enum):
 class MedialMethod(str, enum.Enum):
     """Shrinking-ball search of the medial stage."""
 
-    #: bound search in a kd-tree with fitted surface-shell bounds (o3dcage.surface_tree)
+    #: bound search in a kd-tree with fitted surface-shell bounds (o3dcage.medial.surface_tree)
     tree = "tree"
     #: Ma et al.'s nearest-neighbour iteration with scipy's cKDTree (slow on spheres)
     kdtree = "kdtree"
@@ -204,7 +204,7 @@ class JointsConfig:
 
 @dataclass
 class SectionsConfig:
-    """Cutting planes at joint, leaf and branch nodes (:mod:`o3dcage.sections`).
+    """Cutting planes at joint, leaf and branch nodes (:mod:`o3dcage.sections.cut`).
 
     Lengths are multiples of the local skeleton radius unless stated.
     """
@@ -266,7 +266,7 @@ class SymmetryConfig:
     iterations: int = 12
     #: a plane that maps every mesh vertex within this (unit space) of a mesh vertex (a
     #: mesh mirror-symmetric vertex for vertex: ~1e-9) makes the skeleton, joints, sections
-    #: and coarse cage one half and its mirror image (:mod:`o3dcage.mirror`); 0 = never
+    #: and coarse cage one half and its mirror image (:mod:`o3dcage.symmetry.mirror`); 0 = never
     exact_tolerance: float = 1e-6
 
 
@@ -275,7 +275,7 @@ class CageConfig:
     method: CageMethod = CageMethod.hull
     #: outward offset of baseline cages, fraction of the bbox diagonal
     offset: float = 0.005
-    #: cage=mat, coarse cage (:func:`o3dcage.coarse.build_coarse_cage`): 0 = a leaf
+    #: cage=mat, coarse cage (:func:`o3dcage.coarse.build.build_coarse_cage`): 0 = a leaf
     #: quad closes its tube flat; > 0 = a pyramid cap whose apex is this multiple of
     #: the quad's smaller half-size beyond it
     cap_height: float = 0.0
@@ -285,7 +285,7 @@ class CageConfig:
 
 @dataclass
 class InflateConfig:
-    """Cage inflation (:mod:`o3dcage.inflate`): Eq. 3-5, repair rounds, fallbacks."""
+    """Cage inflation (:mod:`o3dcage.inflate.driver`): Eq. 3-5, repair rounds, fallbacks."""
 
     #: anchor offset Δd, fraction of the bbox diagonal (0 = tight wrapping)
     delta: float = 0.002
@@ -357,7 +357,7 @@ class InflateConfig:
     #: mesh collapses, go on); 30 was no faster than 60 over the shared meshes (interleaved runs)
     decimate_rounds: int = 60
     #: a cage the decimation leaves above max_faces gets collapses tested against the mesh
-    #: (o3dcage/mesh_collapse.py), each adding at most the cap of its level
+    #: (o3dcage/inflate/mesh_collapse.py), each adding at most the cap of its level
     mesh_collapse: bool = True
     #: ... from this cap level on (0: already at the first cap), before the cap is raised
     mesh_collapse_level: int = 1

@@ -18,15 +18,21 @@ import numpy as np
 
 def load_kernels() -> float:
     """Compile or load every compiled kernel of the package; returns the seconds it took."""
-    from .box_pairs import overlapping_pairs
-    from .cage_solve import incident_table
-    from .cell_grid import CellGrid
-    from .collapse import _clear_of_others, _Fans
-    from .decimate import _lp_refine, apply_collapses, collapse_candidates, face_normals, independent_collapses
-    from .intersect import triangle_pairs_intersect
-    from .slicing import plane_loops
-    from .topology import undirected_edges
-    from .tridist import point_triangle_distance, point_triangle_pairs
+    from o3dcage.geometry.box_pairs import overlapping_pairs
+    from o3dcage.inflate.solve import incident_table
+    from o3dcage.geometry.cell_grid import CellGrid
+    from o3dcage.coarse.collapse import _clear_of_others, _Fans
+    from o3dcage.inflate.decimate import (
+        _lp_refine,
+        apply_collapses,
+        collapse_candidates,
+        face_normals,
+        independent_collapses,
+    )
+    from o3dcage.geometry.intersect import triangle_pairs_intersect
+    from o3dcage.geometry.slicing import plane_loops
+    from o3dcage.mesh.topology import undirected_edges
+    from o3dcage.geometry.tridist import point_triangle_distance, point_triangle_pairs
 
     start = time.perf_counter()
     # an octahedron: every vertex of degree 4

@@ -14,12 +14,22 @@ from typing import Any, Callable, Iterator, Sequence, Union
 
 import numpy as np
 
-from .config import CageMethod, Config, compose, to_object
-from .errors import ConfigError, StageError
-from .records import CageResult, Cage, CoarseCage, Joints, MedialAxis, Normalization, Section, Shape, Skeleton
-from .kernels import load_kernels
-from .shape import load_shape, make_shape
-from .verify import verify_arrays
+from o3dcage.config import CageMethod, Config, compose, to_object
+from o3dcage.errors import ConfigError, StageError
+from o3dcage.records import (
+    CageResult,
+    Cage,
+    CoarseCage,
+    Joints,
+    MedialAxis,
+    Normalization,
+    Section,
+    Shape,
+    Skeleton,
+)
+from o3dcage.kernels import load_kernels
+from o3dcage.mesh.shape import load_shape, make_shape
+from o3dcage.verify.checks import verify_arrays
 
 #: what ``generate_cage`` accepts as its source
 Source = Union[str, os.PathLike, Shape, tuple, None]
@@ -89,12 +99,12 @@ def generate_cage(source: Source = None, cfg: Any = None, overrides: Sequence[st
     method = CageMethod(config.cage.method)
     mat: MatOutputs | None = None
     if method == CageMethod.hull:
-        from .baselines import hull_cage
+        from o3dcage.baselines import hull_cage
 
         with timer.stage("cage"):
             unit_cage = hull_cage(shape, config.cage.offset * shape.bbox_diagonal)
     elif method == CageMethod.obb:
-        from .baselines import obb_cage
+        from o3dcage.baselines import obb_cage
 
         with timer.stage("cage"):
             unit_cage = obb_cage(shape, config.cage.offset * shape.bbox_diagonal)
@@ -182,13 +192,13 @@ def _mat_cage(shape: Shape, config: Config, timer: StageTimer) -> MatOutputs:
             f"cage=mat is not available in this build (stages missing: {', '.join(missing)}); "
             "use cage=hull or cage=obb",
         )
-    from .cage_plan import sections_and_coarse
-    from .inflate import inflate_cage
-    from .joints import predict_joints
-    from .joints.worker import start_model_worker
-    from .medial import compute_medial_axis
-    from .sampling import sample_surface
-    from .skeleton import build_skeleton
+    from o3dcage.coarse.plan import sections_and_coarse
+    from o3dcage.inflate.driver import inflate_cage
+    from o3dcage.joints import predict_joints
+    from o3dcage.joints.worker import start_model_worker
+    from o3dcage.medial.shrinking_ball import compute_medial_axis
+    from o3dcage.mesh.sampling import sample_surface
+    from o3dcage.skeleton.reeb import build_skeleton
 
     seed = config.seed
     worker, skipped = start_model_worker(config.joints)
@@ -234,7 +244,7 @@ def _mat_cage(shape: Shape, config: Config, timer: StageTimer) -> MatOutputs:
     elif skipped is not None:
         stats["joints"] = {"helper": False, "helper_skipped": skipped}
     if config.skeleton_metrics:
-        from .skeleton_metrics import skeleton_quality
+        from o3dcage.skeleton.metrics import skeleton_quality
 
         with timer.stage("skeleton_metrics"):
             stats["skeleton"] = skeleton_quality(shape, skeleton, seed=seed)

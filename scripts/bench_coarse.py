@@ -36,13 +36,13 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests"))
 
-from o3dcage.cage_plan import sections_and_coarse  # noqa: E402
-from o3dcage.coarse import plan_parts  # noqa: E402
+from o3dcage.coarse.plan import sections_and_coarse  # noqa: E402
+from o3dcage.coarse.build import plan_parts  # noqa: E402
 from o3dcage.config import CageConfig, SectionsConfig, SymmetryConfig  # noqa: E402
-from o3dcage.intersect import self_intersecting_pairs  # noqa: E402
-from o3dcage.manifold_ops import status_name, to_manifold  # noqa: E402
+from o3dcage.geometry.intersect import self_intersecting_pairs  # noqa: E402
+from o3dcage.geometry.manifold_ops import status_name, to_manifold  # noqa: E402
 from o3dcage.pipeline import StageTimer  # noqa: E402
-from o3dcage.skelpath import branch_paths  # noqa: E402
+from o3dcage.skeleton.paths import branch_paths  # noqa: E402
 
 
 def run_case(name: str, shape, skeleton, joints, gt_joints=None, seed: int = 0,
@@ -157,7 +157,7 @@ def _pipeline_case(synth, name: str, cfg, cache: Path | None, sections_cfg: Sect
     from dataclasses import replace
 
     from o3dcage.config import JointsMethod
-    from o3dcage.shape import make_shape
+    from o3dcage.mesh.shape import make_shape
 
     shape = make_shape(synth.vertices, synth.faces, cfg.input, name=name)
     gt = shape.normalization.to_unit(np.asarray(synth.joints))
@@ -172,11 +172,11 @@ def mesh_rows(mesh_dir: Path, tpose_pipeline: bool = True, joints_method: str | 
               cache: Path | None = None, sections_cfg: SectionsConfig | None = None,
               clock=time.process_time) -> list[dict]:
     try:
-        from o3dcage import skeleton as skeleton_stage  # noqa: F401
+        from o3dcage.skeleton import reeb as skeleton_stage  # noqa: F401
     except ImportError:
-        print("o3dcage.skeleton not available: shared meshes skipped", file=sys.stderr)
+        print("o3dcage.skeleton.reeb not available: shared meshes skipped", file=sys.stderr)
         return []
-    from o3dcage.shape import load_shape, make_shape
+    from o3dcage.mesh.shape import load_shape, make_shape
 
     cfg = _config(joints_method)
     rows = []
@@ -205,9 +205,9 @@ def _skeleton_and_joints(shape, cfg, joints_cfg, cache: Path | None = None):
     import pickle
 
     from o3dcage.joints import predict_joints
-    from o3dcage.medial import compute_medial_axis
-    from o3dcage.sampling import sample_surface
-    from o3dcage.skeleton import build_skeleton
+    from o3dcage.medial.shrinking_ball import compute_medial_axis
+    from o3dcage.mesh.sampling import sample_surface
+    from o3dcage.skeleton.reeb import build_skeleton
 
     entry = None if cache is None else cache / f"{shape.name}_{len(shape.vertices)}.pkl"
     if entry is not None and entry.exists():

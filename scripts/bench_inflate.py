@@ -1,4 +1,4 @@
-"""Benchmark of cage inflation (o3dcage.inflate) on real and synthetic shapes.
+"""Benchmark of cage inflation (o3dcage.inflate.driver) on real and synthetic shapes.
 
 Coarse cages come from the medial-axis stages (sampling -> medial -> skeleton ->
 joints -> sections -> symmetry -> coarse) for the shared meshes, and from the
@@ -30,14 +30,14 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 def coarse_from_mesh(shape, cfg):
     """The pipeline's stages up to the coarse cage (sampling to joints, then
-    :func:`o3dcage.cage_plan.sections_and_coarse`, as the pipeline chains them);
+    :func:`o3dcage.coarse.plan.sections_and_coarse`, as the pipeline chains them);
     returns (coarse, {"stages": seconds before the coarse stage, "coarse": its seconds})."""
-    from o3dcage.cage_plan import sections_and_coarse
+    from o3dcage.coarse.plan import sections_and_coarse
     from o3dcage.joints import predict_joints
-    from o3dcage.medial import compute_medial_axis
+    from o3dcage.medial.shrinking_ball import compute_medial_axis
     from o3dcage.pipeline import StageTimer
-    from o3dcage.sampling import sample_surface
-    from o3dcage.skeleton import build_skeleton
+    from o3dcage.mesh.sampling import sample_surface
+    from o3dcage.skeleton.reeb import build_skeleton
 
     t = time.perf_counter()
     samples = sample_surface(shape, cfg.sampling, cfg.seed)
@@ -54,8 +54,8 @@ def coarse_from_synth(synth, cfg):
     """Coarse cage of a data_synth shape from its ground-truth skeleton and joints."""
     from synth_cases import from_synth
 
-    from o3dcage.coarse import build_coarse_cage
-    from o3dcage.sections import cut_sections
+    from o3dcage.coarse.build import build_coarse_cage
+    from o3dcage.sections.cut import cut_sections
 
     shape, skeleton, joints = from_synth(synth)
     t = time.perf_counter()
@@ -66,8 +66,8 @@ def coarse_from_synth(synth, cfg):
 
 def measure(shape, coarse, cfg, times):
     from o3dcage.baselines import hull_cage, obb_cage
-    from o3dcage.inflate import inflate_cage
-    from o3dcage.verify import verify_arrays
+    from o3dcage.inflate.driver import inflate_cage
+    from o3dcage.verify.checks import verify_arrays
 
     t = time.perf_counter()
     result = inflate_cage(shape, coarse, cfg.inflate, cfg.verify)
@@ -133,7 +133,7 @@ def main(argv: list[str] | None = None) -> int:
             if cached is not None and cached.exists():
                 shape, coarse, times = pickle.loads(cached.read_bytes())
             elif kind == "mesh":
-                from o3dcage.shape import load_shape
+                from o3dcage.mesh.shape import load_shape
 
                 shape = load_shape(item, cfg.input)
                 coarse, times = coarse_from_mesh(shape, cfg)

@@ -44,7 +44,7 @@ def main(argv: list[str] | None = None) -> int:
 
     import torch
 
-    from o3dcage.joints.data import example_name
+    from o3dcage.joints.train.data import example_name
     from o3dcage.joints.pointnet2 import load_weights, predict_from_model
 
     torch.set_num_threads(args.threads)

@@ -39,11 +39,11 @@ sys.path.insert(0, str(ROOT / "tests"))
 from analytic_shapes import capsule, long_cylinder, sphere, star, torus  # noqa: E402
 
 from o3dcage.config import InputConfig, MedialConfig, MedialMethod, SamplingConfig, SkeletonConfig  # noqa: E402
-from o3dcage.medial import compute_medial_axis, shrink_balls  # noqa: E402
-from o3dcage.sampling import sample_surface  # noqa: E402
-from o3dcage.skeleton import build_skeleton  # noqa: E402
-from o3dcage.skeleton_metrics import skeleton_quality  # noqa: E402
-from o3dcage.topology import face_components  # noqa: E402
+from o3dcage.medial.shrinking_ball import compute_medial_axis, shrink_balls  # noqa: E402
+from o3dcage.mesh.sampling import sample_surface  # noqa: E402
+from o3dcage.skeleton.reeb import build_skeleton  # noqa: E402
+from o3dcage.skeleton.metrics import skeleton_quality  # noqa: E402
+from o3dcage.mesh.topology import face_components  # noqa: E402
 
 MESH_SUFFIXES = {".obj", ".off", ".ply", ".stl", ".glb"}
 
@@ -65,7 +65,7 @@ def inputs(meshes_dir: Path) -> list[tuple[str, str, object]]:
     out: list[tuple[str, str, object]] = []
     files = sorted(p for p in meshes_dir.iterdir() if p.suffix.lower() in MESH_SUFFIXES) if meshes_dir.is_dir() else []
     if files:
-        from o3dcage.shape import load_shape
+        from o3dcage.mesh.shape import load_shape
 
         for path in files:
             out.append(("mesh", path.stem, load_shape(path, InputConfig())))
@@ -75,7 +75,7 @@ def inputs(meshes_dir: Path) -> list[tuple[str, str, object]]:
         out.append(("synthetic", "torus", torus()[0]))
         try:
             from data_synth.character import tpose_character
-            from o3dcage.shape import make_shape
+            from o3dcage.mesh.shape import make_shape
 
             synth = tpose_character(0)
             out.append(("synthetic", "tpose", make_shape(synth.vertices, synth.faces, name="tpose")))

@@ -11,7 +11,7 @@ vertex (``tests/synth_cases.mirror_exact``).  Then, for each skeleton source:
   (pointnet2) stages, as the default run chains them;
 
 the pipeline's chain of the symmetry, sections and coarse stages runs
-(:func:`o3dcage.cage_plan.sections_and_coarse`: plane detection, for an
+(:func:`o3dcage.coarse.plan.sections_and_coarse`: plane detection, for an
 exact mirror the mirrored half skeleton / sections / coarse cage, Type I / II
 symmetrisation) with ``symmetry=auto``, and with ``symmetry=off`` for
 comparison.  Measured: ``section_asymmetry`` (largest distance from a
@@ -38,10 +38,10 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests"))
 sys.path.insert(0, str(ROOT / "scripts"))
 
-from o3dcage.cage_plan import sections_and_coarse  # noqa: E402
+from o3dcage.coarse.plan import sections_and_coarse  # noqa: E402
 from o3dcage.config import SymmetryConfig, SymmetryMode  # noqa: E402
 from o3dcage.pipeline import resolve_config  # noqa: E402
-from o3dcage.sections import cut_sections  # noqa: E402
+from o3dcage.sections.cut import cut_sections  # noqa: E402
 from bench_coarse import _skeleton_and_joints  # noqa: E402  (the pipeline's sampling -> joints chain)
 from synth_cases import cage_asymmetry, from_synth, mirror_exact, section_asymmetry  # noqa: E402
 

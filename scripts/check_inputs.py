@@ -23,7 +23,7 @@ SUFFIXES = {".obj", ".off", ".ply", ".stl", ".glb", ".gltf"}
 def run_cli(mesh: Path, out: Path, extra: list[str]) -> dict:
     start = time.perf_counter()
     proc = subprocess.run(
-        [sys.executable, "-m", "o3dcage.cli", f"input={mesh}", f"output.dir={out}", *extra],
+        [sys.executable, "-m", "o3dcage.apps.cli", f"input={mesh}", f"output.dir={out}", *extra],
         capture_output=True, text=True,
     )
     seconds = time.perf_counter() - start

@@ -6,11 +6,11 @@
 Held-out shapes are ``data_synth.families.make_shape(family, seed)`` with seeds
 ``--seed0 .. --seed0 + per_family - 1`` (default 1,000,000: disjoint from the
 training seeds 0..299), turned into examples exactly like the training data
-(``o3dcage.joints.data``; cached under ``--cache``/heldout).  Per shape:
+(``o3dcage.joints.train.data``; cached under ``--cache``/heldout).  Per shape:
 
 * ``pointnet2_raw``  — the network's joints (threshold + NMS from the weights);
 * ``pointnet2``      — the same, merged and put on the skeleton
-  (``o3dcage.skeleton.build_skeleton``) by ``o3dcage.joints.place_joints`` with
+  (``o3dcage.skeleton.reeb.build_skeleton``) by ``o3dcage.joints.place_joints`` with
   the default JointsConfig (pull / project, inside test), i.e. exactly what
   ``predict_joints`` returns and the pipeline uses;
 * ``radius``         — the paper's radius-change rule on that skeleton;
@@ -72,7 +72,7 @@ def cached_skeleton(example: Any, medial: Any, shape: Any, folder: Path) -> tupl
     """The example's skeleton from ``folder`` (built and saved when missing) and its build time."""
     from o3dcage.config import SkeletonConfig
     from o3dcage.records import Skeleton
-    from o3dcage.skeleton import build_skeleton
+    from o3dcage.skeleton.reeb import build_skeleton
 
     path = folder / f"{example.name}.npz"
     if path.exists():
@@ -93,7 +93,7 @@ def shape_inputs(path: str) -> tuple[Any, Any, Any]:
     from data_synth.dataset import unit_shape
     from data_synth.families import make_shape
 
-    from o3dcage.joints.data import load_example
+    from o3dcage.joints.train.data import load_example
     from o3dcage.records import MedialAxis
 
     ex = load_example(path)
@@ -208,10 +208,10 @@ def render_meshes(mesh_dir: Path, out: Path, weights: str | None, points: int) -
 
     from o3dcage.config import JointsConfig, JointsMethod, MedialConfig, SamplingConfig, SkeletonConfig
     from o3dcage.joints import predict_joints
-    from o3dcage.medial import compute_medial_axis
-    from o3dcage.sampling import sample_surface
-    from o3dcage.shape import load_shape
-    from o3dcage.skeleton import build_skeleton
+    from o3dcage.medial.shrinking_ball import compute_medial_axis
+    from o3dcage.mesh.sampling import sample_surface
+    from o3dcage.mesh.shape import load_shape
+    from o3dcage.skeleton.reeb import build_skeleton
 
     written = []
     out.mkdir(parents=True, exist_ok=True)
@@ -277,7 +277,7 @@ def main(argv: list[str] | None = None) -> int:
 
     import torch
 
-    from o3dcage.joints.data import build_examples, example_name
+    from o3dcage.joints.train.data import build_examples, example_name
     from o3dcage.joints.pointnet2 import DEFAULT_WEIGHTS, load_weights, sha256
 
     torch.set_num_threads(args.threads)

@@ -28,8 +28,8 @@ def holders(points: np.ndarray, parts, sections, skip: int) -> list[tuple[int, s
     """(part index, kind, how many of ``points`` (k, 3) it holds) for every part but ``skip`` holding any."""
     import open3d as o3d
 
-    from o3dcage.coarse import _part_mesh
-    from o3dcage.distance_scene import distance_scene
+    from o3dcage.coarse.build import _part_mesh
+    from o3dcage.geometry.distance_scene import distance_scene
 
     out = []
     for q, part in enumerate(parts):
@@ -47,10 +47,10 @@ def holders(points: np.ndarray, parts, sections, skip: int) -> list[tuple[int, s
 
 def diagnose(name: str, shape, skeleton, joints, cfg) -> list[str]:
     """Lines describing each branch of ``shape`` without a tube."""
-    from o3dcage.cage_plan import sections_and_coarse
-    from o3dcage.coarse import _part_mesh, plan_parts
-    from o3dcage.skelpath import branch_paths
-    from o3dcage.tridist import point_triangle_distance
+    from o3dcage.coarse.plan import sections_and_coarse
+    from o3dcage.coarse.build import _part_mesh, plan_parts
+    from o3dcage.skeleton.paths import branch_paths
+    from o3dcage.geometry.tridist import point_triangle_distance
 
     plan = sections_and_coarse(shape, skeleton, joints, cfg.sections, cfg.symmetry, cfg.cage, cfg.seed)
     sections, cage = plan.sections, plan.coarse.cage
@@ -91,7 +91,7 @@ def main() -> None:
     args = ap.parse_args()
     from bench_coarse import _config, _skeleton_and_joints
 
-    from o3dcage.shape import load_shape, make_shape
+    from o3dcage.mesh.shape import load_shape, make_shape
 
     cfg = _config("pointnet2")
     cases = []

@@ -2,7 +2,7 @@
 
     nice .venv/bin/python scripts/train_joints.py [seed=0] [optim.epochs=12] [out=PATH] [workers=2]
 
-Config: conf/train_joints.yaml, typed by o3dcage.joints.training.TrainJointsConfig.
+Config: conf/train_joints.yaml, typed by o3dcage.joints.train.training.TrainJointsConfig.
 Examples are cached under ``cache`` (default /tmp/o3dcage_joints, never in the repository).
 Writes ``out`` (default o3dcage/joints/weights/joints_pointnet2.pt) and a JSON card beside it.
 """
@@ -17,7 +17,7 @@ CONF = Path(__file__).resolve().parent.parent / "conf"
 def _run(cfg) -> None:
     from omegaconf import OmegaConf
 
-    from o3dcage.joints.training import run_training
+    from o3dcage.joints.train.training import run_training
 
     card = run_training(OmegaConf.to_object(cfg), log=lambda s: print(s, flush=True))
     print(f"validation F1@0.05: {card['validation']['all']['f1']:.3f}")
@@ -26,7 +26,7 @@ def _run(cfg) -> None:
 def main() -> None:
     import hydra
 
-    from o3dcage.joints.training import register_train_config
+    from o3dcage.joints.train.training import register_train_config
 
     register_train_config()
     hydra.main(config_path=str(CONF), config_name="train_joints", version_base=None)(_run)()

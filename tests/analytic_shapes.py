@@ -8,7 +8,7 @@ from __future__ import annotations
 import manifold3d as m3d
 import numpy as np
 
-from o3dcage.manifold_ops import from_manifold
+from o3dcage.geometry.manifold_ops import from_manifold
 from o3dcage.records import Normalization, Shape
 
 

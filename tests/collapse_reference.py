@@ -1,13 +1,13 @@
 """The edge-collapse steps in numpy / plain Python: the references that the
-compiled kernels of o3dcage.decimate and o3dcage.collapse are checked against
+compiled kernels of o3dcage.inflate.decimate and o3dcage.coarse.collapse are checked against
 (the forms the project used before the kernels)."""
 from __future__ import annotations
 
 import numpy as np
 
-from o3dcage.decimate import FaceTerms, star_volume, volume_gradient
-from o3dcage.intersect import triangle_pairs_intersect
-from o3dcage.vec3 import cross
+from o3dcage.inflate.decimate import FaceTerms, star_volume, volume_gradient
+from o3dcage.geometry.intersect import triangle_pairs_intersect
+from o3dcage.geometry.vec3 import cross
 
 
 def candidates(

@@ -10,7 +10,7 @@ from __future__ import annotations
 import manifold3d as m3d
 import numpy as np
 
-from o3dcage.manifold_ops import from_manifold
+from o3dcage.geometry.manifold_ops import from_manifold
 from o3dcage.records import Joints, Normalization, Shape, Skeleton
 
 
@@ -120,13 +120,13 @@ def torus_case(major: float = 1.0, minor: float = 0.25) -> tuple[Shape, Skeleton
 def mirror_exact(shape: Shape) -> Shape:
     """A copy of ``shape`` made exactly mirror-symmetric about x = 0, vertex for
     vertex: its half x >= 0 glued to that half's mirror image
-    (:func:`o3dcage.mirror.mirror_glue`), and of that the shell of largest
+    (:func:`o3dcage.symmetry.mirror.mirror_glue`), and of that the shell of largest
     volume.  (A half can hold a piece joined to the rest on the other side,
     e.g. a leg of data_synth quadruped 1: it and its image make a shell of
     their own, which would make a mesh of floating parts.)  Every shell of
     the glued mesh is its own mirror image, so the one kept is too."""
-    from o3dcage.manifold_ops import to_manifold
-    from o3dcage.mirror import mirror_glue, mirror_mismatch
+    from o3dcage.geometry.manifold_ops import to_manifold
+    from o3dcage.symmetry.mirror import mirror_glue, mirror_mismatch
 
     plane = np.array([1.0, 0.0, 0.0, 0.0])
     vertices, faces = mirror_glue(shape.vertices, shape.faces, plane, one_shell=False)
@@ -142,7 +142,7 @@ def mirror_exact(shape: Shape) -> Shape:
 
 def section_asymmetry(sections, plane) -> float:
     """Largest distance from a mirrored section quad to the nearest section quad (corner sets)."""
-    from o3dcage.symmetry import reflect
+    from o3dcage.symmetry.detect import reflect
 
     quads = np.array([s.quad for s in sections])
     worst = 0.0
@@ -156,8 +156,8 @@ def section_asymmetry(sections, plane) -> float:
 
 def cage_asymmetry(cage, plane) -> float:
     """Largest distance of a mirrored cage vertex or face point to the cage surface (and vertex set)."""
-    from o3dcage.symmetry import reflect
-    from o3dcage.tridist import point_triangle_distance
+    from o3dcage.symmetry.detect import reflect
+    from o3dcage.geometry.tridist import point_triangle_distance
 
     v, f = np.asarray(cage.vertices), np.asarray(cage.faces)
     rv = reflect(v, plane)

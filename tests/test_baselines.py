@@ -5,8 +5,8 @@ import pytest
 from conftest import box_arrays, manifold_arrays
 
 from o3dcage.baselines import hull_cage, obb_cage
-from o3dcage.shape import make_shape
-from o3dcage.verify import verify_arrays
+from o3dcage.mesh.shape import make_shape
+from o3dcage.verify.checks import verify_arrays
 
 
 def _l_shape():

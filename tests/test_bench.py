@@ -10,9 +10,9 @@ from pathlib import Path
 import pytest
 from conftest import box_arrays, sphere_arrays
 
-from o3dcage import bench
-from o3dcage.bench import BenchConfig, BenchMethod, SyntheticSetConfig, resolve_methods, run_bench
-from o3dcage.io import read_mesh, write_mesh
+from o3dcage.apps import bench
+from o3dcage.apps.bench import BenchConfig, BenchMethod, SyntheticSetConfig, resolve_methods, run_bench
+from o3dcage.mesh.io import read_mesh, write_mesh
 
 
 @pytest.fixture
@@ -96,7 +96,7 @@ def test_synthetic_set_when_no_folder(tmp_path, monkeypatch):
 
 def test_console_script_composes_bench_yaml(tmp_path, mesh_folder):
     out = tmp_path / "cli_out"
-    code = "import sys; from o3dcage.bench import main; sys.argv[0] = 'o3dcage-bench'; main()"
+    code = "import sys; from o3dcage.apps.bench import main; sys.argv[0] = 'o3dcage-bench'; main()"
     r = subprocess.run([sys.executable, "-c", code, f"meshes={mesh_folder}", f"out={out}", "methods=[obb]", "limit=2",
                         "thumbnails=false"], cwd=tmp_path, capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr

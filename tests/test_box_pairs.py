@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from o3dcage.box_pairs import overlapping_pairs
+from o3dcage.geometry.box_pairs import overlapping_pairs
 
 
 def _brute(lo: np.ndarray, hi: np.ndarray, marked: np.ndarray) -> set[tuple[int, int]]:
@@ -38,7 +38,7 @@ def test_grid_pairs_equal_the_brute_force_pairs(seed: int) -> None:
 def test_both_grid_kernels_give_the_same_pairs(fraction: float, monkeypatch) -> None:
     """The grid of the marked boxes only (at most half marked) and the grid of
     every box give the same pairs, also for touching and duplicate boxes."""
-    from o3dcage import box_pairs
+    from o3dcage.geometry import box_pairs
 
     rng = np.random.default_rng(int(fraction * 100))
     m = 600
@@ -78,7 +78,7 @@ def test_touching_boxes_overlap_and_nothing_marked_gives_no_pairs() -> None:
 
 
 def test_cell_grid_marks_every_point_inside_a_box() -> None:
-    from o3dcage.cell_grid import CellGrid
+    from o3dcage.geometry.cell_grid import CellGrid
 
     rng = np.random.default_rng(3)
     pts = rng.uniform(-1, 1, (5000, 3))
@@ -95,7 +95,7 @@ def test_cell_grid_marks_every_point_inside_a_box() -> None:
 def test_cell_grid_marks_exactly_the_cells_of_the_boxes() -> None:
     """touched() marks a cell iff some box's (clamped) cell range holds it: the
     same cells as a direct count of every cell's overlapping boxes."""
-    from o3dcage.cell_grid import CellGrid
+    from o3dcage.geometry.cell_grid import CellGrid
 
     rng = np.random.default_rng(8)
     grid = CellGrid(rng.uniform(-1, 1, (2000, 3)), 9)
@@ -113,7 +113,7 @@ def test_cell_grid_marks_exactly_the_cells_of_the_boxes() -> None:
 def test_cell_grid_box_max_is_the_largest_value_over_each_cell() -> None:
     """box_max() gives every cell the largest value of the boxes whose (clamped)
     cell range holds it, -inf elsewhere: the same as a direct scan."""
-    from o3dcage.cell_grid import CellGrid
+    from o3dcage.geometry.cell_grid import CellGrid
 
     rng = np.random.default_rng(9)
     grid = CellGrid(rng.uniform(-1, 1, (2000, 3)), 9)

@@ -9,17 +9,17 @@ from pathlib import Path
 import pytest
 from conftest import box_arrays, sphere_arrays
 
-from o3dcage.io import write_mesh
+from o3dcage.mesh.io import write_mesh
 
 
 def run(*args: str, cwd: Path) -> subprocess.CompletedProcess:
     return subprocess.run(
-        [sys.executable, "-m", "o3dcage.cli", *args], cwd=cwd, capture_output=True, text=True, timeout=300
+        [sys.executable, "-m", "o3dcage.apps.cli", *args], cwd=cwd, capture_output=True, text=True, timeout=300
     )
 
 
 def run_verify(*args: str, cwd: Path) -> subprocess.CompletedProcess:
-    code = "import sys; from o3dcage.cli import verify_main; sys.argv[0] = 'o3dcage-verify'; verify_main()"
+    code = "import sys; from o3dcage.apps.cli import verify_main; sys.argv[0] = 'o3dcage-verify'; verify_main()"
     return subprocess.run([sys.executable, "-c", code, *args], cwd=cwd, capture_output=True, text=True, timeout=300)
 
 

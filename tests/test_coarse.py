@@ -1,18 +1,18 @@
-"""The coarse cage: one closed, crossing-free 2-manifold with part labels (o3dcage.coarse)."""
+"""The coarse cage: one closed, crossing-free 2-manifold with part labels (o3dcage.coarse.build)."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from o3dcage.coarse import build_coarse_cage, plan_parts
+from o3dcage.coarse.build import build_coarse_cage, plan_parts
 from o3dcage.config import SectionsConfig
 from o3dcage.errors import StageError
-from o3dcage.intersect import self_intersecting_pairs
-from o3dcage.manifold_ops import status_name, to_manifold
+from o3dcage.geometry.intersect import self_intersecting_pairs
+from o3dcage.geometry.manifold_ops import status_name, to_manifold
 from o3dcage.records import NodeKind, mesh_volume
-from o3dcage.sections import cut_sections
-from o3dcage.skelpath import branch_paths
-from o3dcage.topology import undirected_edges
+from o3dcage.sections.cut import cut_sections
+from o3dcage.skeleton.paths import branch_paths
+from o3dcage.mesh.topology import undirected_edges
 from synth_cases import capsule_case, from_synth, l_case, square_section, star_case, torus_case
 from conftest import needs_shared, shared_meshes
 
@@ -173,12 +173,12 @@ def _small_shared_mesh():
 @needs_shared
 @pytest.mark.parametrize("path", _small_shared_mesh(), ids=lambda p: p.name)
 def test_shared_mesh_with_the_project_skeleton(path):
-    skeleton_stage = pytest.importorskip("o3dcage.skeleton")
+    skeleton_stage = pytest.importorskip("o3dcage.skeleton.reeb")
     from o3dcage.config import Config
     from o3dcage.joints import predict_joints
-    from o3dcage.medial import compute_medial_axis
-    from o3dcage.sampling import sample_surface
-    from o3dcage.shape import load_shape
+    from o3dcage.medial.shrinking_ball import compute_medial_axis
+    from o3dcage.mesh.sampling import sample_surface
+    from o3dcage.mesh.shape import load_shape
 
     cfg = Config()
     cfg.sampling.points = 10000
@@ -202,8 +202,8 @@ def test_shared_mesh_with_the_project_skeleton(path):
 def test_collapse_removes_union_vertices_and_keeps_protected_ones():
     import manifold3d as m3d
 
-    from o3dcage.collapse import collapse_unprotected
-    from o3dcage.manifold_ops import from_manifold
+    from o3dcage.coarse.collapse import collapse_unprotected
+    from o3dcage.geometry.manifold_ops import from_manifold
 
     a = m3d.Manifold.cube((1.0, 1.0, 1.0), True)
     b = m3d.Manifold.cube((0.6, 0.6, 1.6), True).rotate((0.0, 0.0, 30.0)).translate((0.5, 0.2, 0.1))
@@ -263,11 +263,11 @@ def test_union_slivers_on_an_intersection_curve_are_collapsed_away():
     from data_synth.families import make_shape as synth_shape
     from o3dcage.config import compose, to_object
     from o3dcage.joints import predict_joints
-    from o3dcage.medial import compute_medial_axis
-    from o3dcage.sampling import sample_surface
-    from o3dcage.shape import make_shape
-    from o3dcage.skeleton import build_skeleton
-    from o3dcage.symmetry import detect_plane, symmetrize
+    from o3dcage.medial.shrinking_ball import compute_medial_axis
+    from o3dcage.mesh.sampling import sample_surface
+    from o3dcage.mesh.shape import make_shape
+    from o3dcage.skeleton.reeb import build_skeleton
+    from o3dcage.symmetry.detect import detect_plane, symmetrize
 
     cfg = to_object(compose([]))
     synth = synth_shape("table", 332)
@@ -289,7 +289,7 @@ def test_cone_junction_keeps_a_section_the_hull_would_swallow_outside():
     quad's centre on its surface."""
     import manifold3d as m3d
 
-    from o3dcage.coarse import Part, _cone_junction, _hull_mesh, _swallows, _valid
+    from o3dcage.coarse.build import Part, _cone_junction, _hull_mesh, _swallows, _valid
 
     arms = [square_section(c, c, 0.2) for c in ((1, 0, 0), (-1, 0, 0), (0, 1, 0))]  # centre = normal here
     foreign = square_section((0.5, 0.5, 0.0), (1, 1, 0), 0.03)
@@ -323,7 +323,7 @@ def test_clipped_junction_stays_on_its_side_of_the_cut_quad_planes():
     corners are beyond x = 1), and only the quads' push into their tubes."""
     import manifold3d as m3d
 
-    from o3dcage.coarse import Part, _clipped_junction, _hull_mesh, _valid
+    from o3dcage.coarse.build import Part, _clipped_junction, _hull_mesh, _valid
 
     sections = (square_section((1, 0, 0), (1, 0, 0), 0.2), square_section((-1, 0, 0), (-1, 0, 0), 0.2),
                 square_section((0, 1, 0), (0, 1, 0), 1.4))
@@ -359,7 +359,7 @@ def test_buried_tube_is_exposed_by_clipping_its_junctions(monkeypatch, buried_qu
     inside the junction hulls next to it: without the clipped-junction rebuild that
     branch owns no face; with it every branch keeps a tube, and the cage is still
     one closed shell without crossings."""
-    from o3dcage import coarse as coarse_module
+    from o3dcage.coarse import build as coarse_module
 
     shape, skel, sections = buried_quadruped
     every = {p.index for p in branch_paths(skel)}
@@ -376,7 +376,7 @@ def test_buried_tube_rebuild_clips_cone_junctions_last_when_they_would_swallow(m
     trials only where its clipped hull swallows no section, in the last round
     anyway.  With every junction kept and every clipped hull swallowing, the first
     round has nothing to try and the last one is the plain rebuild, trial for trial."""
-    from o3dcage import coarse as coarse_module
+    from o3dcage.coarse import build as coarse_module
 
     shape, skel, sections = buried_quadruped
     calls = []

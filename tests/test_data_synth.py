@@ -8,7 +8,7 @@ import pytest
 
 from data_synth.character import tpose_character
 from data_synth.labels import check_shape, is_valid, winding_numbers
-from o3dcage.manifold_ops import status_name, to_manifold
+from o3dcage.geometry.manifold_ops import status_name, to_manifold
 
 
 def _digest(shape) -> str:
@@ -173,18 +173,18 @@ from pathlib import Path  # noqa: E402
 
 from data_synth.config import SynthConfig, rewrite_overrides  # noqa: E402
 from data_synth.dataset import shape_plan, write_dataset  # noqa: E402
-from o3dcage.io import read_mesh  # noqa: E402
+from o3dcage.mesh.io import read_mesh  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 
 
 def _medial_available() -> bool:
     try:
-        import o3dcage.medial  # noqa: F401
-        import o3dcage.sampling  # noqa: F401
+        import o3dcage.medial.shrinking_ball  # noqa: F401
+        import o3dcage.mesh.sampling  # noqa: F401
     except ImportError:
         return False
-    return hasattr(o3dcage.medial, "compute_medial_axis") and hasattr(o3dcage.sampling, "sample_surface")
+    return hasattr(o3dcage.medial.shrinking_ball, "compute_medial_axis") and hasattr(o3dcage.mesh.sampling, "sample_surface")
 
 
 def _check_dataset(out: Path, n: int) -> dict:
@@ -257,7 +257,7 @@ def test_cli_bad_family_exits_2(tmp_path: Path) -> None:
     assert "unknown families" in proc.stderr and "Traceback" not in proc.stderr
 
 
-@pytest.mark.skipif(not _medial_available(), reason="o3dcage.medial / o3dcage.sampling not available")
+@pytest.mark.skipif(not _medial_available(), reason="o3dcage.medial.shrinking_ball / o3dcage.mesh.sampling not available")
 def test_dataset_medial_balls_inside(tmp_path: Path) -> None:
     cfg = SynthConfig(n=1, families=["humanoid"], out=str(tmp_path), progress=False)
     cfg.sampling.points = 4000

@@ -7,17 +7,17 @@ import manifold3d as m3d
 import numpy as np
 import pytest
 
-from o3dcage.anchors import anchor_offsets, face_support, nearest_face_pairs
-from o3dcage.cage_clean import tidy_cage, triangle_heights, weld_close_vertices
-from o3dcage.cage_solve import face_frames, incident_table, project_feasible, solve_planes
+from o3dcage.inflate.anchors import anchor_offsets, face_support, nearest_face_pairs
+from o3dcage.inflate.clean import tidy_cage, triangle_heights, weld_close_vertices
+from o3dcage.inflate.solve import face_frames, incident_table, project_feasible, solve_planes
 from o3dcage.config import InflateConfig, InflateMethod, SupportMode, VerifyConfig
-from o3dcage.inflate import inflate_cage
-from o3dcage.manifold_ops import from_manifold
-from o3dcage.mesh_points import surface_points
+from o3dcage.inflate.driver import inflate_cage
+from o3dcage.geometry.manifold_ops import from_manifold
+from o3dcage.mesh.surface_points import surface_points
 from o3dcage.records import Cage, Normalization, Shape
-from o3dcage.simple_coarse import hull_coarse, part_boxes_coarse, vertex_labels_from_faces
-from o3dcage.untangle import MeshProbe, cage_self_crossings
-from o3dcage.verify import verify_arrays
+from o3dcage.testing.simple_coarse import hull_coarse, part_boxes_coarse, vertex_labels_from_faces
+from o3dcage.inflate.probe import MeshProbe, cage_self_crossings
+from o3dcage.verify.checks import verify_arrays
 
 
 def _unit_shape(manifold: m3d.Manifold, name: str) -> Shape:
@@ -264,8 +264,8 @@ def test_failure_is_reported_not_hidden(dumbbell):
 
 
 def test_decimation_keeps_the_cage_enclosing(dumbbell):
-    from o3dcage.decimate import decimate_enclosing
-    from o3dcage.manifold_ops import to_manifold
+    from o3dcage.inflate.decimate import decimate_enclosing
+    from o3dcage.geometry.manifold_ops import to_manifold
 
     labels = (dumbbell.vertices[:, 0] > 0).astype(np.int32)
     coarse = part_boxes_coarse(dumbbell, labels, minor_shrink=0.6, major_grow=1.0)
@@ -297,8 +297,8 @@ def test_compiled_candidates_equal_the_vectorised_reference():
     import open3d as o3d
     from collapse_reference import candidates as _candidates
 
-    from o3dcage.decimate import collapse_candidates, face_normals
-    from o3dcage.topology import undirected_edges
+    from o3dcage.inflate.decimate import collapse_candidates, face_normals
+    from o3dcage.mesh.topology import undirected_edges
 
     sphere = o3d.geometry.TriangleMesh.create_sphere(radius=1.0, resolution=10)  # poles of degree 20
     v = np.asarray(sphere.vertices, dtype=np.float64) * np.array([1.0, 0.7, 1.3])
@@ -322,7 +322,7 @@ def test_face_terms_are_planes_cone_volumes_and_their_gradients():
     enclosed volume, and corner_cross[f, k] . corner k is six times the cone volume."""
     import open3d as o3d
 
-    from o3dcage.decimate import FaceTerms, face_normals, star_volume
+    from o3dcage.inflate.decimate import FaceTerms, face_normals, star_volume
 
     box = o3d.geometry.TriangleMesh.create_box(1.0, 2.0, 3.0)
     v = np.asarray(box.vertices, dtype=np.float64) + np.array([0.3, -0.2, 0.1])  # off the origin
@@ -341,7 +341,7 @@ def test_face_terms_are_planes_cone_volumes_and_their_gradients():
 
 
 def test_mesh_side_near_points_and_edges_hold_every_point_and_edge_in_the_boxes(dumbbell):
-    from o3dcage.shrink import MeshSide
+    from o3dcage.inflate.shrink import MeshSide
 
     mv, mf = np.asarray(dumbbell.vertices), np.asarray(dumbbell.faces)
     side = MeshSide(mv, mf, mv)
@@ -365,7 +365,7 @@ def test_mesh_side_near_edges_are_exactly_the_edges_whose_boxes_meet_a_box(dumbb
     """The grid only picks candidates: the edges returned are exactly those whose
     bounding boxes meet a box (brute force), for boxes inside, across and off the
     grid, given with lo > hi on an axis too."""
-    from o3dcage.shrink import MeshSide
+    from o3dcage.inflate.shrink import MeshSide
 
     mv, mf = np.asarray(dumbbell.vertices), np.asarray(dumbbell.faces)
     side = MeshSide(mv, mf, mv)
@@ -390,8 +390,8 @@ def test_mesh_side_distance_bounds_and_reach_filter(dumbbell):
     that lies in a box within that box's reach of the cage."""
     import open3d as o3d
 
-    from o3dcage.distance_scene import distance_scene
-    from o3dcage.shrink import MeshSide
+    from o3dcage.geometry.distance_scene import distance_scene
+    from o3dcage.inflate.shrink import MeshSide
 
     mv, mf = np.asarray(dumbbell.vertices), np.asarray(dumbbell.faces)
     points, _ = surface_points(mv, mf, np.zeros(len(mv), np.int64), 0.01 * dumbbell.bbox_diagonal, 20000)
@@ -430,8 +430,8 @@ def test_mesh_side_distance_bounds_and_reach_filter(dumbbell):
 def test_lp_placement_is_feasible_exact_and_never_dearer(dumbbell):
     from scipy.optimize import linprog
 
-    from o3dcage.decimate import _lp_refine, collapse_candidates, face_normals, volume_gradient
-    from o3dcage.topology import undirected_edges
+    from o3dcage.inflate.decimate import _lp_refine, collapse_candidates, face_normals, volume_gradient
+    from o3dcage.mesh.topology import undirected_edges
 
     labels = (dumbbell.vertices[:, 0] > 0).astype(np.int32)
     coarse = part_boxes_coarse(dumbbell, labels, minor_shrink=0.6, major_grow=1.0)
@@ -466,8 +466,8 @@ def test_lp_placement_is_feasible_exact_and_never_dearer(dumbbell):
 
 
 def test_shrink_keeps_the_cage_enclosing_and_tightens(dumbbell):
-    from o3dcage.mesh_points import surface_points
-    from o3dcage.shrink import shrink_cage
+    from o3dcage.mesh.surface_points import surface_points
+    from o3dcage.inflate.shrink import shrink_cage
 
     labels = (dumbbell.vertices[:, 0] > 0).astype(np.int32)
     coarse = part_boxes_coarse(dumbbell, labels, minor_shrink=0.6, major_grow=1.0)
@@ -491,8 +491,8 @@ def test_shrink_keeps_the_cage_enclosing_and_tightens(dumbbell):
 
 
 def test_a_leaking_shrink_is_put_back_only_near_the_leak(dumbbell):
-    from o3dcage.shrink import revert_near
-    from o3dcage.verify import outside_points
+    from o3dcage.inflate.shrink import revert_near
+    from o3dcage.verify.checks import outside_points
 
     labels = (dumbbell.vertices[:, 0] > 0).astype(np.int32)
     coarse = part_boxes_coarse(dumbbell, labels, minor_shrink=0.6, major_grow=1.0)
@@ -522,7 +522,7 @@ def test_a_leaking_shrink_is_put_back_only_near_the_leak(dumbbell):
 
 def _ladder_inputs(shape: Shape, max_faces: int):
     """A verified fine cage of ``shape`` and what the decimation ladder takes with it."""
-    from o3dcage.inflate import _Checker
+    from o3dcage.inflate.driver import _Checker
 
     labels = (shape.vertices[:, 0] > 0).astype(np.int32)
     coarse = part_boxes_coarse(shape, labels, minor_shrink=0.6, major_grow=1.0)
@@ -539,7 +539,7 @@ def test_the_ladder_verifies_its_last_cage_and_ends_as_the_eager_one(dumbbell):
     """With every intermediate cage presumed verified, the ladder ends with the
     cage it reaches when it verifies each of them (none fails here), and that
     cage is verified exactly."""
-    from o3dcage.inflate import _decimate, _decimate_ladder
+    from o3dcage.inflate.driver import _decimate, _decimate_ladder
 
     fine, probe, cfg, checker = _ladder_inputs(dumbbell, 60)
     lazy, lazy_v, facts = _decimate(fine, dumbbell, probe, cfg, checker)
@@ -560,8 +560,8 @@ def test_a_ladder_whose_last_cage_leaks_runs_again_verifying_every_cage(dumbbell
     are presumed; the last cage then fails its exact check and the ladder runs
     again with every cage verified: the leaking shrinks are put back around
     the leaks or undone, and the cage returned verifies."""
-    import o3dcage.shrink as shrink_module
-    from o3dcage.inflate import _decimate
+    import o3dcage.inflate.shrink as shrink_module
+    from o3dcage.inflate.driver import _decimate
 
     def leaking_shrink(v, f, *args, **kwargs):
         v = np.asarray(v, dtype=np.float64)
@@ -581,7 +581,7 @@ def test_a_ladder_whose_last_cage_leaks_runs_again_verifying_every_cage(dumbbell
 
 
 def test_weld_fills_an_inner_void():
-    from o3dcage.part_union import Piece, weld
+    from o3dcage.inflate.parts import Piece, weld
     from o3dcage.records import mesh_volume
 
     axes = np.concatenate([np.eye(3), -np.eye(3)])
@@ -596,7 +596,7 @@ def test_weld_fills_an_inner_void():
         center[axis] = 0.9 * sign
         pieces.append(Piece(k, axes.copy(), hi.copy(), hi.copy(), center))
     v, f, fp, fk = weld(pieces, 0.0)
-    from o3dcage.topology import face_components
+    from o3dcage.mesh.topology import face_components
 
     assert np.isclose(mesh_volume(v, f), 8.0)  # the void is filled: one solid box
     assert face_components(f).max() == 0  # no inner shell left
@@ -605,7 +605,7 @@ def test_weld_fills_an_inner_void():
 def test_weld_reuses_only_the_solids_of_unchanged_pieces(dumbbell):
     """A weld served from the solids of an earlier weld gives the union a fresh
     weld gives; a piece changed since (its offsets moved out) gets a new solid."""
-    from o3dcage.part_union import coarse_pieces, inflate_piece, weld
+    from o3dcage.inflate.parts import coarse_pieces, inflate_piece, weld
     from o3dcage.records import mesh_volume
 
     labels = (dumbbell.vertices[:, 0] > 0).astype(np.int32)
@@ -647,7 +647,7 @@ def test_a_flat_piece_stays_a_thin_slab():
     """A coarse piece whose corners are (nearly) coplanar leaves its merged
     planes open; its fallback hull must grow by the margin, not by
     margin / thickness (it once became 9 × the mesh volume)."""
-    from o3dcage.part_union import Piece, piece_manifold, support_planes
+    from o3dcage.inflate.parts import Piece, piece_manifold, support_planes
 
     rng = np.random.default_rng(3)
     corners = np.concatenate([rng.uniform(-1, 1, (8, 2)), rng.uniform(0, 1e-7, (8, 1))], axis=1)
@@ -708,9 +708,9 @@ def test_collapses_against_the_mesh_keep_it_inside(dumbbell):
     clearance from every mesh point."""
     import open3d as o3d
 
-    from o3dcage.distance_scene import distance_scene
-    from o3dcage.mesh_collapse import collapse_against_mesh
-    from o3dcage.shrink import MeshSide
+    from o3dcage.geometry.distance_scene import distance_scene
+    from o3dcage.inflate.mesh_collapse import collapse_against_mesh
+    from o3dcage.inflate.shrink import MeshSide
 
     labels = (dumbbell.vertices[:, 0] > 0).astype(np.int32)
     coarse = part_boxes_coarse(dumbbell, labels, minor_shrink=0.6, major_grow=1.0)
@@ -735,9 +735,9 @@ def test_every_synthetic_family_is_enclosed(family):
     from synth_cases import from_synth
 
     from data_synth.families import make_shape
-    from o3dcage.coarse import build_coarse_cage
+    from o3dcage.coarse.build import build_coarse_cage
     from o3dcage.config import SectionsConfig
-    from o3dcage.sections import cut_sections
+    from o3dcage.sections.cut import cut_sections
 
     shape, skeleton, joints = from_synth(make_shape(family, 7))
     coarse = build_coarse_cage(shape, skeleton, cut_sections(shape, skeleton, joints, SectionsConfig()))
@@ -766,7 +766,7 @@ def _near_degenerate_point_sets() -> list[np.ndarray]:
 def test_robust_piece_hull_is_the_convex_hull_and_does_not_fold(case):
     from scipy.spatial import ConvexHull
 
-    from o3dcage.part_union import hull_manifold
+    from o3dcage.inflate.parts import hull_manifold
 
     pts = _near_degenerate_point_sets()[case]
     solid = hull_manifold(pts, robust=True)
@@ -787,7 +787,7 @@ def test_a_split_cage_that_crosses_itself_is_rebuilt_with_robust_hulls(dumbbell,
     crossing itself; such a failing split cage is built again from qhull's
     hulls (here the plain welds are made to cross: one vertex pushed through
     the far side), and that cage is verified."""
-    import o3dcage.inflate as inflate_module
+    import o3dcage.inflate.driver as inflate_module
 
     real_weld = inflate_module.weld
     calls = []
@@ -830,8 +830,8 @@ def test_compiled_collapse_set_and_stars_equal_the_python_reference(seed):
     collapses and list the same stars as the plain-Python forms, in random orders."""
     import collapse_reference as ref
 
-    from o3dcage.decimate import apply_collapses, face_normals, independent_collapses
-    from o3dcage.topology import undirected_edges
+    from o3dcage.inflate.decimate import apply_collapses, face_normals, independent_collapses
+    from o3dcage.mesh.topology import undirected_edges
 
     v, f = _noisy_sphere(seed)
     table = incident_table(f, len(v))
@@ -860,7 +860,7 @@ def test_compiled_collapse_set_and_stars_equal_the_python_reference(seed):
 def test_nearest_face_pairs_report_any_point_ids():
     """(face, id) pairs for ids given with an offset (negative ones too) are the
     pairs for 0..n-1 with the ids moved by that offset."""
-    from o3dcage.anchors import nearest_face_pairs
+    from o3dcage.inflate.anchors import nearest_face_pairs
 
     v, f = _noisy_sphere(1, resolution=6)
     pts = np.random.default_rng(2).normal(size=(200, 3))
@@ -876,7 +876,7 @@ def test_compiled_fold_and_crossing_test_equals_the_numpy_reference():
     (vertex, neighbour) collapse of jittered spheres, where some fold or cross."""
     import collapse_reference as ref
 
-    from o3dcage.collapse import _clear_of_others, _Fans
+    from o3dcage.coarse.collapse import _clear_of_others, _Fans
 
     answers = []
     for seed in range(3):

@@ -6,9 +6,9 @@ import pytest
 from conftest import box_arrays
 
 from o3dcage.errors import ConfigError, InvalidMeshError
-from o3dcage.io import MESH_SUFFIXES, read_mesh, write_json, write_mesh
+from o3dcage.mesh.io import MESH_SUFFIXES, read_mesh, write_json, write_mesh
 from o3dcage.records import mesh_volume
-from o3dcage.shape import make_shape
+from o3dcage.mesh.shape import make_shape
 
 
 @pytest.mark.parametrize("suffix", MESH_SUFFIXES)

@@ -354,7 +354,7 @@ def test_canonical_frame_undoes_rotations():
     pts = np.vstack([np.column_stack([np.linspace(0, 1, 300), 0.004 * rng.normal(size=300), 0.001 * rng.normal(size=300)]),
                      rng.normal(scale=0.05, size=(100, 3))])
     base = pts @ pn.canonical_rotation(pts)
-    from o3dcage.joints.training import random_rotations
+    from o3dcage.joints.train.training import random_rotations
 
     for rot in random_rotations(rng, 3):
         moved = pts @ rot.T
@@ -481,8 +481,8 @@ def test_shipped_weights_find_joints_of_synthetic_shapes():
     from data_synth.families import make_shape
 
     from o3dcage.config import MedialConfig, SamplingConfig
-    from o3dcage.medial import compute_medial_axis
-    from o3dcage.sampling import sample_surface
+    from o3dcage.medial.shrinking_ball import compute_medial_axis
+    from o3dcage.mesh.sampling import sample_surface
 
     card = json.loads(pn.DEFAULT_WEIGHTS.with_suffix(".json").read_text())
     assert card["sha256"] == pn.sha256(pn.DEFAULT_WEIGHTS)

@@ -7,11 +7,11 @@ from scipy.spatial import cKDTree
 
 from o3dcage.config import MedialConfig, MedialMethod, SamplingConfig
 from o3dcage.errors import StageError
-from o3dcage.medial import compute_medial_axis, initial_balls, shrink_balls, surface_area
-from o3dcage.raycast import RayScene
+from o3dcage.medial.shrinking_ball import compute_medial_axis, initial_balls, shrink_balls, surface_area
+from o3dcage.geometry.raycast import RayScene
 from o3dcage.records import Shape
-from o3dcage.sampling import sample_surface
-from o3dcage.surface_tree import SurfaceTree
+from o3dcage.mesh.sampling import sample_surface
+from o3dcage.medial.surface_tree import SurfaceTree
 
 from analytic_shapes import box, capsule, sphere, star, torus
 

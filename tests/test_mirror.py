@@ -1,18 +1,18 @@
-"""Exact mirror images (o3dcage.mirror) and the symmetry chain of o3dcage.cage_plan."""
+"""Exact mirror images (o3dcage.symmetry.mirror) and the symmetry chain of o3dcage.coarse.plan."""
 from __future__ import annotations
 
 import manifold3d as m3d
 import numpy as np
 import pytest
 
-from o3dcage.cage_plan import sections_and_coarse
+from o3dcage.coarse.plan import sections_and_coarse
 from o3dcage.config import CageConfig, SectionsConfig, SymmetryConfig, SymmetryMode
 from o3dcage.errors import StageError
-from o3dcage.intersect import self_intersecting_pairs
-from o3dcage.manifold_ops import from_manifold, status_name, to_manifold
-from o3dcage.mirror import _self_symmetric, mirror_glue, mirror_half, mirror_mismatch, mirror_sections
+from o3dcage.geometry.intersect import self_intersecting_pairs
+from o3dcage.geometry.manifold_ops import from_manifold, status_name, to_manifold
+from o3dcage.symmetry.mirror import _self_symmetric, mirror_glue, mirror_half, mirror_mismatch, mirror_sections
 from o3dcage.records import Joints, NodeKind, Section, Skeleton, mesh_volume
-from o3dcage.symmetry import reflect
+from o3dcage.symmetry.detect import reflect
 from synth_cases import cage_asymmetry, from_synth, mirror_exact, section_asymmetry
 
 #: a plane that is not a coordinate plane: x + 2y - z = 0.1 (unit normal)

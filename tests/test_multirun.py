@@ -11,12 +11,12 @@ from pathlib import Path
 import pytest
 from conftest import box_arrays, sphere_arrays
 
-from o3dcage.io import write_mesh
-from o3dcage.sweep import summarize_sweep
+from o3dcage.mesh.io import write_mesh
+from o3dcage.apps.sweep import summarize_sweep
 
 
 def o3dcage(*args: str, cwd: Path, timeout: int = 300) -> subprocess.CompletedProcess:
-    code = "import sys; from o3dcage.cli import main; sys.argv[0] = 'o3dcage'; main()"
+    code = "import sys; from o3dcage.apps.cli import main; sys.argv[0] = 'o3dcage'; main()"
     return subprocess.run([sys.executable, "-c", code, *args], cwd=cwd, capture_output=True, text=True,
                           timeout=timeout)
 

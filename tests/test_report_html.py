@@ -13,18 +13,18 @@ import numpy as np
 import pytest
 from conftest import box_arrays, sphere_arrays
 
-from o3dcage import render
-from o3dcage.io import write_mesh
+from o3dcage.report import render
+from o3dcage.mesh.io import write_mesh
 from o3dcage.records import Cage, CageResult, Joints, NodeKind, Normalization, Section, Shape, Skeleton
-from o3dcage.report import build_report
-from o3dcage.report_html import report_html, verification_result, write_report_html
-from o3dcage.verify import verify_arrays
+from o3dcage.report.summary import build_report
+from o3dcage.report.html import report_html, verification_result, write_report_html
+from o3dcage.verify.checks import verify_arrays
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 
 def _cli(entry: str, *args: str, cwd: Path) -> subprocess.CompletedProcess:
-    code = f"import sys; from o3dcage.cli import {entry}; sys.argv[0] = 'o3dcage'; {entry}()"
+    code = f"import sys; from o3dcage.apps.cli import {entry}; sys.argv[0] = 'o3dcage'; {entry}()"
     return subprocess.run([sys.executable, "-c", code, *args], cwd=cwd, capture_output=True, text=True, timeout=300)
 
 

@@ -7,7 +7,7 @@ from scipy.spatial import cKDTree
 
 from o3dcage.config import SamplingConfig
 from o3dcage.errors import StageError
-from o3dcage.sampling import corner_normals, sample_surface, sample_surface_with_faces, triangle_normals
+from o3dcage.mesh.sampling import corner_normals, sample_surface, sample_surface_with_faces, triangle_normals
 
 from analytic_shapes import box, sphere, star
 

@@ -1,4 +1,4 @@
-"""Cutting planes, contour loops and SVD quads (o3dcage.sections, o3dcage.slicing)."""
+"""Cutting planes, contour loops and SVD quads (o3dcage.sections.cut, o3dcage.geometry.slicing)."""
 from __future__ import annotations
 
 import manifold3d as m3d
@@ -8,9 +8,9 @@ import pytest
 from o3dcage.config import SectionsConfig
 from o3dcage.errors import ConfigError, StageError
 from o3dcage.records import Joints, NodeKind, Shape, Skeleton
-from o3dcage.sections import cut_sections, estimated_faces
-from o3dcage.skelpath import branch_paths
-from o3dcage.slicing import fit_quad, loop_around, plane_basis, plane_loops
+from o3dcage.sections.cut import cut_sections, estimated_faces
+from o3dcage.skeleton.paths import branch_paths
+from o3dcage.geometry.slicing import fit_quad, loop_around, plane_basis, plane_loops
 from synth_cases import (
     _skeleton,
     capsule_case,
@@ -322,7 +322,7 @@ def test_errors():
 
 
 def test_near_hull_margin_and_flat_sets():
-    from o3dcage.sections import _near_hull
+    from o3dcage.sections.cut import _near_hull
 
     cube = np.array([[x, y, z] for x in (0.0, 1.0) for y in (0.0, 1.0) for z in (0.0, 1.0)])
     assert _near_hull(np.array([0.5, 0.5, 0.5]), cube, 0.0)

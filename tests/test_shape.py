@@ -8,8 +8,8 @@ from conftest import bad_meshes, box_arrays, needs_shared, shared_meshes, sphere
 from o3dcage.config import ComponentsPolicy, InputConfig
 from o3dcage.errors import InvalidMeshError
 from o3dcage.records import Normalization, mesh_volume
-from o3dcage.topology import undirected_edges
-from o3dcage.shape import load_shape, make_shape
+from o3dcage.mesh.topology import undirected_edges
+from o3dcage.mesh.shape import load_shape, make_shape
 
 
 def test_normalisation_round_trip_and_unit_sphere():

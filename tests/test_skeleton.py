@@ -7,12 +7,12 @@ import pytest
 
 from o3dcage.config import InputConfig, MedialConfig, SamplingConfig, SkeletonConfig
 from o3dcage.errors import StageError
-from o3dcage.medial import compute_medial_axis
+from o3dcage.medial.shrinking_ball import compute_medial_axis
 from o3dcage.records import MedialAxis, Skeleton
-from o3dcage.sampling import sample_surface
-from o3dcage.skeleton import build_skeleton
-from o3dcage.skeleton_metrics import skeleton_quality
-from o3dcage.topology import face_components
+from o3dcage.mesh.sampling import sample_surface
+from o3dcage.skeleton.reeb import build_skeleton
+from o3dcage.skeleton.metrics import skeleton_quality
+from o3dcage.mesh.topology import face_components
 
 from analytic_shapes import _capsule, capsule, star, to_shape, torus
 from conftest import needs_shared, shared_meshes
@@ -65,7 +65,7 @@ def test_torus_is_one_cycle_without_leaves():
 
 def test_tpose_character_has_five_leaves():
     character = pytest.importorskip("data_synth.character")
-    from o3dcage.shape import make_shape
+    from o3dcage.mesh.shape import make_shape
 
     synth = character.tpose_character(0)
     shape = make_shape(synth.vertices, synth.faces, name="tpose")
@@ -123,7 +123,7 @@ def test_quality_metric_tells_a_good_skeleton_from_a_bad_one():
 
 @needs_shared
 def test_real_mesh_skeleton_components_and_quality():
-    from o3dcage.shape import load_shape
+    from o3dcage.mesh.shape import load_shape
 
     path = next((p for p in shared_meshes() if p.name == "vhacd_horse.off"), None)
     if path is None:

@@ -1,16 +1,16 @@
-"""Reflection-plane detection and Type I / Type II symmetrisation (o3dcage.symmetry)."""
+"""Reflection-plane detection and Type I / Type II symmetrisation (o3dcage.symmetry.detect)."""
 from __future__ import annotations
 
 import manifold3d as m3d
 import numpy as np
 import pytest
 
-from o3dcage.coarse import build_coarse_cage
+from o3dcage.coarse.build import build_coarse_cage
 from o3dcage.config import SectionsConfig, SymmetryConfig, SymmetryMode
 from o3dcage.errors import ConfigError
 from o3dcage.records import NodeKind, Section, Skeleton
-from o3dcage.sections import cut_sections
-from o3dcage.symmetry import _match, _REFLECTIONS, detect_plane, reflect, symmetrize
+from o3dcage.sections.cut import cut_sections
+from o3dcage.symmetry.detect import _match, _REFLECTIONS, detect_plane, reflect, symmetrize
 from synth_cases import (
     cage_asymmetry, capsule_solid, from_synth, manifold_shape, mirror_exact, section_asymmetry, square_section,
 )
@@ -154,7 +154,7 @@ def test_refine_ignores_closest_points_without_a_normal():
     """Closest points on a zero-area triangle come back with a NaN normal
     (data_synth airplane seed 3000018 crashed the least squares); they are
     left out of the fit and the mirror plane of a symmetric point set is found."""
-    from o3dcage.symmetry import _refine, reflect
+    from o3dcage.symmetry.detect import _refine, reflect
 
     rng = np.random.default_rng(0)
     half = rng.uniform(0.1, 1.0, (400, 3))
@@ -180,7 +180,7 @@ def test_with_the_skeleton_no_section_is_symmetrised_off_its_branch():
     the mirror image of A's arm section lies near B's, so Type II pairs them, and the
     average would put B's section nearer the J-D branch.  Given the skeleton, the pair
     stays as cut; without it, the sections move (and B's leaves its branch)."""
-    from o3dcage.skelpath import branch_paths, locate, node_branch_index
+    from o3dcage.skeleton.paths import branch_paths, locate, node_branch_index
 
     nodes = np.array([[0.0, 0.0, 0.0], [0.5, 0.5, 0.0], [-0.5, -0.1, 0.0], [-0.5, 0.4, 0.0]])
     skel = Skeleton(nodes=nodes, radii=np.full(4, 0.05), edges=np.array([[0, 1], [0, 2], [0, 3]]))
@@ -206,7 +206,7 @@ def test_a_type_one_section_keeps_its_origin_when_the_projection_would_leave_its
     (Type I).  Projecting its origin onto the plane would put it nearer J's branch
     across the plane; given the skeleton, the quad is still made symmetric but the
     origin stays on its branch."""
-    from o3dcage.skelpath import branch_paths, locate, node_branch_index
+    from o3dcage.skeleton.paths import branch_paths, locate, node_branch_index
 
     nodes = np.array([[0.25, 0.0, 0.0], [0.25, 0.6, 0.0], [0.25, -0.6, 0.0], [-0.5, 0.0, 0.0]])
     skel = Skeleton(nodes=nodes, radii=np.full(4, 0.05), edges=np.array([[0, 1], [0, 2], [0, 3]]))

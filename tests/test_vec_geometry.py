@@ -1,8 +1,8 @@
 """The small vector helpers: the same numbers as the general numpy / pairwise forms."""
 import numpy as np
 
-from o3dcage.tridist import point_triangle_distance, point_triangle_pairs
-from o3dcage.vec3 import cross
+from o3dcage.geometry.tridist import point_triangle_distance, point_triangle_pairs
+from o3dcage.geometry.vec3 import cross
 
 
 def test_cross_is_numpy_cross_bit_for_bit_and_broadcasts():
@@ -36,7 +36,7 @@ def test_point_triangle_pairs_is_the_diagonal_of_the_all_pairs_distance():
 
 def test_greedy_normal_groups_match_the_one_by_one_greedy():
     """support_planes' facet grouping, vectorised per group, against the plain loop."""
-    from o3dcage.part_union import _greedy_groups
+    from o3dcage.inflate.parts import _greedy_groups
 
     rng = np.random.default_rng(11)
     for trial in range(20):
@@ -70,7 +70,7 @@ def test_compiled_pair_test_equals_the_vectorised_reference():
     near-coplanar and degenerate pairs, for several eps."""
     from sat_reference import pairs_intersect, random_pairs
 
-    from o3dcage.intersect import triangle_pairs_intersect
+    from o3dcage.geometry.intersect import triangle_pairs_intersect
 
     k = 6000
     a, b, _ = random_pairs(k, 11, scale=0.4, share=0.3, flat=0.15, degenerate=0.0)

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 from conftest import box_arrays, sphere_arrays
 
-from o3dcage.intersect import self_intersecting_pairs, triangle_pairs_intersect
-from o3dcage.verify import verify_arrays
+from o3dcage.geometry.intersect import self_intersecting_pairs, triangle_pairs_intersect
+from o3dcage.verify.checks import verify_arrays
 
 
 def test_enclosing_box_around_sphere():
@@ -99,7 +99,7 @@ def test_pair_test_agrees_with_the_full_separating_axis_set():
 def test_status_name_is_the_enum_member_name():
     """``status_name`` gives the member's name whatever str() of the status
     spells (manifold3d 3.x: ``Error.NoError``; 4.x: the message ``No error``)."""
-    from o3dcage.manifold_ops import status_name, to_manifold
+    from o3dcage.geometry.manifold_ops import status_name, to_manifold
 
     cv, cf = box_arrays((1.0, 1.0, 1.0))
     assert status_name(to_manifold(cv, cf)) == "NoError"

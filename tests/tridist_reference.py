@@ -1,5 +1,5 @@
 """Point–triangle distances vectorised in numpy: the reference that
-o3dcage.tridist's compiled kernels are checked against (the form the project
+o3dcage.geometry.tridist's compiled kernels are checked against (the form the project
 used before the kernels)."""
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-# Cage inflation, the paper's Eq. 3-5 (o3dcage/inflate.py); keep in sync with config.InflateConfig
+# Cage inflation, the paper's Eq. 3-5 (o3dcage/inflate/driver.py); keep in sync with config.InflateConfig
 delta: 0.002            # anchor offset Δd, fraction of the bbox diagonal (0 = tight)
 lambda_normal: 0.1      # λ of Eq. 5 (normal term vs proximity term)
 iterations: 5           # Eq. 3-5 passes per solve

@@ -1,4 +1,4 @@
-# Cross-sections at joint, leaf and branch nodes (o3dcage/sections.py).
+# Cross-sections at joint, leaf and branch nodes (o3dcage/sections/cut.py).
 # Lengths are multiples of the local skeleton radius unless stated.
 min_spacing: 1.0
 junction_scale: 1.0

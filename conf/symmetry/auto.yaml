@@ -1,4 +1,4 @@
-# Detect a global reflection plane and symmetrise the sections (o3dcage/symmetry.py)
+# Detect a global reflection plane and symmetrise the sections (o3dcage/symmetry/detect.py)
 mode: auto
 tolerance: 0.02
 samples: 4000

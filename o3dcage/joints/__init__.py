@@ -19,13 +19,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..config import JointsConfig, JointsMethod
-from ..errors import ConfigError
-from ..records import Joints, MedialAxis, Shape, Skeleton
-from .manual import manual_joints
-from .radius import radius_joints
-from .snap import Snapped, shape_inside_test, snap_to_skeleton
-from .worker import ModelWorker, WorkerFailed
+from o3dcage.config import JointsConfig, JointsMethod
+from o3dcage.errors import ConfigError
+from o3dcage.records import Joints, MedialAxis, Shape, Skeleton
+from o3dcage.joints.manual import manual_joints
+from o3dcage.joints.radius import radius_joints
+from o3dcage.joints.snap import Snapped, shape_inside_test, snap_to_skeleton
+from o3dcage.joints.worker import ModelWorker, WorkerFailed
 
 __all__ = ["ModelWorker", "place_joints", "predict_joints", "raw_joints"]
 
@@ -63,7 +63,7 @@ def raw_joints(
             except WorkerFailed:
                 centers = None  # worker.failure says why; the regressor runs here instead
         if centers is None:
-            from .pointnet2 import predict_pointnet2
+            from o3dcage.joints.pointnet2 import predict_pointnet2
 
             pred = predict_pointnet2(medial, cfg, seed=seed)
             centers, radii = pred.centers, pred.radii

@@ -11,8 +11,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from ..errors import ConfigError
-from ..records import Normalization
+from o3dcage.errors import ConfigError
+from o3dcage.records import Normalization
 
 
 def parse_points(points: Sequence[Any], key: str = "joints.points") -> np.ndarray:

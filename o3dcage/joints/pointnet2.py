@@ -74,8 +74,8 @@ import numpy as np
 import torch
 from torch import nn
 
-from ..errors import StageError
-from ..records import MedialAxis
+from o3dcage.errors import StageError
+from o3dcage.records import MedialAxis
 
 #: weights file format version
 WEIGHTS_FORMAT = 1

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..records import Skeleton
+from o3dcage.records import Skeleton
 
 
 def radius_change_profile(arc: np.ndarray, radii: np.ndarray, half_width: float) -> np.ndarray:

@@ -48,8 +48,8 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from ..errors import StageError
-from ..records import Shape, Skeleton
+from o3dcage.errors import StageError
+from o3dcage.records import Shape, Skeleton
 
 #: (k, 3) float64 points -> (k,) bool, True inside the shape
 InsideTest = Callable[[np.ndarray], np.ndarray]
@@ -160,7 +160,7 @@ def attach_edges(points: np.ndarray, nodes: np.ndarray, edges: np.ndarray) -> tu
 def shape_inside_test(shape: Shape, tolerance: float = 0.0) -> InsideTest:
     """Inside test of a closed unit-space ``shape``: points with signed distance below ``tolerance``
     (i.e. inside, or outside by less than ``tolerance``)."""
-    from ..distance_scene import distance_scene
+    from o3dcage.geometry.distance_scene import distance_scene
     import open3d as o3d
 
     scene = distance_scene(shape.vertices, shape.faces)

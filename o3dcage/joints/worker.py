@@ -141,7 +141,7 @@ def start_model_worker(cfg: Any) -> tuple["ModelWorker | None", str | None]:
     or null (auto) and a core is free; where every core is busy (parallel runs) the
     helper would only compete with them.  A helper that fails hands the regressor
     back to this process."""
-    from ..config import JointsMethod
+    from o3dcage.config import JointsMethod
 
     if cfg.helper is False or os.name != "posix":
         return None, None
@@ -181,7 +181,7 @@ def main() -> int:
     inp = sys.stdin.buffer
     try:
         request = pickle.load(inp)
-        from .pointnet2 import load_weights, predict_from_model
+        from o3dcage.joints.pointnet2 import load_weights, predict_from_model
 
         model = load_weights(request.get("weights"))
     except Exception as exc:  # reported to the parent, which falls back to its own process

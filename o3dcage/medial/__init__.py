@@ -1,0 +1,1 @@
+"""Stage 3: the shrinking-ball medial axis of the surface samples."""

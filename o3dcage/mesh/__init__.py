@@ -1,0 +1,1 @@
+"""Stage 1-2: reading, validating, repairing and normalising meshes; dense surface samples."""
