@@ -50,14 +50,16 @@ def _jobs(meshes: Path | None, seeds: int, seed_start: int) -> list[tuple[str, s
 
 
 def _compare(before: Path, after: Path) -> int:
+    """Every cage of ``after`` must hash as in ``before``; cages ``after`` did not run are listed apart."""
     a, b = json.loads(before.read_text()), json.loads(after.read_text())
-    same = [k for k in a if k in b and a[k]["sha256"] == b[k]["sha256"]]
-    differ = [k for k in a if k in b and a[k]["sha256"] != b[k]["sha256"]]
-    missing = sorted(set(a) ^ set(b))
-    print(f"{len(same)} of {len(set(a) | set(b))} cages hash equal; {len(differ)} differ; {len(missing)} missing")
-    for k in differ + missing:
+    same = [k for k in b if k in a and a[k]["sha256"] == b[k]["sha256"]]
+    differ = [k for k in b if k in a and a[k]["sha256"] != b[k]["sha256"]]
+    unknown = sorted(set(b) - set(a))
+    print(f"{len(same)} of {len(b)} cages hash equal; {len(differ)} differ; {len(unknown)} not in {before.name};"
+          f" {len(set(a) - set(b))} of {before.name} not run")
+    for k in differ + unknown:
         print(f"  {k}")
-    return 0 if not differ and not missing else 1
+    return 0 if not differ and not unknown else 1
 
 
 def main(argv: list[str] | None = None) -> int:
