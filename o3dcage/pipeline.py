@@ -184,7 +184,7 @@ def _mat_cage(shape: Shape, config: Config, timer: StageTimer) -> MatOutputs:
     """The medial-axis pipeline, stages 2-7, in unit space."""
     import importlib.util
 
-    needed = ("sampling", "medial", "skeleton", "joints", "sections", "symmetry", "coarse", "inflate")
+    needed = ("mesh.sampling", "medial", "skeleton", "joints", "sections", "symmetry", "coarse", "inflate")
     missing = [name for name in needed if importlib.util.find_spec(f"o3dcage.{name}") is None]
     if missing:
         raise StageError(
