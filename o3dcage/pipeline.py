@@ -199,6 +199,7 @@ def _mat_cage(shape: Shape, config: Config, timer: StageTimer) -> MatOutputs:
     from o3dcage.medial.shrinking_ball import compute_medial_axis
     from o3dcage.mesh.sampling import sample_surface
     from o3dcage.skeleton.reeb import build_skeleton
+    from o3dcage.verify.rings import check_rings
 
     seed = config.seed
     worker, skipped = start_model_worker(config.joints)
@@ -225,6 +226,8 @@ def _mat_cage(shape: Shape, config: Config, timer: StageTimer) -> MatOutputs:
             "count": len(sections),
             "symmetry_plane": None if plane is None else plane_to_input(plane, shape.normalization).tolist(),
             "exact_mirror": plan.facts["exact_mirror"],
+            **check_rings(inflation.cage.vertices, sections).to_dict(),
+            "coarse": check_rings(coarse.cage.vertices, sections).to_dict(),
         },
         "coarse_cage": {
             "faces": int(len(coarse.cage.faces)), "vertices": int(len(coarse.cage.vertices)),

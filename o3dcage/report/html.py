@@ -136,6 +136,16 @@ def _render_block(make: Callable[[], bytes], alt: str) -> str:
                f"{html.escape(str(error))}</p>"
 
 
+def _ring_note(sections: dict[str, Any]) -> str:
+    """One line: how many sections the final and the coarse cage ring (empty when not measured)."""
+    if "ringed" not in sections:
+        return ""
+    coarse = sections.get("coarse", {})
+    coarse_part = f"; the coarse cage rings {coarse['ringed']} of {coarse['count']}" if coarse else ""
+    return (f'<p class="note">The final cage rings {sections["ringed"]} of {sections["count"]} sections'
+            f"{coarse_part}. Sections it does not ring are drawn dashed in magenta.</p>")
+
+
 def report_html(report: dict[str, Any], result: CageResult | None = None) -> str:
     """The report.html text: facts from ``report`` (report.json content), renders from ``result``."""
     from o3dcage.report import render
@@ -165,10 +175,12 @@ def report_html(report: dict[str, Any], result: CageResult | None = None) -> str
                           "mesh with cage, three views"),
         ]
         if result.skeleton is not None or result.joints is not None or len(result.sections):
+            unringed = result.stats.get("sections", {}).get("unringed", ())
             parts += [
                 "<h2>Skeleton, joints and sections</h2>",
+                _ring_note(result.stats.get("sections", {})),
                 _render_block(lambda: render.render_skeleton_views(mesh_v, mesh_f, result.skeleton, result.joints,
-                                                                   result.sections),
+                                                                   result.sections, unringed=unringed),
                               "skeleton with joints and sections, three views"),
             ]
         else:

@@ -24,6 +24,8 @@ DEPTH_CELLS = 240
 MESH_RGB = np.array([0.62, 0.68, 0.76])
 CAGE_RGB = np.array([0.90, 0.45, 0.10])
 SECTION_COLORS = {"leaf": "#2ca02c", "branch": "#d62728", "joint": "#9467bd", "junction_arm": "#17becf", "bend": "#ff7f0e"}
+#: a section the final cage has no ring of vertices around (the ring test of o3dcage.verify.rings)
+UNRINGED_COLOR = "#e6007e"
 
 
 @dataclass(frozen=True, slots=True)
@@ -316,9 +318,12 @@ def render_skeleton_views(
     views: Sequence[View] = VIEWS,
     panel_inches: float = 4.0,
     dpi: int = 100,
+    unringed: Sequence[int] = (),
 ) -> bytes:
     """PNG of the curve skeleton (edges, branch and leaf nodes), joint spheres and
     section quads over a faint silhouette of the mesh, one panel per view.
+    The sections listed in ``unringed`` (indices) are drawn dashed in
+    :data:`UNRINGED_COLOR`: the cage has no ring of vertices around them.
 
     skeleton: :class:`~o3dcage.records.Skeleton` | None (nodes (q, 3), edges (e, 2));
     joints: :class:`~o3dcage.records.Joints` | None (centers (j, 3), radii (j,));
@@ -357,7 +362,12 @@ def render_skeleton_views(
         if sections:
             quads = np.stack([_project(np.asarray(s.quad), basis)[0] for s in sections])
             colors = [SECTION_COLORS.get(getattr(s.kind, "value", str(s.kind)), "#7f7f7f") for s in sections]
-            ax.add_collection(PolyCollection(quads, facecolors="none", edgecolors=colors, linewidths=1.2, zorder=7))
+            dashed = set(int(i) for i in unringed)
+            for k in dashed:
+                colors[k] = UNRINGED_COLOR
+            styles = ["--" if k in dashed else "-" for k in range(len(sections))]
+            ax.add_collection(PolyCollection(quads, facecolors="none", edgecolors=colors, linestyles=styles,
+                                             linewidths=1.2, zorder=7))
             extent.append(quads.reshape(-1, 2))
         _frame(ax, np.concatenate(extent), view.name)
     handles = [Line2D([], [], color="#1f3b73", lw=1.4, label="skeleton"),
@@ -368,6 +378,8 @@ def render_skeleton_views(
                               label=f"joint ({joints.source})"))
     kinds = sorted({getattr(s.kind, "value", str(s.kind)) for s in sections})
     handles += [Line2D([], [], color=SECTION_COLORS.get(k, "#7f7f7f"), lw=1.2, label=f"section: {k}") for k in kinds]
+    if len(unringed):
+        handles.append(Line2D([], [], color=UNRINGED_COLOR, lw=1.2, ls="--", label="section not ringed by the cage"))
     fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=8, frameon=False)
     fig.subplots_adjust(left=0.01, right=0.99, bottom=0.1, top=0.93, wspace=0.04)
     return _png(fig)
