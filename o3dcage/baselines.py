@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from o3dcage.geometry.hulls import qhull_mesh
+from o3dcage.geometry.hulls import manifold_hull, qhull_mesh
 from o3dcage.errors import StageError
 from o3dcage.geometry.manifold_ops import from_manifold
 from o3dcage.records import Cage, Shape
@@ -43,11 +43,9 @@ def hull_cage(shape: Shape, offset: float) -> Cage:
 def obb_cage(shape: Shape, offset: float) -> Cage:
     """Minimal-volume oriented bounding box of the convex hull (Open3D), grown
     by ``offset`` on every side: 8 vertices, 12 triangles."""
-    import manifold3d as m3d
     import open3d as o3d
 
-    hull = m3d.Manifold.hull_points(np.array(shape.vertices, dtype=np.float64, copy=True))
-    hull_vertices, _ = from_manifold(hull)
+    hull_vertices, _ = from_manifold(manifold_hull(shape.vertices))
     pts = o3d.utility.Vector3dVector(hull_vertices)
     box = o3d.geometry.OrientedBoundingBox.create_from_points_minimal(pts)
     R = np.asarray(box.R, dtype=np.float64)

@@ -7,7 +7,8 @@ from scipy.spatial import cKDTree
 
 from o3dcage.config import SamplingConfig
 from o3dcage.errors import StageError
-from o3dcage.mesh.sampling import corner_normals, sample_surface, sample_surface_with_faces, triangle_normals
+from o3dcage.geometry.normals import face_normals
+from o3dcage.mesh.sampling import corner_normals, sample_surface, sample_surface_with_faces
 
 from analytic_shapes import box, sphere, star
 
@@ -40,7 +41,7 @@ def test_points_lie_on_their_triangles_and_normals_point_out(star_shape):
     s = (d22 * w1 - d12 * w2) / den
     t = (d11 * w2 - d12 * w1) / den
     assert np.all(s >= -1e-9) and np.all(t >= -1e-9) and np.all(s + t <= 1 + 1e-9)
-    fn, _ = triangle_normals(v, f)
+    fn, _ = face_normals(v, f, zero_degenerate=True)
     plane = np.abs(((samples.points - a) * fn[tri]).sum(1))
     assert plane.max() < 1e-9
     assert np.allclose(np.linalg.norm(samples.normals, axis=1), 1.0)
@@ -73,7 +74,7 @@ def test_sharp_edges_keep_face_normals():
     # every normal of a box is one of the six axis directions
     assert np.allclose(np.abs(samples.normals).max(axis=1), 1.0)
     corners = corner_normals(shape.vertices, shape.faces, 0.0)
-    fn, _ = triangle_normals(shape.vertices, shape.faces)
+    fn, _ = face_normals(shape.vertices, shape.faces, zero_degenerate=True)
     assert np.allclose(corners, fn[:, None, :])
 
 

@@ -33,7 +33,7 @@ Parts (each a small closed triangle mesh whose border quads are faces):
   corners pulled to a quarter, else a tenth, of their distance to it; the core
   must lie on the junction side of every quad plane), and the convex hull only
   when no core fits.  A coarse cage whose cone junctions do not assemble (see
-  Welding; a cone cage whose union crosses itself is not handed to the
+  Gluing; a cone cage whose union crosses itself is not handed to the
   collapses that may rescue other unions) is built again without them before
   anything else is tried.
 - **cap**: at a leaf.  With ``cap_height = 0`` (default) the leaf quad itself
@@ -51,7 +51,7 @@ Parts (each a small closed triangle mesh whose border quads are faces):
   sections of a symmetric mesh get mirror-image apexes; a flat cap when that
   apex would hardly clear the quad).
 
-Welding: two parts meeting at a quad that is a face of both are *glued*: the
+Gluing: two parts meeting at a quad that is a face of both are *glued*: the
 two quad faces are removed and the meshes joined along the quad's edges (its
 corners are bit-identical in both).  This is exact, adds no vertex, and avoids
 boolean unions of exactly touching faces, which are degenerate in floating
@@ -101,6 +101,7 @@ from o3dcage.config import CageConfig
 from o3dcage.errors import ConfigError, StageError
 from o3dcage.coarse.collapse import collapse_unprotected
 from o3dcage.geometry.hull_depth import hull_depth
+from o3dcage.geometry.hulls import manifold_hull, qhull_triangles
 from o3dcage.geometry.intersect import self_intersecting_pairs
 from o3dcage.geometry.manifold_ops import from_manifold, status_name, to_manifold
 from o3dcage.records import Cage, CoarseCage, NodeKind, Section, Shape, Skeleton
@@ -332,12 +333,12 @@ def _unite(
     parts: list[Part], meshes: list[Mesh | None], sections: tuple[Section, ...], merge_tolerance: float,
     jitter: float = 0.0,
 ):
-    """The first half of :func:`_assemble`: weld, unite, merge coplanar triangles.
+    """The first half of :func:`_assemble`: glue, unite, merge coplanar triangles.
 
     Returns (vertices (n, 3), faces (m, 3), crossing: the result crosses itself,
     shells: its connected components) or None when the union is not a closed
     manifold of positive volume."""
-    solids = _weld(parts, meshes, sections)
+    solids = _glue_parts(parts, meshes, sections)
     if jitter > 0:
         scaled = []
         for k, solid in enumerate(solids):
@@ -627,7 +628,7 @@ def _clipped_junction(
     for i, side in borders:
         points.append(np.asarray(sections[i].quad, dtype=np.float64)
                       - overlap * side * np.asarray(sections[i].normal, dtype=np.float64))
-    solid = m3d.Manifold.hull_points(np.concatenate(points))
+    solid = manifold_hull(np.concatenate(points))
     for i, side in borders:
         if only is not None and i not in only:
             continue
@@ -663,7 +664,7 @@ def _cone_junction(part: Part, sections: tuple[Section, ...]) -> Mesh | None:
         depth = np.einsum("kd,pkd->pk", inward, core[:, None, :] - origins[None, :, :])  # (p, k)
         if depth.min() <= margin:
             continue
-        cones = [m3d.Manifold.hull_points(np.concatenate([q, core])) for q in quads]
+        cones = [manifold_hull(np.concatenate([q, core])) for q in quads]
         if any(c.is_empty() for c in cones):
             return None
         union = m3d.Manifold.batch_boolean(cones, m3d.OpType.Add)
@@ -704,7 +705,7 @@ def _loft(part: Part, sections: tuple[Section, ...]) -> Mesh | None:
 
 def _star_junction(part: Part, sections: tuple[Section, ...]) -> Mesh | None:
     """Junction spanned by its quads, star-shaped around its node (module docstring)."""
-    from scipy.spatial import ConvexHull, QhullError
+    from scipy.spatial import QhullError
 
     secs = list(dict.fromkeys(i for i, _ in part.borders))
     side = dict(part.borders)
@@ -722,15 +723,11 @@ def _star_junction(part: Part, sections: tuple[Section, ...]) -> Mesh | None:
     shrunk = (centre + 0.5 * (d.reshape(-1, 4, 3) - centre)).reshape(-1, 3)
     shrunk /= np.linalg.norm(shrunk, axis=1)[:, None]
     try:
-        hull = ConvexHull(shrunk)
+        tri, equations = qhull_triangles(shrunk)
     except (QhullError, ValueError):
         return None
-    if np.any(hull.equations[:, 3] >= -1e-9):  # the node must see all around
+    if np.any(equations[:, 3] >= -1e-9):  # the node must see all around
         return None
-    tri = hull.simplices.copy()
-    e = shrunk
-    flip = np.einsum("kd,kd->k", cross(e[tri[:, 1]] - e[tri[:, 0]], e[tri[:, 2]] - e[tri[:, 0]]), hull.equations[:, :3]) < 0
-    tri[flip] = tri[flip][:, ::-1]
     quad_of = np.repeat(np.arange(len(secs)), 4)
     own = quad_of[tri]
     inside_quad = (own[:, 0] == own[:, 1]) & (own[:, 1] == own[:, 2])
@@ -766,14 +763,14 @@ def _pyramids(part: Part, sections: tuple[Section, ...]) -> Mesh:
 def _hull_mesh(points: np.ndarray) -> Mesh | None:
     """Convex hull; a flat point set is thickened slightly; None if hopeless."""
     pts = np.array(points, dtype=np.float64, copy=True)
-    hull = m3d.Manifold.hull_points(pts)
+    hull = manifold_hull(pts)
     if hull.is_empty() or hull.volume() <= 1e-12:
         centred = pts - pts.mean(axis=0)
         _, sv, vt = np.linalg.svd(centred, full_matrices=False)
         if len(sv) < 3 or sv[0] <= 1e-12:
             return None
         eps = 1e-3 * float(sv[0]) / np.sqrt(len(pts))
-        hull = m3d.Manifold.hull_points(np.concatenate([pts + eps * vt[-1], pts - eps * vt[-1]]))
+        hull = manifold_hull(np.concatenate([pts + eps * vt[-1], pts - eps * vt[-1]]))
         if hull.is_empty():
             return None
     return from_manifold(hull)
@@ -788,7 +785,7 @@ def _valid(mesh: Mesh) -> bool:
     return len(self_intersecting_pairs(v, f, eps=1e-9)) == 0
 
 
-# --------------------------------------------------------------------------- welding
+# --------------------------------------------------------------------------- gluing
 
 
 def _quad_face_ids(mesh: Mesh, section: Section) -> np.ndarray | None:
@@ -802,7 +799,7 @@ def _quad_face_ids(mesh: Mesh, section: Section) -> np.ndarray | None:
     return on if len(on) == 2 else None
 
 
-def _weld(parts: list[Part], meshes: list[Mesh | None], sections: tuple[Section, ...]) -> list[m3d.Manifold]:
+def _glue_parts(parts: list[Part], meshes: list[Mesh | None], sections: tuple[Section, ...]) -> list[m3d.Manifold]:
     """Glue parts meeting at shared quads into solids; split groups that fail (module docstring)."""
     users: dict[int, list[tuple[int, int]]] = {}
     for pid, p in enumerate(parts):

@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from o3dcage.geometry.hulls import qhull_planes
+
 
 def hull_depth(points: np.ndarray, corners: np.ndarray) -> np.ndarray:
     """(p,) float64: for each of points (p, 3), the largest signed distance to the
@@ -10,13 +12,13 @@ def hull_depth(points: np.ndarray, corners: np.ndarray) -> np.ndarray:
     (then minus the distance to the nearest facet plane).  A flat corner set is joggled into
     a thin hull (qhull ``QJ``); +inf everywhere for fewer than four corners or when
     qhull fails."""
-    from scipy.spatial import ConvexHull, QhullError
+    from scipy.spatial import QhullError
 
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     if len(corners) < 4:
         return np.full(len(pts), np.inf)
     try:
-        eq = ConvexHull(np.asarray(corners, dtype=np.float64), qhull_options="QJ").equations  # unit outward normals
+        eq = qhull_planes(corners, joggle=True)  # unit outward normals
     except (QhullError, ValueError):
         return np.full(len(pts), np.inf)
     return (pts @ eq[:, :3].T + eq[:, 3]).max(axis=1)

@@ -13,6 +13,8 @@ import numpy as np
 from embreex import rtcore_scene as rtcs
 from embreex.mesh_construction import TriangleMesh
 
+from o3dcage.geometry.normals import face_cross
+
 
 @dataclass(frozen=True, slots=True)
 class Hits:
@@ -47,8 +49,7 @@ class RayScene:
         if len(f) == 0:
             raise ValueError("cannot build a ray scene without triangles")
         tri = v[f]
-        normals = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-        self._normals = normals
+        self._normals = face_cross(v, f)
         self._scene = rtcs.EmbreeScene()
         # the scene keeps its own copy of the geometry
         TriangleMesh(self._scene, np.ascontiguousarray(tri, dtype=np.float32))

@@ -31,6 +31,7 @@ from __future__ import annotations
 import numpy as np
 
 from o3dcage.geometry.distance_scene import distance_scene
+from o3dcage.geometry.hulls import hull_arrays, manifold_hull
 
 
 def part_points(vertices: np.ndarray, vertex_part: np.ndarray, n_parts: int) -> list[np.ndarray]:
@@ -39,8 +40,6 @@ def part_points(vertices: np.ndarray, vertex_part: np.ndarray, n_parts: int) -> 
     vertices: (n, 3) float64; vertex_part: (n,) int, ids in [0, n_parts)
     (negative = unlabelled).  Returns ``n_parts`` arrays (k_p, 3).
     """
-    import manifold3d as m3d
-
     v = np.asarray(vertices, dtype=np.float64)
     lab = np.asarray(vertex_part, dtype=np.int64)
     order = np.argsort(lab, kind="stable")
@@ -49,8 +48,7 @@ def part_points(vertices: np.ndarray, vertex_part: np.ndarray, n_parts: int) -> 
     for p in range(n_parts):  # parts are few (tens); each step vectorised
         pts = v[order[bounds[p] : bounds[p + 1]]]
         if len(pts) >= 8:
-            hull = m3d.Manifold.hull_points(np.array(pts, copy=True))
-            hv = np.asarray(hull.to_mesh64().vert_properties, dtype=np.float64)[:, :3]
+            hv, _ = hull_arrays(manifold_hull(pts))
             if len(hv) >= 4:
                 pts = hv
         out.append(np.array(pts, dtype=np.float64))

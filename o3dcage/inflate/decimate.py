@@ -28,15 +28,9 @@ import numpy as np
 from o3dcage.geometry.box_pairs import overlapping_pairs
 from o3dcage.inflate.solve import incident_table
 from o3dcage.geometry.intersect import triangle_pairs_intersect
+from o3dcage.geometry.normals import face_normals
 from o3dcage.mesh.topology import undirected_edges
 from o3dcage.geometry.vec3 import cross
-
-
-def face_normals(v: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """((m, 3) unit normals, (m,) twice the areas) of faces f (m, 3) over vertices v (n, 3)."""
-    cprod = cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
-    area2 = np.linalg.norm(cprod, axis=1)
-    return cprod / np.maximum(area2, 1e-300)[:, None], area2
 
 
 class FaceTerms:

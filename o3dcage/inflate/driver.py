@@ -664,10 +664,12 @@ def inflate_cage(
 
     def convex_hull_ratio() -> float:
         """Volume of the mesh's convex hull over the mesh's (qhull): no cage holding it is tighter."""
-        from scipy.spatial import ConvexHull, QhullError
+        from scipy.spatial import QhullError
+
+        from o3dcage.geometry.hulls import qhull_volume
 
         try:
-            return float(ConvexHull(mv).volume) / abs(shape.volume)
+            return qhull_volume(mv) / abs(shape.volume)
         except (QhullError, ValueError):
             return 0.0
 

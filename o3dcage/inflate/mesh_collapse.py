@@ -40,13 +40,13 @@ from o3dcage.inflate.decimate import (
     apply_collapses,
     bad_collapses,
     collapse_candidates,
-    face_normals,
     independent_collapses,
     star_faces,
     star_volume,
     volume_gradient,
 )
-from o3dcage.inflate.shrink import MeshSide, vertex_normals
+from o3dcage.geometry.normals import face_normals, vertex_normals
+from o3dcage.inflate.shrink import MeshSide
 from o3dcage.mesh.topology import undirected_edges
 from o3dcage.inflate.probe import faces_with_edge_hits, segment_first_hits
 

@@ -25,7 +25,8 @@ import numpy as np
 
 from o3dcage.errors import StageError
 from o3dcage.geometry.manifold_ops import status_name
-from o3dcage.geometry.vec3 import cross
+from o3dcage.geometry.hulls import hull_arrays, hull_manifold, manifold_hull
+from o3dcage.geometry.normals import face_cross, face_normals
 
 
 @dataclass(slots=True)
@@ -81,19 +82,14 @@ def support_planes(points: np.ndarray, angle_deg: float) -> tuple[np.ndarray, np
     faces.  Returns (normals (p, 3), offsets (p,), interior point (3,)) or None
     for a flat / degenerate set.
     """
-    import manifold3d as m3d
-
     pts = np.asarray(points, dtype=np.float64)
     if len(pts) < 4:
         return None
-    hull = m3d.Manifold.hull_points(np.array(pts, copy=True))
+    hull = manifold_hull(pts)
     if hull.is_empty() or hull.volume() <= 1e-12:
         return None
-    mesh = hull.to_mesh64()
-    hv = np.asarray(mesh.vert_properties, dtype=np.float64)[:, :3]
-    ht = np.asarray(mesh.tri_verts, dtype=np.int64).reshape(-1, 3)
-    tri = hv[ht]
-    cprod = cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    hv, ht = hull_arrays(hull)
+    cprod = face_cross(hv, ht)
     area = np.linalg.norm(cprod, axis=1)
     ok = area > 1e-14
     n, area = cprod[ok] / area[ok, None], area[ok]
@@ -132,36 +128,6 @@ def _greedy_groups(n: np.ndarray, order: np.ndarray, cos: float) -> np.ndarray:
         made += 1
         pos = q + 1
     return label
-
-
-def hull_manifold(points: np.ndarray, robust: bool = False):  # -> m3d.Manifold
-    """Convex hull of points (k, 3) as a manifold.
-
-    By default manifold3d's own hull.  For near-degenerate point sets (many
-    nearly coplanar points: the octahedral offsets of a sliver hull, clusters
-    of half-space vertices) that hull can come out folded — tiny triangles
-    turned over that cross their neighbours (seen on a synthetic airplane: 7
-    crossings in a 340-face piece, none for the same points in another order).
-    ``robust=True`` triangulates qhull's hull instead (facets oriented by
-    qhull's outward facet normals), falling back to manifold3d's when that
-    mesh is not a valid manifold."""
-    import manifold3d as m3d
-    from scipy.spatial import QhullError
-
-    from o3dcage.geometry.hulls import qhull_mesh
-    from o3dcage.geometry.manifold_ops import to_manifold
-
-    pts = np.array(points, dtype=np.float64, copy=True)
-    if robust:
-        try:
-            v, f, _ = qhull_mesh(pts)
-        except (QhullError, ValueError):
-            v = None
-        if v is not None:
-            solid = to_manifold(v, f)
-            if status_name(solid) == "NoError" and not solid.is_empty() and solid.volume() > 0:
-                return solid
-    return m3d.Manifold.hull_points(pts)
 
 
 def piece_manifold(piece: Piece, robust: bool = False):  # -> m3d.Manifold
@@ -210,16 +176,12 @@ def _scaled_hull(points: np.ndarray, margin: float, robust: bool = False):  # ->
     """Hull of ``points`` scaled about its centroid so every facet plane moves
     out by at least ``margin`` (as the hull baseline does); ``robust``: see
     :func:`hull_manifold`."""
-    hull = hull_manifold(points, robust)
-    mesh = hull.to_mesh64()
-    hv = np.asarray(mesh.vert_properties, dtype=np.float64)[:, :3]
-    ht = np.asarray(mesh.tri_verts, dtype=np.int64).reshape(-1, 3)
+    hv, ht = hull_arrays(hull_manifold(points, robust))
     if len(ht) < 4:
         raise StageError("inflate", "a part's points span no volume")
     center = hv.mean(axis=0)
     tri = hv[ht]
-    n = cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+    n, _ = face_normals(hv, ht)
     h_min = float(np.min(np.einsum("fd,fd->f", tri[:, 0] - center, n)))
     radius = float(np.max(np.linalg.norm(hv - center, axis=1)))
     if h_min > 0 and margin * radius <= 0.5 * h_min * h_min:
@@ -381,13 +343,9 @@ def _cut(piece: Piece, threshold: float, angle_deg: float) -> list[Piece] | None
 
 def _concavity(points: np.ndarray) -> float:
     """Largest distance from a facet centroid of the points' hull to the nearest point."""
-    import manifold3d as m3d
     from scipy.spatial import cKDTree
 
-    hull = m3d.Manifold.hull_points(np.array(points, dtype=np.float64, copy=True))
-    mesh = hull.to_mesh64()
-    hv = np.asarray(mesh.vert_properties, dtype=np.float64)[:, :3]
-    ht = np.asarray(mesh.tri_verts, dtype=np.int64).reshape(-1, 3)
+    hv, ht = hull_arrays(manifold_hull(points))
     if len(ht) == 0:
         return 0.0
     distance, _ = cKDTree(points).query(hv[ht].mean(axis=1))

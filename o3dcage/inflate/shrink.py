@@ -47,22 +47,13 @@ from __future__ import annotations
 import numpy as np
 
 from o3dcage.geometry.cell_grid import CellGrid
-from o3dcage.inflate.decimate import box_pairs, face_normals
+from o3dcage.inflate.decimate import box_pairs
 from o3dcage.geometry.intersect import triangle_pairs_intersect
 from o3dcage.mesh.topology import undirected_edges
 from o3dcage.inflate.probe import faces_with_edge_hits, segment_first_hits
-from o3dcage.geometry.vec3 import cross
+from o3dcage.geometry.normals import face_normals, vertex_normals
 
 _MAX_ASSIGNED = 256  # outside points given to their nearest moved face per test
-
-
-def vertex_normals(v: np.ndarray, f: np.ndarray) -> np.ndarray:
-    """(n, 3) unit area-weighted vertex normals."""
-    cprod = cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
-    out = np.zeros_like(v)
-    for k in range(3):
-        np.add.at(out, f[:, k], cprod)
-    return out / np.maximum(np.linalg.norm(out, axis=1, keepdims=True), 1e-300)
 
 
 class MeshSide:

@@ -36,7 +36,7 @@ import numpy as np
 from scipy.sparse import coo_matrix, identity, vstack
 from scipy.sparse.linalg import spsolve
 
-from o3dcage.geometry.vec3 import cross
+from o3dcage.geometry.normals import face_cross
 
 
 def face_frames(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -48,7 +48,7 @@ def face_frames(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np
     v = np.asarray(vertices, dtype=np.float64)
     f = np.asarray(faces, dtype=np.int64)
     tri = v[f]
-    cprod = cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    cprod = face_cross(v, f)
     double_area = np.linalg.norm(cprod, axis=1)
     scale = float(np.linalg.norm(v.max(axis=0) - v.min(axis=0))) or 1.0
     bad = double_area <= 1e-12 * scale * scale

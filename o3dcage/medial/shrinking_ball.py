@@ -72,6 +72,7 @@ from scipy.spatial import cKDTree
 
 from o3dcage.config import MedialConfig, MedialMethod
 from o3dcage.errors import StageError
+from o3dcage.geometry.normals import face_areas
 from o3dcage.geometry.raycast import RayScene
 from o3dcage.records import MedialAxis, Samples, Shape
 from o3dcage.medial.surface_tree import SurfaceTree, shrink_radius_to
@@ -95,9 +96,7 @@ class ShrinkResult:
 
 def surface_area(shape: Shape) -> float:
     """Total triangle area of ``shape`` (unit-sphere space)."""
-    v, f = shape.vertices, shape.faces
-    a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
-    return float(0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1).sum())
+    return float(face_areas(shape.vertices, shape.faces).sum())
 
 
 def initial_balls(shape: Shape, samples: Samples, ray_offset: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

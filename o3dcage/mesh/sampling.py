@@ -30,20 +30,8 @@ from scipy.spatial import cKDTree
 
 from o3dcage.config import SamplingConfig
 from o3dcage.errors import StageError
+from o3dcage.geometry.normals import face_normals
 from o3dcage.records import Samples, Shape
-
-
-def triangle_normals(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Unit normals and areas of the triangles.
-
-    vertices: (n, 3) float64; faces: (m, 3) int.
-    Returns ((m, 3) float64 unit normals (zero for degenerate faces), (m,) float64 areas).
-    """
-    a, b, c = (vertices[faces[:, i]] for i in range(3))
-    cross = np.cross(b - a, c - a)
-    norm = np.linalg.norm(cross, axis=1)
-    normals = np.divide(cross, norm[:, None], out=np.zeros_like(cross), where=norm[:, None] > 0)
-    return normals, 0.5 * norm
 
 
 #: corners of vertices with more incident faces than this keep the face normal
@@ -58,7 +46,8 @@ def corner_normals(vertices: np.ndarray, faces: np.ndarray, smooth_angle_deg: fl
     of the normals of the faces around vertex ``faces[f, i]`` that are within
     the crease angle of face ``f`` (the face itself always counts).
     """
-    normals, areas = triangle_normals(vertices, faces)
+    normals, double_area = face_normals(vertices, faces, zero_degenerate=True)
+    areas = 0.5 * double_area
     m = len(faces)
     out = np.repeat(normals[:, None, :], 3, axis=1)
     if smooth_angle_deg <= 0.0 or m == 0:
@@ -104,7 +93,8 @@ def uniform_samples(
     Returns ((count, 3) float64 points, (count, 3) float64 unit outward normals,
     (count,) int64 triangle of each point).
     """
-    normals, areas = triangle_normals(vertices, faces)
+    normals, double_area = face_normals(vertices, faces, zero_degenerate=True)
+    areas = 0.5 * double_area
     total = float(areas.sum())
     if not np.isfinite(total) or total <= 0.0:
         raise StageError("sampling", f"surface area is {total}: nothing to sample", area=total)

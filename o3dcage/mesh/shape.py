@@ -26,6 +26,7 @@ from o3dcage.config import ComponentsPolicy, InputConfig
 from o3dcage.errors import InvalidMeshError
 from o3dcage.mesh.io import read_mesh
 from o3dcage.geometry.manifold_ops import from_manifold, status_name, to_manifold
+from o3dcage.geometry.normals import face_areas
 from o3dcage.records import Normalization, Shape, mesh_volume
 from o3dcage.mesh.topology import boundary_loops, face_components, undirected_edges, vertex_fans
 
@@ -147,7 +148,7 @@ def _drop_degenerate(v: np.ndarray, f: np.ndarray, min_area: float, repair: bool
     downstream (no samples, zero normal) and are reported in ``repairs``.
     """
     repeated = (f[:, 0] == f[:, 1]) | (f[:, 1] == f[:, 2]) | (f[:, 0] == f[:, 2])
-    area = 0.5 * np.linalg.norm(np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]]), axis=1)
+    area = face_areas(v, f)
     flat = ~repeated & (area <= min_area)
     if flat.any() and _is_closed(f[~repeated]) and not _is_closed(f[~(repeated | flat)]):
         kept = int(np.count_nonzero(flat))

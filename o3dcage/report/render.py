@@ -16,6 +16,8 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from o3dcage.geometry.normals import face_areas, face_normals
+
 #: faces drawn per mesh at most; larger meshes are simplified for display
 DISPLAY_FACES = 6000
 #: depth-map resolution (cells along the longer image side) for the hidden-line test
@@ -70,7 +72,7 @@ def display_mesh(vertices: np.ndarray, faces: np.ndarray, max_faces: int = DISPL
     mesh = o3d.geometry.TriangleMesh(
         o3d.utility.Vector3dVector(np.array(v, copy=True)), o3d.utility.Vector3iVector(np.array(f, dtype=np.int32))
     )
-    area = float(_face_areas(v, f).sum())
+    area = float(face_areas(v, f).sum())
     cell = np.sqrt(2.0 * area / max_faces) * 0.7
     simple = mesh.simplify_vertex_clustering(cell) if cell > 0 else mesh
     if len(simple.triangles) > 1.3 * max_faces or len(simple.triangles) < 0.2 * max_faces:
@@ -78,18 +80,6 @@ def display_mesh(vertices: np.ndarray, faces: np.ndarray, max_faces: int = DISPL
     simple.remove_degenerate_triangles()
     simple.remove_unreferenced_vertices()
     return np.asarray(simple.vertices, dtype=np.float64), np.asarray(simple.triangles, dtype=np.int64)
-
-
-def _face_areas(v: np.ndarray, f: np.ndarray) -> np.ndarray:
-    """(m,) float64 triangle areas."""
-    return 0.5 * np.linalg.norm(np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]]), axis=1)
-
-
-def _face_normals(v: np.ndarray, f: np.ndarray) -> np.ndarray:
-    """(m, 3) float64 unit normals (zero for degenerate faces)."""
-    n = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
-    length = np.linalg.norm(n, axis=1, keepdims=True)
-    return np.divide(n, length, out=np.zeros_like(n), where=length > 0)
 
 
 def unique_edges(faces: np.ndarray) -> np.ndarray:
@@ -272,7 +262,7 @@ def render_cage_views(
         cv, cf = display_mesh(cage_vertices, cage_faces, max_faces=4 * DISPLAY_FACES)
     fig = _new_figure(panel_inches * len(views), panel_inches + (0.35 if title else 0.0), dpi)
     diag = float(np.linalg.norm(mv.max(axis=0) - mv.min(axis=0)))
-    mesh_normals = _face_normals(mv, mf)
+    mesh_normals = face_normals(mv, mf, zero_degenerate=True)[0]
     for i, view in enumerate(views):
         ax = fig.add_subplot(1, len(views), i + 1)
         basis = view.basis()
@@ -283,7 +273,8 @@ def render_cage_views(
             cxy, cd = _project(cv, basis)
             span = float(np.max(mxy.max(axis=0) - mxy.min(axis=0)) or 1.0)
             dmap = DepthMap(mxy, md, mf, mxy.min(axis=0), span / DEPTH_CELLS)
-            _draw_cage(ax, cxy, cd, cf, _face_normals(cv, cf) @ basis.T, dmap, tolerance=0.004 * diag)
+            cage_normals = face_normals(cv, cf, zero_degenerate=True)[0]
+            _draw_cage(ax, cxy, cd, cf, cage_normals @ basis.T, dmap, tolerance=0.004 * diag)
             extent.append(cxy)
         _frame(ax, np.concatenate(extent), view.name)
     if title:
@@ -330,7 +321,7 @@ def render_skeleton_views(
     from matplotlib.patches import Circle
 
     mv, mf = display_mesh(mesh_vertices, mesh_faces)
-    normals = _face_normals(mv, mf)
+    normals = face_normals(mv, mf, zero_degenerate=True)[0]
     fig = _new_figure(panel_inches * len(views), panel_inches + 0.45, dpi)
     for i, view in enumerate(views):
         ax = fig.add_subplot(1, len(views), i + 1)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
+from o3dcage.geometry.normals import face_areas
 from o3dcage.records import Shape, Skeleton
 
 
@@ -58,7 +59,7 @@ def surface_points(shape: Shape, n_points: int, seed: int) -> np.ndarray:
     """(n_points, 3) area-uniform points on the mesh surface."""
     rng = np.random.default_rng(seed)
     tri = shape.vertices[shape.faces]
-    area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    area = face_areas(shape.vertices, shape.faces)
     face = rng.choice(len(tri), n_points, p=area / area.sum())
     u, w = rng.random(n_points), rng.random(n_points)
     flip = u + w > 1

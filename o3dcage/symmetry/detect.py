@@ -47,6 +47,7 @@ import numpy as np
 
 from o3dcage.config import SymmetryConfig, SymmetryMode
 from o3dcage.errors import ConfigError, StageError
+from o3dcage.geometry.normals import face_areas
 from o3dcage.records import Section, Shape, Skeleton
 from o3dcage.skeleton.paths import branch_paths, locate, node_branch_index
 
@@ -389,7 +390,7 @@ class _ClosestPoints:
 def _surface_samples(v: np.ndarray, f: np.ndarray, count: int, rng: np.random.Generator) -> np.ndarray:
     """(count, 3) area-weighted uniform surface points."""
     a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
-    area = 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
+    area = face_areas(v, f)
     total = float(area.sum())
     if not total > 0:
         raise StageError("symmetry", f"surface area is {total}: nothing to sample")

@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from o3dcage.errors import StageError
+from o3dcage.geometry.hulls import manifold_hull
 from o3dcage.geometry.manifold_ops import from_manifold, status_name, to_manifold
 from o3dcage.records import Cage, CoarseCage, Shape
 
@@ -42,14 +43,11 @@ def farthest_point_indices(points: np.ndarray, k: int) -> np.ndarray:
 def hull_coarse(shape: Shape, points: int = 40, shrink: float = 0.85) -> CoarseCage:
     """One-part coarse cage: hull of ``points`` spread shape vertices scaled by
     ``shrink`` about the vertex centroid (so it lies inside convex shapes)."""
-    import manifold3d as m3d
-
     v = np.asarray(shape.vertices, dtype=np.float64)
-    hull = m3d.Manifold.hull_points(np.array(v, copy=True))
-    hv, _ = from_manifold(hull)
+    hv, _ = from_manifold(manifold_hull(v))
     subset = hv[farthest_point_indices(hv, points)]
     center = v.mean(axis=0)
-    cage_m = m3d.Manifold.hull_points(np.array(center + shrink * (subset - center), copy=True))
+    cage_m = manifold_hull(center + shrink * (subset - center))
     cv, cf = from_manifold(cage_m)
     if len(cf) < 4:
         raise StageError("coarse", f"hull coarse cage is degenerate ({len(cf)} faces)")
@@ -147,8 +145,6 @@ def _bridges(v: np.ndarray, f: np.ndarray, labels: np.ndarray, shrink: float, ce
     """Convex bridges between adjacent parts: hull of the seam ring (mesh
     vertices of faces spanning both parts) shrunk toward its centroid, plus
     both parts' box centres (``centers``: part -> (3,))."""
-    import manifold3d as m3d
-
     fl = labels[f]
     spanning = fl.min(axis=1) != fl.max(axis=1)
     pairs = np.unique(np.sort(np.stack([fl[spanning].min(axis=1), fl[spanning].max(axis=1)], axis=1), axis=1), axis=0)
@@ -162,7 +158,7 @@ def _bridges(v: np.ndarray, f: np.ndarray, labels: np.ndarray, shrink: float, ce
             continue
         pts = np.concatenate([c + shrink * (ring - c), centers[a][None], centers[b][None]])
         if len(pts) >= 4:
-            out.append(m3d.Manifold.hull_points(np.array(pts, copy=True)))
+            out.append(manifold_hull(pts))
     return out
 
 
