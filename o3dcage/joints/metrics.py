@@ -18,7 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
-from scipy.spatial import cKDTree
+
+from o3dcage.geometry.sphere_union import chamfer_hausdorff, fibonacci_union_boundary
 
 
 @dataclass(frozen=True, slots=True)
@@ -65,39 +66,12 @@ def summarize(counts: list[MatchCounts]) -> dict[str, float]:
     }
 
 
-def fibonacci_sphere(n: int) -> np.ndarray:
-    """(n, 3) float64 nearly even unit vectors (golden-angle spiral)."""
-    i = np.arange(n) + 0.5
-    z = 1.0 - 2.0 * i / n
-    rho = np.sqrt(np.maximum(0.0, 1.0 - z * z))
-    phi = np.pi * (3.0 - np.sqrt(5.0)) * i
-    return np.column_stack([rho * np.cos(phi), rho * np.sin(phi), z])
-
-
-def sphere_union_boundary(centers: np.ndarray, radii: np.ndarray, per_sphere: int = 200) -> np.ndarray:
-    """(k, 3) float64 samples of the boundary of the union of spheres (j, 3), (j,)."""
-    centers = np.asarray(centers, dtype=np.float64).reshape(-1, 3)
-    radii = np.asarray(radii, dtype=np.float64).reshape(-1)
-    if len(centers) == 0:
-        return np.zeros((0, 3))
-    u = fibonacci_sphere(per_sphere)
-    pts = (centers[:, None, :] + radii[:, None, None] * u[None, :, :]).reshape(-1, 3)
-    owner = np.repeat(np.arange(len(centers)), per_sphere)
-    d = np.linalg.norm(pts[:, None, :] - centers[None, :, :], axis=-1)  # (k, j)
-    inside = d < radii[None, :] * (1.0 - 1e-9)
-    inside[np.arange(len(pts)), owner] = False
-    keep = ~inside.any(axis=1)
-    return pts[keep] if keep.any() else pts
-
-
 def sphere_cd_hd(
     pred_c: np.ndarray, pred_r: np.ndarray, true_c: np.ndarray, true_r: np.ndarray, per_sphere: int = 200
 ) -> tuple[float, float]:
     """(CD-Con, HD-Con) between two unions of spheres; (nan, nan) when either is empty."""
-    a = sphere_union_boundary(pred_c, pred_r, per_sphere)
-    b = sphere_union_boundary(true_c, true_r, per_sphere)
+    a = fibonacci_union_boundary(pred_c, pred_r, per_sphere)
+    b = fibonacci_union_boundary(true_c, true_r, per_sphere)
     if len(a) == 0 or len(b) == 0:
         return float("nan"), float("nan")
-    dab, _ = cKDTree(b).query(a)
-    dba, _ = cKDTree(a).query(b)
-    return float(0.5 * (dab.mean() + dba.mean())), float(max(dab.max(), dba.max()))
+    return chamfer_hausdorff(a, b)

@@ -10,49 +10,10 @@ nearest point of Y, in unit-sphere space:
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from o3dcage.geometry.normals import face_areas
+from o3dcage.geometry.sphere_union import chamfer_hausdorff, random_union_boundary
 from o3dcage.records import Shape, Skeleton
-
-
-def sphere_union_boundary(
-    nodes: np.ndarray, radii: np.ndarray, n_points: int, seed: int, max_batches: int = 40
-) -> np.ndarray:
-    """(k, 3) points uniform on the boundary of the union of spheres, k <= n_points.
-
-    nodes: (q, 3) float64; radii: (q,) float64.  Batches of points uniform on
-    every sphere (counts proportional to sphere area) are drawn and the points
-    inside another sphere dropped, until ``n_points`` remain (or
-    ``max_batches`` batches): overlapping spheres of a skeleton chain expose
-    only a small band each, so one batch would leave the union sparsely sampled.
-    """
-    rng = np.random.default_rng(seed)
-    nodes = np.asarray(nodes, dtype=np.float64)
-    radii = np.asarray(radii, dtype=np.float64)
-    area = radii**2
-    per = np.maximum(1, np.round(4 * n_points * area / area.sum())).astype(np.int64)
-    owner = np.repeat(np.arange(len(nodes)), per)
-    tree = cKDTree(nodes)
-    k = min(16, len(nodes))
-    kept: list[np.ndarray] = []
-    total = 0
-    for _ in range(max_batches):
-        d = rng.normal(size=(len(owner), 3))
-        d /= np.linalg.norm(d, axis=1, keepdims=True)
-        pts = nodes[owner] + radii[owner, None] * d
-        dist, idx = tree.query(pts, k=k)
-        dist, idx = dist.reshape(len(pts), k), idx.reshape(len(pts), k)
-        inside = (dist < radii[idx] * (1 - 1e-9)) & (idx != owner[:, None])
-        batch = pts[~inside.any(axis=1)]
-        kept.append(batch)
-        total += len(batch)
-        if total >= n_points:
-            break
-    out = np.concatenate(kept) if kept else np.zeros((0, 3))
-    if len(out) > n_points:
-        out = out[rng.choice(len(out), n_points, replace=False)]
-    return out
 
 
 def surface_points(shape: Shape, n_points: int, seed: int) -> np.ndarray:
@@ -70,8 +31,6 @@ def surface_points(shape: Shape, n_points: int, seed: int) -> np.ndarray:
 
 def skeleton_quality(shape: Shape, skeleton: Skeleton, n_points: int = 20000, seed: int = 0) -> dict[str, float]:
     """{"cd_con": float, "hd_con": float} of the skeleton's sphere union against the mesh."""
-    a = sphere_union_boundary(np.asarray(skeleton.nodes), np.asarray(skeleton.radii), n_points, seed)
-    b = surface_points(shape, n_points, seed + 1)
-    da, _ = cKDTree(b).query(a)
-    db, _ = cKDTree(a).query(b)
-    return {"cd_con": float(0.5 * (da.mean() + db.mean())), "hd_con": float(max(da.max(), db.max()))}
+    a = random_union_boundary(np.asarray(skeleton.nodes), np.asarray(skeleton.radii), n_points, seed)
+    cd, hd = chamfer_hausdorff(a, surface_points(shape, n_points, seed + 1))
+    return {"cd_con": cd, "hd_con": hd}
