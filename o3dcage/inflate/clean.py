@@ -71,7 +71,7 @@ def weld_close_vertices(
     Returns (vertices (k, 3), faces (g, 3) int64, face_part (g,)) or None when
     the result is not a closed 2-manifold (the merge would pinch the surface).
     """
-    from o3dcage.inflate.solve import vertex_clusters
+    from o3dcage.geometry.welding import vertex_clusters
 
     v = np.asarray(vertices, dtype=np.float64)
     f = np.asarray(faces, dtype=np.int64)

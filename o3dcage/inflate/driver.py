@@ -90,11 +90,12 @@ from o3dcage.inflate.anchors import (
     resolve_face_parts,
 )
 from o3dcage.inflate.clean import clean_cage, tidy_cage, triangle_heights, weld_close_vertices
-from o3dcage.inflate.solve import face_frames, incident_table, project_feasible, solve_planes, vertex_clusters
+from o3dcage.inflate.solve import face_frames, incident_table, project_feasible, solve_planes
 from o3dcage.config import InflateConfig, InflateMethod, PiecePlanes, SupportMode, VerifyConfig
 from o3dcage.inflate.decimate import decimate_enclosing
 from o3dcage.mesh.surface_points import surface_points
 from o3dcage.errors import StageError
+from o3dcage.geometry.welding import vertex_clusters
 from o3dcage.inflate.parts import Piece, coarse_pieces, inflate_piece, split_concave, support_planes, weld
 from o3dcage.records import Cage, CoarseCage, Shape, Verification, mesh_volume
 from o3dcage.inflate.probe import MeshProbe, cage_self_crossings

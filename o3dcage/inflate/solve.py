@@ -281,22 +281,3 @@ def _affine_projections(
     lam = np.linalg.solve(safe, r[..., None])[..., 0]  # (t, s, size)
     proj = x[:, None, :] - np.einsum("tsi,tsid->tsd", lam, aS)
     return proj, ok
-
-
-def vertex_clusters(vertices: np.ndarray, tolerance: float) -> np.ndarray:
-    """(c,) int64 cluster id per vertex: vertices closer than ``tolerance``
-    (transitively) share a cluster; ids are 0..k-1 in order of first vertex."""
-    from scipy.sparse import coo_matrix as _coo
-    from scipy.sparse.csgraph import connected_components
-    from scipy.spatial import cKDTree
-
-    v = np.asarray(vertices, dtype=np.float64)
-    if tolerance <= 0 or len(v) < 2:
-        return np.arange(len(v), dtype=np.int64)
-    pairs = cKDTree(v).query_pairs(float(tolerance), output_type="ndarray")
-    g = _coo((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(v), len(v)))
-    _, labels = connected_components(g, directed=False)
-    _, first = np.unique(labels, return_index=True)
-    rank = np.empty(len(first), dtype=np.int64)
-    rank[np.argsort(first)] = np.arange(len(first))
-    return rank[labels]

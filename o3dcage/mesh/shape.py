@@ -27,6 +27,7 @@ from o3dcage.errors import InvalidMeshError
 from o3dcage.mesh.io import read_mesh
 from o3dcage.geometry.manifold_ops import from_manifold, status_name, to_manifold
 from o3dcage.geometry.normals import face_areas
+from o3dcage.geometry.welding import snap_vertex_map
 from o3dcage.records import Normalization, Shape, mesh_volume
 from o3dcage.mesh.topology import boundary_loops, face_components, undirected_edges, vertex_fans
 
@@ -81,7 +82,7 @@ def make_shape(
     if diagonal <= 0.0:
         raise InvalidMeshError("mesh has zero extent: all vertices coincide", vertices=len(v))
 
-    v, f = _weld(v, f, cfg.weld_tolerance * diagonal, cfg.repair, repairs)
+    v, f = _weld_duplicates(v, f, cfg.weld_tolerance * diagonal, cfg.repair, repairs)
     f = _drop_degenerate(v, f, cfg.degenerate_area * diagonal**2, cfg.repair, repairs)
     f = _drop_duplicate_faces(f, cfg.repair, repairs)
     _check_edges(f)
@@ -117,16 +118,11 @@ def make_shape(
     )
 
 
-def _weld(
+def _weld_duplicates(
     v: np.ndarray, f: np.ndarray, tol: float, repair: bool, repairs: list[str]
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Merge vertices closer than ``tol`` (grid snap, then exact match)."""
-    if tol > 0:
-        key = np.round(v / tol).astype(np.int64)
-    else:
-        key = v
-    _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
-    inverse = inverse.ravel()
+    """Merge vertices closer than ``tol`` (:func:`~o3dcage.geometry.welding.snap_vertex_map`)."""
+    first, inverse = snap_vertex_map(v, tol)
     merged = len(v) - len(first)
     if merged == 0:
         return v, f
