@@ -26,6 +26,7 @@ import numba
 import numpy as np
 
 from o3dcage.geometry.intersect import pair_crosses
+from o3dcage.geometry.octahedron import octahedron
 from o3dcage.geometry.tridist import point_triangle_pairs
 from o3dcage.geometry.vec3 import cross
 
@@ -322,3 +323,9 @@ def _member(ids: np.ndarray, x: int) -> bool:
         if ids[q] == x:
             return True
     return False
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's cache) this module's kernels on a tiny input."""
+    v, f = octahedron()
+    _clear_of_others(v, f, np.ones(len(f), dtype=bool), _Fans(v, f), 0, 2, 1e-9)

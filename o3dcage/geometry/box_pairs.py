@@ -15,6 +15,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from o3dcage.geometry.octahedron import octahedron_boxes
+
 _MAX_SPAN = 6  # boxes covering more cells than this along an axis are tested directly
 _CELL_QUANTILE = 50.0
 _CELL_FACTOR = 2.0
@@ -258,3 +260,10 @@ def _range_pairs_kernel(
             out = _append_pair(out, count, i, j)
             count += 1
     return out[:count].copy()
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's cache) this module's kernels on a tiny input."""
+    lo, hi = octahedron_boxes()
+    overlapping_pairs(lo, hi)
+    overlapping_pairs(lo, hi, np.arange(len(lo)) == 0)  # few marked: the marked-boxes grid

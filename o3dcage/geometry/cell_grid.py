@@ -14,6 +14,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from o3dcage.geometry.octahedron import octahedron, octahedron_boxes
+
 
 class CellGrid:
     """``cells`` cells along the longest side of the bounding box of points (n, 3)."""
@@ -131,3 +133,13 @@ def _items_meeting(
                 count += 1
                 break
     return out[:count]
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's cache) this module's kernels on a tiny input."""
+    v, f = octahedron()
+    lo, hi = octahedron_boxes()
+    CellGrid(v, 4).touched(lo[:2], hi[:2])
+    CellGrid(v, 4).box_max(lo[:2], hi[:2], np.ones(2))
+    grid = CellGrid(v, 4)
+    grid.items_meeting(grid.cell_of(v[f].mean(axis=1)), lo, hi, lo[:2], hi[:2], 1.0)

@@ -22,6 +22,7 @@ import numba
 import numpy as np
 
 from o3dcage.geometry.box_pairs import overlapping_pairs
+from o3dcage.geometry.octahedron import octahedron
 
 
 @numba.njit(cache=True)
@@ -142,3 +143,10 @@ def self_intersecting_pairs(
 def _aabb_pairs(tri: np.ndarray, eps: float) -> np.ndarray:
     """(c, 2) face pairs i < j whose axis-aligned boxes (grown by eps) overlap."""
     return overlapping_pairs(tri.min(axis=1) - eps, tri.max(axis=1) + eps)
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's cache) this module's kernels on a tiny input."""
+    v, f = octahedron()
+    tri = v[f]
+    triangle_pairs_intersect(tri[:4], tri[4:], 1e-9)

@@ -17,6 +17,7 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
+from o3dcage.geometry.octahedron import octahedron
 from o3dcage.geometry.vec3 import cross
 
 
@@ -181,3 +182,13 @@ def fit_quad(points: np.ndarray, origin: np.ndarray, normal: np.ndarray, min_hal
     lo, hi = mid - half, mid + half
     corners2 = np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]])
     return o + corners2[:, :1] * u + corners2[:, 1:] * w
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's cache) this module's kernel on a tiny input, also on
+    read-only faces: a Shape's faces are read-only, and numba compiles that type apart."""
+    v, f = octahedron()
+    plane_loops(v, f, np.zeros(3), np.array([0.0, 0.0, 1.0]))
+    frozen = f.copy()
+    frozen.setflags(write=False)
+    plane_loops(v, frozen, np.zeros(3), np.array([0.0, 0.0, 1.0]))

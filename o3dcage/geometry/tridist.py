@@ -4,6 +4,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from o3dcage.geometry.octahedron import octahedron
+
 
 def point_triangle_distance(points: np.ndarray, triangles: np.ndarray) -> np.ndarray:
     """Euclidean distance from every point to every triangle.
@@ -114,3 +116,11 @@ def _distance(q: np.ndarray, tri: np.ndarray) -> float:
         r = a + v * ab + w * ac
     x = q - r
     return np.sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2])
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's cache) this module's kernels on a tiny input."""
+    v, f = octahedron()
+    tri = v[f]
+    point_triangle_distance(v, tri)
+    point_triangle_pairs(v[:2], tri[:2])

@@ -30,6 +30,7 @@ from o3dcage.inflate.solve import incident_table
 from o3dcage.geometry.intersect import triangle_pairs_intersect
 from o3dcage.geometry.normals import face_normals
 from o3dcage.mesh.topology import undirected_edges
+from o3dcage.geometry.octahedron import octahedron
 from o3dcage.geometry.vec3 import cross
 
 
@@ -647,3 +648,15 @@ def _lp_kernel(
         if np.isfinite(lp) and lp < now:
             pos[e] = xbest
             cost[e] -= now - lp
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's cache) this module's kernels on a tiny input."""
+    v, f = octahedron()
+    table = incident_table(f, len(v))
+    normals, _ = face_normals(v, f)
+    edges, _, _ = undirected_edges(f)
+    pos, cost = collapse_candidates(v, f, edges, table, normals, 0.0)
+    _lp_refine(v, f, edges, table, normals, 0.0, pos, cost)
+    chosen = independent_collapses(np.argsort(cost, kind="stable"), edges, f, table, 2)
+    apply_collapses(f, v, edges[chosen], pos[chosen], table)
