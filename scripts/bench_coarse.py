@@ -32,17 +32,15 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(ROOT / "tests"))
+from o3dcage.coarse.plan import sections_and_coarse
+from o3dcage.coarse.build import plan_parts
+from o3dcage.config import CageConfig, SectionsConfig, SymmetryConfig
+from o3dcage.geometry.intersect import self_intersecting_pairs
+from o3dcage.geometry.manifold_ops import status_name, to_manifold
+from o3dcage.pipeline import StageTimer
+from o3dcage.skeleton.paths import branch_paths
 
-from o3dcage.coarse.plan import sections_and_coarse  # noqa: E402
-from o3dcage.coarse.build import plan_parts  # noqa: E402
-from o3dcage.config import CageConfig, SectionsConfig, SymmetryConfig  # noqa: E402
-from o3dcage.geometry.intersect import self_intersecting_pairs  # noqa: E402
-from o3dcage.geometry.manifold_ops import status_name, to_manifold  # noqa: E402
-from o3dcage.pipeline import StageTimer  # noqa: E402
-from o3dcage.skeleton.paths import branch_paths  # noqa: E402
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def run_case(name: str, shape, skeleton, joints, gt_joints=None, seed: int = 0,
@@ -107,7 +105,7 @@ def synthetic_rows(seeds: int, seed_start: int = 0, skeleton: str = "gt", joints
                    cache: Path | None = None, sections_cfg: SectionsConfig | None = None,
                    clock=time.process_time) -> list[dict]:
     from data_synth.character import tpose_character
-    from synth_cases import from_synth
+    from o3dcage.testing.synth_cases import from_synth
 
     rows = []
     if skeleton == "gt":

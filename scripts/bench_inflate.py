@@ -17,15 +17,11 @@ import glob
 import json
 import os
 import pickle
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(ROOT / "tests"))
 
 
 def coarse_from_mesh(shape, cfg):
@@ -52,7 +48,7 @@ def coarse_from_mesh(shape, cfg):
 
 def coarse_from_synth(synth, cfg):
     """Coarse cage of a data_synth shape from its ground-truth skeleton and joints."""
-    from synth_cases import from_synth
+    from o3dcage.testing.synth_cases import from_synth
 
     from o3dcage.coarse.build import build_coarse_cage
     from o3dcage.sections.cut import cut_sections

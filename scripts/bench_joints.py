@@ -36,7 +36,6 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--weights", default=None)
     ap.add_argument("--skeletons", default="/tmp/o3dcage_joints/eval/skeletons")
     args = ap.parse_args(argv)
-    sys.path.insert(0, str(Path(__file__).resolve().parent))
     from eval_joints import cached_skeleton, shape_inputs
 
     from o3dcage.config import JointsConfig

@@ -32,18 +32,15 @@ from pathlib import Path
 
 import numpy as np
 
+from o3dcage.config import InputConfig, MedialConfig, MedialMethod, SamplingConfig, SkeletonConfig
+from o3dcage.medial.shrinking_ball import compute_medial_axis, shrink_balls
+from o3dcage.mesh.sampling import sample_surface
+from o3dcage.skeleton.reeb import build_skeleton
+from o3dcage.skeleton.metrics import skeleton_quality
+from o3dcage.mesh.topology import face_components
+from o3dcage.testing.analytic_shapes import capsule, long_cylinder, sphere, star, torus
+
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(ROOT / "tests"))
-
-from analytic_shapes import capsule, long_cylinder, sphere, star, torus  # noqa: E402
-
-from o3dcage.config import InputConfig, MedialConfig, MedialMethod, SamplingConfig, SkeletonConfig  # noqa: E402
-from o3dcage.medial.shrinking_ball import compute_medial_axis, shrink_balls  # noqa: E402
-from o3dcage.mesh.sampling import sample_surface  # noqa: E402
-from o3dcage.skeleton.reeb import build_skeleton  # noqa: E402
-from o3dcage.skeleton.metrics import skeleton_quality  # noqa: E402
-from o3dcage.mesh.topology import face_components  # noqa: E402
 
 MESH_SUFFIXES = {".obj", ".off", ".ply", ".stl", ".glb"}
 

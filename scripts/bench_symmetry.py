@@ -2,7 +2,7 @@
 
 Each input (the built-in T-pose character and ``--seeds`` shapes per
 data_synth family) is made exactly mirror-symmetric about x = 0, vertex for
-vertex (``tests/synth_cases.mirror_exact``).  Then, for each skeleton source:
+vertex (``o3dcage.testing.synth_cases.mirror_exact``).  Then, for each skeleton source:
 
 - ``gt``: the ground-truth skeleton and joints, for the T-pose only (it is
   symmetric by construction; a family shape's ground truth belongs to the
@@ -29,21 +29,15 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(ROOT / "tests"))
-sys.path.insert(0, str(ROOT / "scripts"))
-
-from o3dcage.coarse.plan import sections_and_coarse  # noqa: E402
-from o3dcage.config import SymmetryConfig, SymmetryMode  # noqa: E402
-from o3dcage.pipeline import resolve_config  # noqa: E402
-from o3dcage.sections.cut import cut_sections  # noqa: E402
-from bench_coarse import _skeleton_and_joints  # noqa: E402  (the pipeline's sampling -> joints chain)
-from synth_cases import cage_asymmetry, from_synth, mirror_exact, section_asymmetry  # noqa: E402
+from bench_coarse import _skeleton_and_joints  # the pipeline's sampling -> joints chain
+from o3dcage.coarse.plan import sections_and_coarse
+from o3dcage.config import SymmetryConfig, SymmetryMode
+from o3dcage.pipeline import resolve_config
+from o3dcage.sections.cut import cut_sections
+from o3dcage.testing.synth_cases import cage_asymmetry, from_synth, mirror_exact, section_asymmetry
 
 
 def measure(name: str, shape, skel, joints, cfg) -> dict:

@@ -13,15 +13,10 @@ that script's cache).
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(ROOT / "scripts"))
-sys.path.insert(0, str(ROOT / "tests"))
 
 
 def holders(points: np.ndarray, parts, sections, skip: int) -> list[tuple[int, str, int]]:

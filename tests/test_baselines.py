@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import pytest
-from conftest import box_arrays, manifold_arrays
+from o3dcage.testing.analytic_shapes import box_arrays, manifold_arrays
 
 from o3dcage.baselines import hull_cage, obb_cage
 from o3dcage.mesh.shape import make_shape

@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from conftest import box_arrays, sphere_arrays
+from o3dcage.testing.analytic_shapes import box_arrays, sphere_arrays
 
 from o3dcage.apps import bench
 from o3dcage.apps.bench import BenchConfig, BenchMethod, SyntheticSetConfig, resolve_methods, run_bench

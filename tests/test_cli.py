@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from conftest import box_arrays, sphere_arrays
+from o3dcage.testing.analytic_shapes import box_arrays, sphere_arrays
 
 from o3dcage.mesh.io import write_mesh
 

@@ -13,8 +13,8 @@ from o3dcage.records import NodeKind, mesh_volume
 from o3dcage.sections.cut import cut_sections
 from o3dcage.skeleton.paths import branch_paths
 from o3dcage.mesh.topology import undirected_edges
-from synth_cases import capsule_case, from_synth, l_case, square_section, star_case, torus_case
-from conftest import needs_shared, shared_meshes
+from o3dcage.testing.synth_cases import capsule_case, from_synth, l_case, square_section, star_case, torus_case
+from tests.shared import needs_shared, shared_meshes
 
 CASES = {
     "capsule": capsule_case,
@@ -83,7 +83,7 @@ def test_closed_manifold_without_crossings(name, genus, tpose):
     # roughly follows the shape: volume of the same order, vertices near the surface
     ratio = mesh_volume(coarse.cage.vertices, coarse.cage.faces) / shape.volume
     assert 0.5 < ratio < 2.0
-    from synth_cases import surface_distance
+    from o3dcage.testing.synth_cases import surface_distance
 
     d = surface_distance(shape.vertices, shape.faces, coarse.cage.vertices)
     assert d.max() < 0.6 * float(skel.radii.max()) + 0.02

@@ -8,7 +8,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import REPO, sphere_arrays
+from o3dcage.testing.analytic_shapes import sphere_arrays
+from tests.shared import REPO
 
 import o3dcage
 from o3dcage.config import CageMethod, compose, rewrite_overrides, to_object

@@ -295,7 +295,7 @@ def test_compiled_candidates_equal_the_vectorised_reference():
     the numpy form vectorised over edges (tests/collapse_reference.py) on a cage
     with vertices of degree 3 to 20."""
     import open3d as o3d
-    from collapse_reference import candidates as _candidates
+    from tests.reference.collapse import candidates as _candidates
 
     from o3dcage.inflate.decimate import collapse_candidates, face_normals
     from o3dcage.mesh.topology import undirected_edges
@@ -732,7 +732,7 @@ def test_every_synthetic_family_is_enclosed(family):
     """The default inflation around a coarse cage cut on the ground-truth
     skeleton of one data_synth shape per family: watertight, enclosing, no
     self-intersection (re-measured), tighter than the hull baseline's cage."""
-    from synth_cases import from_synth
+    from o3dcage.testing.synth_cases import from_synth
 
     from data_synth.families import make_shape
     from o3dcage.coarse.build import build_coarse_cage
@@ -828,7 +828,7 @@ def _noisy_sphere(seed: int, resolution: int = 12) -> tuple[np.ndarray, np.ndarr
 def test_compiled_collapse_set_and_stars_equal_the_python_reference(seed):
     """independent_collapses and apply_collapses (kernels) choose the same
     collapses and list the same stars as the plain-Python forms, in random orders."""
-    import collapse_reference as ref
+    from tests.reference import collapse as ref
 
     from o3dcage.inflate.decimate import apply_collapses, face_normals, independent_collapses
     from o3dcage.mesh.topology import undirected_edges
@@ -874,7 +874,7 @@ def test_nearest_face_pairs_report_any_point_ids():
 def test_compiled_fold_and_crossing_test_equals_the_numpy_reference():
     """collapse._clear_of_others (a kernel) answers as the numpy form on every
     (vertex, neighbour) collapse of jittered spheres, where some fold or cross."""
-    import collapse_reference as ref
+    from tests.reference import collapse as ref
 
     from o3dcage.coarse.collapse import _clear_of_others, _Fans
 

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import box_arrays
+from o3dcage.testing.analytic_shapes import box_arrays
 
 from o3dcage.errors import ConfigError, InvalidMeshError
 from o3dcage.mesh.io import MESH_SUFFIXES, read_mesh, write_json, write_mesh

@@ -197,7 +197,7 @@ def test_manual_joints_reject_malformed(bad):
 # ----------------------------------------------------------------------------- dispatch
 def bar_shape(normalization: Normalization | None = None) -> Shape:
     """A 1.8 x 0.4 x 0.4 box around the x axis (unit space)."""
-    from conftest import box_arrays
+    from o3dcage.testing.analytic_shapes import box_arrays
 
     v, f = box_arrays((1.8, 0.4, 0.4))
     return Shape(vertices=v, faces=f, normalization=normalization or Normalization.identity())

@@ -13,7 +13,7 @@ from o3dcage.records import Shape
 from o3dcage.mesh.sampling import sample_surface
 from o3dcage.medial.surface_tree import SurfaceTree
 
-from analytic_shapes import box, capsule, sphere, star, torus
+from o3dcage.testing.analytic_shapes import box, capsule, sphere, star, torus
 
 POINTS = 12000
 

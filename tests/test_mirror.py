@@ -13,7 +13,7 @@ from o3dcage.geometry.manifold_ops import from_manifold, status_name, to_manifol
 from o3dcage.symmetry.mirror import _self_symmetric, mirror_glue, mirror_half, mirror_mismatch, mirror_sections
 from o3dcage.records import Joints, NodeKind, Section, Skeleton, mesh_volume
 from o3dcage.symmetry.detect import reflect
-from synth_cases import cage_asymmetry, from_synth, mirror_exact, section_asymmetry
+from o3dcage.testing.synth_cases import cage_asymmetry, from_synth, mirror_exact, section_asymmetry
 
 #: a plane that is not a coordinate plane: x + 2y - z = 0.1 (unit normal)
 TILTED = np.array([1.0, 2.0, -1.0, 0.1 * np.sqrt(6.0)]) / np.sqrt(6.0)
@@ -49,7 +49,7 @@ def _shape(v, f):
 
 
 def _square(center, normal, half, node=0, kind=NodeKind.JOINT):
-    from synth_cases import square_section
+    from o3dcage.testing.synth_cases import square_section
 
     sec = square_section(center, normal, half, node)
     return Section(node=node, kind=kind, origin=sec.origin, normal=sec.normal, quad=sec.quad)

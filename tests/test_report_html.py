@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import box_arrays, sphere_arrays
+from o3dcage.testing.analytic_shapes import box_arrays, sphere_arrays
 
 from o3dcage.report import render
 from o3dcage.mesh.io import write_mesh

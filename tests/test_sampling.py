@@ -10,7 +10,7 @@ from o3dcage.errors import StageError
 from o3dcage.geometry.normals import face_normals
 from o3dcage.mesh.sampling import corner_normals, sample_surface, sample_surface_with_faces
 
-from analytic_shapes import box, sphere, star
+from o3dcage.testing.analytic_shapes import box, sphere, star
 
 
 @pytest.fixture(scope="module")

@@ -11,7 +11,7 @@ from o3dcage.records import Joints, NodeKind, Shape, Skeleton
 from o3dcage.sections.cut import cut_sections, estimated_faces
 from o3dcage.skeleton.paths import branch_paths
 from o3dcage.geometry.slicing import fit_quad, loop_around, plane_basis, plane_loops
-from synth_cases import (
+from o3dcage.testing.synth_cases import (
     _skeleton,
     capsule_case,
     capsule_solid,

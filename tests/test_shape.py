@@ -3,11 +3,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import bad_meshes, box_arrays, needs_shared, shared_meshes, sphere_arrays
 
 from o3dcage.config import ComponentsPolicy, InputConfig
 from o3dcage.errors import InvalidMeshError
-from o3dcage.records import Normalization, mesh_volume
+from o3dcage.records import mesh_volume
+from o3dcage.testing.analytic_shapes import box_arrays, sphere_arrays
+from tests.shared import bad_meshes, shared_meshes
 from o3dcage.mesh.topology import undirected_edges
 from o3dcage.mesh.shape import load_shape, make_shape
 
@@ -130,14 +131,14 @@ def test_back_to_back_fin_is_dropped():
     assert len(s.faces) == len(f) and any("back-to-back" in r for r in s.repairs)
 
 
-@needs_shared
+@pytest.mark.shared
 @pytest.mark.parametrize("path", shared_meshes(), ids=lambda p: p.name)
 def test_every_shared_mesh_loads(path):
     s = load_shape(path)
     assert s.volume > 0 and np.linalg.norm(s.vertices, axis=1).max() == pytest.approx(1.0)
 
 
-@needs_shared
+@pytest.mark.shared
 @pytest.mark.parametrize("path", bad_meshes(), ids=lambda p: p.name)
 def test_bad_meshes_fail_clearly_or_repair(path):
     try:

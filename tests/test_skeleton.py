@@ -14,8 +14,8 @@ from o3dcage.skeleton.reeb import build_skeleton
 from o3dcage.skeleton.metrics import skeleton_quality
 from o3dcage.mesh.topology import face_components
 
-from analytic_shapes import _capsule, capsule, star, to_shape, torus
-from conftest import needs_shared, shared_meshes
+from o3dcage.testing.analytic_shapes import capsule, capsule_solid, star, to_shape, torus
+from tests.shared import shared_meshes
 
 POINTS = 12000
 
@@ -75,8 +75,8 @@ def test_tpose_character_has_five_leaves():
 
 
 def test_one_skeleton_component_per_surface_component():
-    a = _capsule(np.zeros(3), np.array([0.0, 0.0, 2.0]), 0.4, 48)
-    b = _capsule(np.array([2.0, 0.0, 0.0]), np.array([2.0, 0.0, 2.0]), 0.4, 48)
+    a = capsule_solid(np.zeros(3), np.array([0.0, 0.0, 2.0]), 0.4, 48)
+    b = capsule_solid(np.array([2.0, 0.0, 0.0]), np.array([2.0, 0.0, 2.0]), 0.4, 48)
     shape, _ = to_shape(m3d.Manifold.batch_boolean([a, b], m3d.OpType.Add), "two")
     assert face_components(shape.faces).max() == 1
     sk = skeleton_of(shape, points=8000)
@@ -121,7 +121,7 @@ def test_quality_metric_tells_a_good_skeleton_from_a_bad_one():
     assert q_thin["hd_con"] > q_good["hd_con"]
 
 
-@needs_shared
+@pytest.mark.shared
 def test_real_mesh_skeleton_components_and_quality():
     from o3dcage.mesh.shape import load_shape
 

@@ -11,8 +11,9 @@ from o3dcage.errors import ConfigError
 from o3dcage.records import NodeKind, Section, Skeleton
 from o3dcage.sections.cut import cut_sections
 from o3dcage.symmetry.detect import _match, _REFLECTIONS, detect_plane, reflect, symmetrize
-from synth_cases import (
-    cage_asymmetry, capsule_solid, from_synth, manifold_shape, mirror_exact, section_asymmetry, square_section,
+from o3dcage.testing.analytic_shapes import capsule_solid
+from o3dcage.testing.synth_cases import (
+    cage_asymmetry, from_synth, manifold_shape, mirror_exact, section_asymmetry, square_section,
 )
 
 X_PLANE = np.array([1.0, 0.0, 0.0, 0.0])

@@ -66,9 +66,9 @@ def test_greedy_normal_groups_match_the_one_by_one_greedy():
 def test_compiled_pair_test_equals_the_vectorised_reference():
     """intersect's kernel (pair by pair, first separating axis stops) gives
     exactly the answers of the eleven-axis test vectorised in numpy
-    (tests/sat_reference.py) on random, vertex-sharing, coplanar, touching,
+    (tests/reference/sat.py) on random, vertex-sharing, coplanar, touching,
     near-coplanar and degenerate pairs, for several eps."""
-    from sat_reference import pairs_intersect, random_pairs
+    from tests.reference.sat import pairs_intersect, random_pairs
 
     from o3dcage.geometry.intersect import triangle_pairs_intersect
 
@@ -95,10 +95,10 @@ def test_compiled_pair_test_equals_the_vectorised_reference():
 
 def test_compiled_point_triangle_distances_equal_the_vectorised_reference():
     """tridist's kernels give the vectorised numpy distances
-    (tests/tridist_reference.py) in every Voronoi region and on degenerate
+    (tests/reference/tridist.py) in every Voronoi region and on degenerate
     triangles (a segment, a point): to the last bit on this numpy (the kernel
     sums three products in einsum's order), to 1e-12 in any case."""
-    import tridist_reference as ref
+    from tests.reference import tridist as ref
 
     rng = np.random.default_rng(4)
     tri = rng.normal(size=(60, 3, 3))

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import box_arrays, sphere_arrays
+from o3dcage.testing.analytic_shapes import box_arrays, sphere_arrays
 
 from o3dcage.geometry.intersect import self_intersecting_pairs, triangle_pairs_intersect
 from o3dcage.verify.checks import verify_arrays
@@ -70,8 +70,8 @@ def test_closed_convex_mesh_has_no_self_intersection():
 def test_pair_test_agrees_with_the_full_separating_axis_set():
     """The early out on the two face normals changes nothing: compared with
     all eleven axes at once on random, vertex-sharing, coplanar and degenerate pairs."""
-    from sat_reference import overlap as _overlap
-    from sat_reference import unit as _unit
+    from tests.reference.sat import overlap as _overlap
+    from tests.reference.sat import unit as _unit
 
     def full(a, b, eps):
         ea, eb = np.roll(a, -1, axis=1) - a, np.roll(b, -1, axis=1) - b
@@ -82,7 +82,7 @@ def test_pair_test_agrees_with_the_full_separating_axis_set():
         valid = np.concatenate([va[:, None], vb[:, None], cv], axis=1)
         return _overlap(a, b, axes, valid).min(axis=1) > eps
 
-    from sat_reference import random_pairs
+    from tests.reference.sat import random_pairs
 
     k = 4000
     a, b, flat = random_pairs(k, 0, scale=0.3, share=0.5, flat=0.1, degenerate=0.02)

@@ -12,7 +12,7 @@ that separates (most pairs of a broad phase separate along a face normal):
 about 20x faster than the same arithmetic vectorised over all axes in numpy,
 with the same floats (the corner projections, norms, cross products and the
 coplanarity dots are evaluated in the order numpy evaluates them;
-tests/sat_reference.py keeps the vectorised form the kernel is checked
+tests/reference/sat.py keeps the vectorised form the kernel is checked
 against) and the same answer where a penetration is not a number (it
 separates).
 """
@@ -78,7 +78,7 @@ def pair_crosses(a: np.ndarray, b: np.ndarray, eps: float) -> bool:
     nax, nay, naz, va = _unit(*_cross(ea[0, 0], ea[0, 1], ea[0, 2], ea[1, 0], ea[1, 1], ea[1, 2]))
     nbx, nby, nbz, vb = _unit(*_cross(eb[0, 0], eb[0, 1], eb[0, 2], eb[1, 0], eb[1, 1], eb[1, 2]))
     # the dot products summed (x + z) + y, as numpy's einsum sums three products: the
-    # coplanarity decisions of the vectorised form (tests/sat_reference.py), also at eps
+    # coplanarity decisions of the vectorised form (tests/reference/sat.py), also at eps
     parallel = abs((nax * nbx + naz * nbz) + nay * nby) > 1.0 - 1e-9
     gap = abs(((b[0, 0] - a[0, 0]) * nax + (b[0, 2] - a[0, 2]) * naz) + (b[0, 1] - a[0, 1]) * nay)
     if parallel and gap <= eps and va and vb:

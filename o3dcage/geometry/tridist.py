@@ -50,7 +50,7 @@ def _all_pairs_kernel(p: np.ndarray, t: np.ndarray) -> np.ndarray:
 @numba.njit(cache=True)
 def _dot(u0: float, u1: float, u2: float, v0: float, v1: float, v2: float) -> float:
     # summed in the order numpy's einsum sums three products ((0 + 2) + 1): the same
-    # floats as the vectorised form (tests/tridist_reference.py), so the same decisions
+    # floats as the vectorised form (tests/reference/tridist.py), so the same decisions
     return (u0 * v0 + u2 * v2) + u1 * v1
 
 

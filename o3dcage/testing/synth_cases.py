@@ -2,8 +2,8 @@
 
 Ground-truth skeletons of data_synth shapes (node radii = distance to the
 surface) and small manifold3d shapes with hand-built skeletons, all in unit
-space.  Used by tests/test_sections.py, test_symmetry.py, test_coarse.py and
-scripts/bench_coarse.py and scripts/bench_symmetry.py.
+space.  Used by the tests of those stages and by scripts/bench_coarse.py and
+scripts/bench_symmetry.py.
 """
 from __future__ import annotations
 
@@ -12,6 +12,7 @@ import numpy as np
 
 from o3dcage.geometry.manifold_ops import from_manifold
 from o3dcage.records import Joints, Normalization, Shape, Skeleton
+from o3dcage.testing.analytic_shapes import capsule_solid
 
 
 def surface_distance(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray) -> np.ndarray:
@@ -49,12 +50,6 @@ def manifold_shape(manifold: m3d.Manifold, name: str = "shape") -> tuple[Shape, 
     scale = float(np.linalg.norm(v - center, axis=1).max())
     norm = Normalization(center=center, scale=scale)
     return Shape(vertices=norm.to_unit(v), faces=f, normalization=norm, name=name), norm
-
-
-def capsule_solid(a, b, r: float, segments: int = 24) -> m3d.Manifold:
-    """Capsule from a to b (3,) with radius r: hull of two spheres."""
-    s = m3d.Manifold.sphere(r, segments)
-    return m3d.Manifold.batch_hull([s.translate(tuple(map(float, a))), s.translate(tuple(map(float, b)))])
 
 
 def _skeleton(shape: Shape, norm: Normalization, nodes: np.ndarray, edges, subdivide: int = 4) -> Skeleton:

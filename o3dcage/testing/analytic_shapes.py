@@ -1,7 +1,9 @@
-"""Closed test solids built with manifold3d and normalised into the unit sphere.
+"""Closed test solids built with manifold3d.
 
-Each builder returns ``(Shape, scale)`` where ``scale`` is the factor that maps
-the builder's own units into unit-sphere space (divide lengths by it).
+The shape builders return ``(Shape, scale)`` normalised into the unit sphere,
+where ``scale`` is the factor that maps the builder's own units into
+unit-sphere space (divide lengths by it); :func:`box_arrays` and
+:func:`sphere_arrays` return plain arrays in their own units.
 """
 from __future__ import annotations
 
@@ -26,9 +28,26 @@ def to_shape(solid: m3d.Manifold, name: str) -> tuple[Shape, float]:
     return shape, scale
 
 
-def _capsule(a: np.ndarray, b: np.ndarray, radius: float, segments: int) -> m3d.Manifold:
-    ball = m3d.Manifold.sphere(radius, segments)
-    return m3d.Manifold.batch_hull([ball.translate(tuple(a)), ball.translate(tuple(b))])
+def manifold_arrays(solid: m3d.Manifold) -> tuple[np.ndarray, np.ndarray]:
+    """manifold3d.Manifold -> ((n, 3) float64 vertices, (m, 3) int64 faces)."""
+    v, f = from_manifold(solid)
+    return v, f.astype(np.int64)
+
+
+def box_arrays(size=(1.0, 2.0, 3.0)) -> tuple[np.ndarray, np.ndarray]:
+    """Axis-aligned box of edge lengths ``size`` centred at the origin, as (vertices, faces)."""
+    return manifold_arrays(m3d.Manifold.cube(list(size), True))
+
+
+def sphere_arrays(radius: float = 1.0, segments: int = 48) -> tuple[np.ndarray, np.ndarray]:
+    """Tessellated sphere about the origin, as (vertices, faces)."""
+    return manifold_arrays(m3d.Manifold.sphere(radius, segments))
+
+
+def capsule_solid(a, b, r: float, segments: int = 24) -> m3d.Manifold:
+    """Capsule from a to b (3,) with radius r: hull of two spheres."""
+    s = m3d.Manifold.sphere(r, segments)
+    return m3d.Manifold.batch_hull([s.translate(tuple(map(float, a))), s.translate(tuple(map(float, b)))])
 
 
 def sphere(radius: float = 1.0, segments: int = 128) -> tuple[Shape, float]:
@@ -37,7 +56,7 @@ def sphere(radius: float = 1.0, segments: int = 128) -> tuple[Shape, float]:
 
 def capsule(length: float = 2.0, radius: float = 0.5, segments: int = 128) -> tuple[Shape, float]:
     """Capsule with axis from (0, 0, 0) to (0, 0, length); centred at the origin after normalising."""
-    return to_shape(_capsule(np.zeros(3), np.array([0.0, 0.0, length]), radius, segments), "capsule")
+    return to_shape(capsule_solid(np.zeros(3), np.array([0.0, 0.0, length]), radius, segments), "capsule")
 
 
 def long_cylinder(length: float = 8.0, radius: float = 0.5, segments: int = 128) -> tuple[Shape, float]:
@@ -74,6 +93,6 @@ def star_directions(k: int) -> np.ndarray:
 
 def star(k: int, length: float = 1.0, radius: float = 0.12, segments: int = 48) -> tuple[Shape, float]:
     """Union of k capsules from the origin along :func:`star_directions` plus a hub ball."""
-    parts = [_capsule(np.zeros(3), length * d, radius, segments) for d in star_directions(k)]
+    parts = [capsule_solid(np.zeros(3), length * d, radius, segments) for d in star_directions(k)]
     parts.append(m3d.Manifold.sphere(1.4 * radius, segments))
     return to_shape(m3d.Manifold.batch_boolean(parts, m3d.OpType.Add), f"star{k}")
