@@ -35,11 +35,9 @@ def test_grid_pairs_equal_the_brute_force_pairs(seed: int) -> None:
 
 
 @pytest.mark.parametrize("fraction", [0.02, 0.3, 0.5, 0.51])
-def test_both_grid_kernels_give_the_same_pairs(fraction: float, monkeypatch) -> None:
+def test_both_grid_kernels_give_the_same_pairs(fraction: float) -> None:
     """The grid of the marked boxes only (at most half marked) and the grid of
     every box give the same pairs, also for touching and duplicate boxes."""
-    from o3dcage.geometry import box_pairs
-
     rng = np.random.default_rng(int(fraction * 100))
     m = 600
     lo = np.round(rng.uniform(-1, 1, (m, 3)), 2)  # on a lattice: many touching boxes
@@ -50,8 +48,7 @@ def test_both_grid_kernels_give_the_same_pairs(fraction: float, monkeypatch) -> 
     got = overlapping_pairs(lo, hi, marked)
     assert set(map(tuple, got.tolist())) == _brute(lo, hi, marked)
     for limit in (0.0, 1.0):  # force the all-boxes grid, then the marked-boxes grid
-        monkeypatch.setattr(box_pairs, "_MARKED_GRID", limit)
-        assert np.array_equal(overlapping_pairs(lo, hi, marked), got)
+        assert np.array_equal(overlapping_pairs(lo, hi, marked, marked_grid=limit), got)
 
 
 def test_a_long_box_finds_a_box_that_touches_it_to_the_last_bit() -> None:

@@ -23,11 +23,16 @@ _CELL_FACTOR = 2.0
 _MARKED_GRID = 0.5  # at most this fraction of the boxes marked: bin the marked ones only
 
 
-def overlapping_pairs(lo: np.ndarray, hi: np.ndarray, marked: np.ndarray | None = None) -> np.ndarray:
+def overlapping_pairs(
+    lo: np.ndarray, hi: np.ndarray, marked: np.ndarray | None = None, *, marked_grid: float = _MARKED_GRID
+) -> np.ndarray:
     """(c, 2) int64 pairs (i, j), i < j, of boxes that overlap (closed
     intervals on all three axes) with at least one of them ``marked``.
 
     lo, hi: (m, 3) float64 box corners; marked: (m,) bool or None (all).
+    ``marked_grid``: up to this fraction of the boxes marked, only the marked
+    ones are binned and the others look them up; above it every box is binned
+    (the same pairs either way).
     Rows come sorted (lexicographically), so the output is deterministic."""
     lo = np.ascontiguousarray(lo, dtype=np.float64)
     hi = np.ascontiguousarray(hi, dtype=np.float64)
@@ -52,7 +57,7 @@ def overlapping_pairs(lo: np.ndarray, hi: np.ndarray, marked: np.ndarray | None 
     c1 = np.floor((hi - origin) / h).astype(np.int64)
     span = c1 - c0 + 1  # (m, 3) cells covered per axis
     big = np.any(span > _MAX_SPAN, axis=1)
-    out = [_grid_pairs(lo, hi, mk, c0, span, ~big, origin, h)]
+    out = [_grid_pairs(lo, hi, mk, c0, span, ~big, origin, h, marked_grid)]
     if np.any(big):
         out.append(_direct_pairs(lo, hi, mk, big))
     pairs = np.concatenate(out)
@@ -64,7 +69,7 @@ def overlapping_pairs(lo: np.ndarray, hi: np.ndarray, marked: np.ndarray | None 
 
 def _grid_pairs(
     lo: np.ndarray, hi: np.ndarray, mk: np.ndarray, c0: np.ndarray, span: np.ndarray, small: np.ndarray,
-    origin: np.ndarray, h: float,
+    origin: np.ndarray, h: float, marked_grid: float,
 ) -> np.ndarray:
     """(c, 2) overlapping pairs among the ``small`` boxes (cell-binned)."""
     ids = np.flatnonzero(small)
@@ -72,7 +77,7 @@ def _grid_pairs(
         return np.zeros((0, 2), dtype=np.int64)
     dims = c0[ids].max(axis=0) + _MAX_SPAN + 1
     args = (lo, hi, mk, c0, span, ids.astype(np.int64), origin, float(h), dims.astype(np.int64))
-    if np.count_nonzero(mk[ids]) <= _MARKED_GRID * len(ids):
+    if np.count_nonzero(mk[ids]) <= marked_grid * len(ids):
         return _marked_pairs_kernel(*args)  # few marked: only they are binned, the others look them up
     return _cell_pairs_kernel(*args)
 
