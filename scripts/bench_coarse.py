@@ -1,4 +1,4 @@
-"""Benchmark of the sections -> symmetry -> coarse-cage stages (issue 5 acceptance figures).
+"""Benchmark of the sections -> symmetry -> coarse-cage stages.
 
 Synthetic shapes (data_synth families + the T-pose character) use, with
 ``--skeleton gt`` (default), their ground-truth skeletons (node radii =

@@ -1,4 +1,4 @@
-"""Benchmark of sampling -> medial axis -> skeleton (issue 3 acceptance figures).
+"""Benchmark of sampling -> medial axis -> skeleton.
 
 Inputs: every top-level mesh of ``../shared/meshes`` (or, when that folder is
 absent, the synthetic stars, capsule, torus and T-pose character), plus the

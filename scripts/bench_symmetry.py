@@ -1,4 +1,4 @@
-"""Symmetry of sections and coarse cages on exactly mirror-symmetric shapes (issue 5).
+"""Symmetry of sections and coarse cages on exactly mirror-symmetric shapes.
 
 Each input (the built-in T-pose character and ``--seeds`` shapes per
 data_synth family) is made exactly mirror-symmetric about x = 0, vertex for

@@ -1,4 +1,4 @@
-"""Why a skeleton branch has no tube in the coarse cage (issue 5 diagnosis).
+"""Why a skeleton branch has no tube in the coarse cage (a diagnosis).
 
 For every branch whose tube part owns no face of the coarse cage (the count of
 ``scripts/bench_coarse.py``), prints the tube's length and quad half-sizes, how

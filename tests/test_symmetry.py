@@ -153,7 +153,7 @@ def test_invalid_nearest_matching_falls_back_to_a_cycle_symmetry():
 
 def test_refine_ignores_closest_points_without_a_normal():
     """Closest points on a zero-area triangle come back with a NaN normal
-    (data_synth airplane seed 3000018 crashed the least squares); they are
+    (a NaN row would break the least squares); they are
     left out of the fit and the mirror plane of a symmetric point set is found."""
     from o3dcage.symmetry.detect import _refine, reflect
 

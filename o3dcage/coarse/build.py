@@ -188,8 +188,8 @@ def build_coarse_cage(
         if all(m is None for m in meshes):
             raise StageError("coarse", "every part is degenerate (flat)", parts=len(parts))
         # a cone cage whose union crosses itself fails at once: the collapses that may rescue
-        # such a union cost ~1 s on armadillo / elk there and rescued no cone cage on the
-        # shared meshes or synthetic seeds 300-309; the cage without cones comes next
+        # such a union are slow on large cages and do not rescue cone cages; the cage
+        # without cones comes next
         result = _assemble(parts, meshes, sections, merge_tolerance, jitter, rescue=not cones)
         if result is not None:
             break

@@ -5,7 +5,7 @@ pushes it out until it encloses the mesh.  The coarse cage is first cleaned
 (manifold3d simplification within ``cfg.coarse_simplify``, near-coincident
 vertices welded: the slivers of a welded union otherwise fold in the solve).
 Then the methods of ``cfg.methods`` are tried in order (default: mesh,
-split, parts, eq5, hull — measured on the shared meshes, eq5 folds on most
+split, parts, eq5, hull — eq5 folds on most
 real coarse cages and, where it verifies, is looser than split):
 
 **mesh** — a mesh with at most ``cfg.mesh_max_faces`` faces (already as

@@ -19,8 +19,7 @@ the cage sweeps is free of the mesh:
   that passes the other tests (a ray per point is the dearest test, and a
   mesh that meets the new surface crosses it along an edge, which the next
   test finds: the points catch a piece swept whole, or a crossing the float32
-  rays missed; over 280 tests on five shared meshes none failed on points
-  alone);
+  rays missed: a proposal seldom fails on the points alone);
 - no mesh edge crosses a moved face and no edge of a moved face crosses a
   mesh triangle;
 - moved faces keep their orientation (they turn by less than ``max_turn_deg``)

@@ -1,6 +1,6 @@
 """The edge-collapse steps in numpy / plain Python: the references that the
 compiled kernels of o3dcage.inflate.decimate and o3dcage.coarse.collapse are checked against
-(the forms the project used before the kernels)."""
+(the same steps vectorised or looped in Python)."""
 from __future__ import annotations
 
 import numpy as np

@@ -1,6 +1,6 @@
 """The separating-axis triangle test vectorised over pairs in numpy: the
 reference that o3dcage.geometry.intersect's compiled kernel is checked against
-(the form the project used before the kernel; the same floats)."""
+(it computes the same floats)."""
 from __future__ import annotations
 
 import numpy as np

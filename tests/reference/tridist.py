@@ -1,6 +1,5 @@
 """Point–triangle distances vectorised in numpy: the reference that
-o3dcage.geometry.tridist's compiled kernels are checked against (the form the project
-used before the kernels)."""
+o3dcage.geometry.tridist's compiled kernels are checked against."""
 from __future__ import annotations
 
 import numpy as np
