@@ -1,4 +1,4 @@
-"""Why a skeleton branch has no tube in the coarse cage (issue 5 diagnosis).
+"""Why a skeleton branch has no tube in the coarse cage (a diagnosis).
 
 For every branch whose tube part owns no face of the coarse cage (the count of
 ``scripts/bench_coarse.py``), prints the tube's length and quad half-sizes, how
@@ -13,15 +13,10 @@ that script's cache).
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(ROOT / "scripts"))
-sys.path.insert(0, str(ROOT / "tests"))
 
 
 def holders(points: np.ndarray, parts, sections, skip: int) -> list[tuple[int, str, int]]:

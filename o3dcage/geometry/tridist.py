@@ -4,6 +4,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from o3dcage.geometry.octahedron import octahedron
+
 
 def point_triangle_distance(points: np.ndarray, triangles: np.ndarray) -> np.ndarray:
     """Euclidean distance from every point to every triangle.
@@ -48,7 +50,7 @@ def _all_pairs_kernel(p: np.ndarray, t: np.ndarray) -> np.ndarray:
 @numba.njit(cache=True)
 def _dot(u0: float, u1: float, u2: float, v0: float, v1: float, v2: float) -> float:
     # summed in the order numpy's einsum sums three products ((0 + 2) + 1): the same
-    # floats as the vectorised form (tests/tridist_reference.py), so the same decisions
+    # floats as the vectorised form (tests/reference/tridist.py), so the same decisions
     return (u0 * v0 + u2 * v2) + u1 * v1
 
 
@@ -114,3 +116,11 @@ def _distance(q: np.ndarray, tri: np.ndarray) -> float:
         r = a + v * ab + w * ac
     x = q - r
     return np.sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2])
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's cache) this module's kernels on a tiny input."""
+    v, f = octahedron()
+    tri = v[f]
+    point_triangle_distance(v, tri)
+    point_triangle_pairs(v[:2], tri[:2])

@@ -5,7 +5,7 @@ pushes it out until it encloses the mesh.  The coarse cage is first cleaned
 (manifold3d simplification within ``cfg.coarse_simplify``, near-coincident
 vertices welded: the slivers of a welded union otherwise fold in the solve).
 Then the methods of ``cfg.methods`` are tried in order (default: mesh,
-split, parts, eq5, hull — measured on the shared meshes, eq5 folds on most
+split, parts, eq5, hull — eq5 folds on most
 real coarse cages and, where it verifies, is looser than split):
 
 **mesh** — a mesh with at most ``cfg.mesh_max_faces`` faces (already as
@@ -90,11 +90,12 @@ from o3dcage.inflate.anchors import (
     resolve_face_parts,
 )
 from o3dcage.inflate.clean import clean_cage, tidy_cage, triangle_heights, weld_close_vertices
-from o3dcage.inflate.solve import face_frames, incident_table, project_feasible, solve_planes, vertex_clusters
+from o3dcage.inflate.solve import face_frames, incident_table, project_feasible, solve_planes
 from o3dcage.config import InflateConfig, InflateMethod, PiecePlanes, SupportMode, VerifyConfig
 from o3dcage.inflate.decimate import decimate_enclosing
 from o3dcage.mesh.surface_points import surface_points
 from o3dcage.errors import StageError
+from o3dcage.geometry.welding import vertex_clusters
 from o3dcage.inflate.parts import Piece, coarse_pieces, inflate_piece, split_concave, support_planes, weld
 from o3dcage.records import Cage, CoarseCage, Shape, Verification, mesh_volume
 from o3dcage.inflate.probe import MeshProbe, cage_self_crossings
@@ -664,10 +665,12 @@ def inflate_cage(
 
     def convex_hull_ratio() -> float:
         """Volume of the mesh's convex hull over the mesh's (qhull): no cage holding it is tighter."""
-        from scipy.spatial import ConvexHull, QhullError
+        from scipy.spatial import QhullError
+
+        from o3dcage.geometry.hulls import qhull_volume
 
         try:
-            return float(ConvexHull(mv).volume) / abs(shape.volume)
+            return qhull_volume(mv) / abs(shape.volume)
         except (QhullError, ValueError):
             return 0.0
 
