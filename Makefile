@@ -28,7 +28,8 @@ test: $(STAMP)
 	$(PY) -m pytest -q
 
 bench: $(STAMP)
-	$(VENV)/bin/o3dcage-bench out=$(BENCH_DIR) jobs=2
+	@# writes $(BENCH_DIR)/results.*, regenerates docs/benchmarks.md and adds a run to benchmarks/history/
+	$(VENV)/bin/o3dcage-bench output.dir=$(BENCH_DIR) jobs=2 docs=docs/benchmarks.md history=benchmarks/history
 
 clean:
 	rm -rf $(VENV) $(DEMO_DIR) $(BENCH_DIR) build dist *.egg-info

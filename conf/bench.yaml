@@ -1,14 +1,22 @@
 # Config of `o3dcage-bench` (typed by o3dcage.apps.bench.BenchConfig).
 #   o3dcage-bench                         # ../shared/meshes when present, else a synthetic set
-#   o3dcage-bench meshes=DIR out=DIR limit=5 methods=[default,obb]
+#   o3dcage-bench input=DIR output.dir=DIR limit=5 methods=[default,obb]
 #   o3dcage-bench 'overrides=[verify.self_intersection=false]'
+# `meshes=` and `out=` are the old spellings of `input=` and `output.dir=`.
 defaults:
   - base_bench
   - _self_
 
 # folder of meshes (top-level files); null = ../shared/meshes beside the checkout, else synthetic
-meshes: null
-out: bench_output
+input: null
+output:
+  dir: bench_output
+  # cages/<mesh>.<method>.<format> in output.dir; null = no cage files
+  format: obj
+# the generated page: auto = docs/benchmarks.md of the checkout when run from one; null = none
+docs: auto
+# a stamped copy of results.json per run: auto = benchmarks/history of the checkout; null = none
+history: auto
 # `default` = the cage method conf/config.yaml selects; duplicates run once
 methods: [default, hull, obb]
 # extra o3dcage overrides for every run
@@ -29,7 +37,7 @@ synthetic:
 
 hydra:
   run:
-    dir: ${out}
+    dir: ${output.dir}
   output_subdir: .hydra
   job:
     chdir: false

@@ -1,5 +1,5 @@
 # Config of `o3dcage-synth` (procedural labelled shapes). Typed by data_synth.config.SynthConfig.
-# Example: `o3dcage-synth n=2000 families=[humanoid,hand] out=DIR seed=0 medial=false workers=2`
+# Example: `o3dcage-synth n=2000 families=[humanoid,hand] output.dir=DIR seed=0 medial=false workers=2`
 defaults:
   - base_synth
   - sampling@sampling: default
@@ -8,7 +8,10 @@ defaults:
   - _self_
 
 n: 100
-out: synth_data
+output:
+  dir: synth_data
+  # meshes/<name>.<format>: ply, obj or off (formats that keep the vertex order the labels index)
+  format: ply
 seed: 0
 medial:
   # medial=false on the command line skips the medial stage (= medial.enabled=false)
@@ -20,7 +23,7 @@ sampling:
 
 hydra:
   run:
-    dir: ${out}
+    dir: ${output.dir}
   output_subdir: null
   job:
     chdir: false

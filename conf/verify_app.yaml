@@ -1,4 +1,4 @@
-# Config of `o3dcage-verify mesh=PATH cage=PATH`.
+# Config of `o3dcage-verify input=MESH cage=CAGE` (`mesh=` is the old spelling of `input=`).
 defaults:
   - base_verify_app
   - verify: default

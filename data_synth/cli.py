@@ -1,11 +1,12 @@
 """``o3dcage-synth``: write a labelled synthetic dataset (Hydra-configured).
 
-    o3dcage-synth n=2000 families=[humanoid,hand] out=DIR seed=0 [medial=false] [workers=2]
+    o3dcage-synth n=2000 families=[humanoid,hand] output.dir=DIR [output.format=ply] seed=0 [medial=false] [workers=2]
 
 Runs from an installed package (config ``pkg://o3dcage.conf``) and from a
 checkout (``python -m data_synth.cli ...`` from anywhere: falls back to the
 checkout's ``conf/`` directory when ``o3dcage.conf`` is not importable).
 Configuration and input errors print one line on stderr and exit with 2.
+``out=`` is the old spelling of ``output.dir=`` (see :mod:`o3dcage.apps.overrides`).
 """
 from __future__ import annotations
 
@@ -15,9 +16,15 @@ import time
 from pathlib import Path
 from typing import Any
 
+from o3dcage.apps.overrides import CommandLine, KeyAlias, prepare_argv
 from o3dcage.errors import O3dcageError
 
 from .config import register_configs, rewrite_overrides, to_object
+
+#: ``out=`` is the old ``output.dir=``; ``medial=<bool>`` is ``medial.enabled=<bool>``
+SYNTH_COMMAND_LINE = CommandLine(
+    "o3dcage-synth", aliases=(KeyAlias("out", "output.dir"),), rewrite=rewrite_overrides
+)
 
 
 def config_path() -> str:
@@ -46,7 +53,7 @@ def _run(cfg: Any) -> None:
     elapsed, cpu = time.perf_counter() - start, time.process_time() - cpu
     n = manifest["count"]
     print(
-        f"o3dcage-synth: wrote {n} shapes to {config.out} in {elapsed:.1f} s wall "
+        f"o3dcage-synth: wrote {n} shapes to {config.output.dir} in {elapsed:.1f} s wall "
         f"({n / max(elapsed, 1e-9):.2f} shapes/s; main-process CPU {cpu:.1f} s), "
         f"medial={'on' if config.medial.enabled else 'off'}"
     )
@@ -62,7 +69,7 @@ def main() -> None:
     except O3dcageError as exc:
         print(f"o3dcage-synth: error: {exc}", file=sys.stderr)
         sys.exit(2)
-    sys.argv = sys.argv[:1] + rewrite_overrides(sys.argv[1:])
+    prepare_argv(SYNTH_COMMAND_LINE)
     hydra.main(config_path=path, config_name="synth", version_base=None)(_run)()
 
 

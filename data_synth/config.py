@@ -8,7 +8,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, Optional, Sequence
 
-from o3dcage.config import MedialConfig, SamplingConfig
+from o3dcage.config import MedialConfig, MeshFormat, SamplingConfig
 from o3dcage.errors import ConfigError
 
 from .families import FAMILIES
@@ -27,13 +27,26 @@ class SynthMedialConfig(MedialConfig):
     keep: int = 4096
 
 
+#: mesh formats that keep the vertex order the labels index
+LABEL_SAFE_FORMATS = (MeshFormat.ply, MeshFormat.obj, MeshFormat.off)
+
+
+@dataclass
+class SynthOutputConfig:
+    """Where the dataset goes and in what mesh format."""
+
+    #: output directory (created; existing files of the same names are replaced)
+    dir: str = "synth_data"
+    #: format of ``meshes/<name>.<format>``: ply, obj or off
+    format: MeshFormat = MeshFormat.ply
+
+
 @dataclass
 class SynthConfig:
     #: number of shapes; shape i has family ``families[i % len(families)]`` and seed ``seed + i``
     n: int = 100
     families: list[str] = field(default_factory=lambda: list(FAMILIES))
-    #: output directory (created; existing files of the same names are replaced)
-    out: str = "synth_data"
+    output: SynthOutputConfig = field(default_factory=SynthOutputConfig)
     seed: int = 0
     #: random global rotation of every shape
     rotate: bool = True
@@ -59,6 +72,8 @@ def register_configs() -> None:
 def validate(cfg: SynthConfig) -> None:
     """Range checks; raises ConfigError naming the bad value."""
     unknown = [f for f in cfg.families if f not in FAMILIES]
+    fmt = getattr(cfg.output.format, "value", cfg.output.format)
+    safe_formats = [f.value for f in LABEL_SAFE_FORMATS]
     checks: list[tuple[bool, str]] = [
         (cfg.n >= 1, f"n must be >= 1, got {cfg.n}"),
         (len(cfg.families) >= 1, "families must name at least one family"),
@@ -67,7 +82,9 @@ def validate(cfg: SynthConfig) -> None:
         (cfg.segments is None or cfg.segments >= 8, f"segments must be >= 8, got {cfg.segments}"),
         (cfg.medial.keep >= 0, f"medial.keep must be >= 0, got {cfg.medial.keep}"),
         (cfg.workers >= 1, f"workers must be >= 1, got {cfg.workers}"),
-        (bool(cfg.out), "out must name a directory"),
+        (bool(cfg.output.dir), "output.dir must name a directory"),
+        (fmt in safe_formats, f"output.format must be one of {safe_formats} (the labels index the mesh's "
+         f"vertices), got {fmt}"),
     ]
     for ok, message in checks:
         if not ok:

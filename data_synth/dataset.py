@@ -1,9 +1,9 @@
 """Dataset writer: labelled synthetic shapes (+ medial balls) on disk.
 
-Layout of ``out/``::
+Layout of ``output.dir``::
 
     manifest.json               config and one entry per shape (in plan order)
-    meshes/<name>.ply           closed mesh, the shape's own coordinates
+    meshes/<name>.<format>      closed mesh, the shape's own coordinates (``output.format``, ply by default)
     labels/<name>.json          joints, skeleton, parts; input and unit coordinates
     labels/<name>.npz           the same as arrays, plus medial balls (unit space)
 
@@ -97,6 +97,8 @@ class ShapeJob:
     family: str
     seed: int
     out: str
+    #: mesh file suffix without the dot (ply, obj, off)
+    mesh_format: str
     rotate: bool
     pose: float
     segments: int | None
@@ -176,7 +178,7 @@ def build_and_write(job: ShapeJob) -> dict[str, Any]:
         else None
     )
     out = Path(job.out)
-    mesh_rel = f"meshes/{shape.name}.ply"
+    mesh_rel = f"meshes/{shape.name}.{job.mesh_format}"
     json_rel = f"labels/{shape.name}.json"
     npz_rel = f"labels/{shape.name}.npz"
     write_mesh(out / mesh_rel, shape.vertices, shape.faces)
@@ -201,7 +203,8 @@ def jobs_for(cfg: SynthConfig) -> list[ShapeJob]:
         ShapeJob(
             family=fam,
             seed=seed,
-            out=str(cfg.out),
+            out=str(cfg.output.dir),
+            mesh_format=str(getattr(cfg.output.format, "value", cfg.output.format)),
             rotate=bool(cfg.rotate),
             pose=float(cfg.pose),
             segments=cfg.segments,
@@ -233,7 +236,7 @@ def write_dataset(cfg: SynthConfig) -> dict[str, Any]:
     if cfg.medial.enabled:
         medial_functions()
     jobs = jobs_for(cfg)
-    out = Path(cfg.out)
+    out = Path(cfg.output.dir)
     out.mkdir(parents=True, exist_ok=True)
     results = _run(jobs, cfg.workers)
     if cfg.progress:
@@ -242,7 +245,8 @@ def write_dataset(cfg: SynthConfig) -> dict[str, Any]:
         results = tqdm(results, total=len(jobs), desc="o3dcage-synth", unit="shape")
     entries = list(results)
     # record what shapes the output: not where it went, nor how many workers made it
-    recorded = {k: v for k, v in asdict(cfg).items() if k not in ("out", "workers", "progress")}
+    recorded = {k: v for k, v in asdict(cfg).items() if k not in ("output", "workers", "progress")}
+    recorded["output"] = {"format": jobs[0].mesh_format}
     manifest = {
         "format": FORMAT_VERSION,
         "config": recorded,

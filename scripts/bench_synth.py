@@ -17,7 +17,7 @@ import time
 
 import numpy as np
 
-from data_synth.config import SynthConfig
+from data_synth.config import SynthConfig, SynthOutputConfig
 from data_synth.dataset import write_dataset
 from data_synth.families import FAMILIES, make_shape
 from data_synth.labels import check_shape, is_valid
@@ -49,7 +49,7 @@ def bench_families(per_family: int, seed: int) -> dict[str, dict[str, float]]:
 
 
 def bench_writer(n: int, out_dir: str) -> dict[str, float]:
-    cfg = SynthConfig(n=n, out=out_dir, progress=False)
+    cfg = SynthConfig(n=n, output=SynthOutputConfig(dir=out_dir), progress=False)
     cfg.medial.enabled = False
     t0, c0 = time.perf_counter(), time.process_time()
     write_dataset(cfg)

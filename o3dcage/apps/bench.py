@@ -1,15 +1,22 @@
 """``o3dcage-bench``: the default pipeline and the hull / obb baselines over a folder of meshes.
 
-``o3dcage-bench [meshes=DIR] [out=DIR] [methods=[default,hull,obb]] [limit=N]``
-runs every method on every mesh in the same run and writes ``results.json``,
-``results.md`` (the reference paper's Table 3 columns: v, c, c/v, f, per-stage
-times, total; plus watertight / enclosing / self-intersecting) and
-``results.html`` (a thumbnail per mesh, a c/v-versus-faces scatter plot).
-A mesh that fails is recorded with its error and the batch goes on.
+``o3dcage-bench [input=DIR] [output.dir=DIR] [output.format=obj] [methods=[default,hull,obb]] [limit=N]
+[docs=PATH|null] [history=DIR|null]``
+runs every method on every mesh in the same run and writes into ``output.dir``
+``results.json``, ``results.md`` (the reference paper's Table 3 columns: v, c,
+c/v, f, per-stage times, total; plus watertight / enclosing / self-intersecting),
+``results.html`` (a thumbnail per mesh, a c/v-versus-faces scatter plot) and
+every cage as ``cages/<mesh>.<method>.<format>``.  A mesh that fails is recorded
+with its error and the batch goes on.
 
-``meshes`` defaults to ``../shared/meshes`` beside the checkout when that folder
-exists, else a synthetic set (``data_synth``) written to ``<out>/synthetic/``.
+``input`` defaults to ``../shared/meshes`` beside the checkout when that folder
+exists, else a synthetic set (``data_synth``) written to ``<output.dir>/synthetic/``.
 ``default`` in ``methods`` is whatever ``conf/config.yaml`` selects.
+
+Run from a checkout, it also regenerates ``docs/benchmarks.md`` and keeps a
+stamped copy of ``results.json`` in ``benchmarks/history/`` (see
+:mod:`o3dcage.apps.bench_docs`).  ``meshes=`` and ``out=`` are the old spellings
+of ``input=`` and ``output.dir=``.
 """
 from __future__ import annotations
 
@@ -25,6 +32,12 @@ from typing import Any, Optional, Sequence
 
 import numpy as np
 
+from o3dcage.apps.bench_docs import (
+    DOCS_IN_CHECKOUT, HISTORY_IN_CHECKOUT, history_name, resolve_target, write_benchmarks_page,
+)
+from o3dcage.apps.overrides import CommandLine, KeyAlias, prepare_argv
+from o3dcage.apps.stamp import checkout_root, loop_seconds, make_stamp, utc_now
+from o3dcage.config import MeshFormat
 from o3dcage.errors import ConfigError, O3dcageError
 from o3dcage.mesh.io import MESH_SUFFIXES, write_bytes, write_json, write_mesh, write_text
 from o3dcage.report.summary import config_dict
@@ -56,13 +69,26 @@ class SyntheticSetConfig:
 
 
 @dataclass
+class BenchOutputConfig:
+    """Where the results go."""
+
+    #: folder for results.json / results.md / results.html / scatter.png and the cages
+    dir: str = "bench_output"
+    #: format of the cage files ``cages/<mesh>.<method>.<format>``; null = no cage files
+    format: Optional[MeshFormat] = MeshFormat.obj
+
+
+@dataclass
 class BenchConfig:
     """Config of ``o3dcage-bench`` (``conf/bench.yaml``)."""
 
     #: folder of meshes (top-level files only); null = ../shared/meshes when present, else synthetic
-    meshes: Optional[str] = None
-    #: output folder for results.json / results.md / results.html
-    out: str = "bench_output"
+    input: Optional[str] = None
+    output: BenchOutputConfig = field(default_factory=BenchOutputConfig)
+    #: the generated benchmarks page; auto = docs/benchmarks.md of the checkout when run from one; null = none
+    docs: Optional[str] = "auto"
+    #: folder for a stamped copy of results.json per run; auto = benchmarks/history of the checkout; null = none
+    history: Optional[str] = "auto"
     methods: list[BenchMethod] = field(
         default_factory=lambda: [BenchMethod.default, BenchMethod.hull, BenchMethod.obb]
     )
@@ -103,7 +129,7 @@ def default_mesh_dir() -> Path | None:
 def list_meshes(folder: Path) -> list[Path]:
     """Mesh files directly inside ``folder``, sorted by name."""
     if not folder.is_dir():
-        raise ConfigError(f"meshes folder {folder} does not exist")
+        raise ConfigError(f"input folder {folder} does not exist")
     return sorted(p for p in folder.iterdir() if p.is_file() and p.suffix.lower() in MESH_SUFFIXES)
 
 
@@ -188,12 +214,36 @@ def run_one(path: Path, method: str, overrides: Sequence[str]) -> tuple[dict[str
     return row, result
 
 
-def run_with_thumbnail(path: Path, method: str, overrides: Sequence[str], thumbnail: bool
-                       ) -> tuple[dict[str, Any], bytes | None]:
-    """:func:`run_one` plus a PNG thumbnail of the mesh with its cage (None when the run failed)."""
-    row, result = run_one(path, method, overrides)
+@dataclass(frozen=True, eq=False, slots=True)
+class RunOptions:
+    """What every (mesh, method) run of a batch shares."""
+
+    #: extra pipeline overrides, e.g. ("verify.self_intersection=false",)
+    overrides: tuple[str, ...] = ()
+    #: render a PNG thumbnail of the mesh with its cage
+    thumbnail: bool = False
+    #: folder for the cage files; None = none written
+    cage_dir: Optional[Path] = None
+    #: cage file suffix without the dot
+    cage_format: str = "obj"
+
+
+def cage_file(folder: Path, mesh: str, method: str, fmt: str, verified: bool) -> Path:
+    """``<folder>/<mesh>.<method>.<fmt>`` (``.failed.<fmt>`` for a cage that did not verify)."""
+    return folder / f"{mesh}.{method}.{fmt if verified else 'failed.' + fmt}"
+
+
+def run_task(path: Path, method: str, options: RunOptions) -> tuple[dict[str, Any], bytes | None]:
+    """:func:`run_one`, its cage written to ``options.cage_dir`` and a PNG thumbnail of the mesh with its
+    cage (None when the run failed or no thumbnail is asked for)."""
+    row, result = run_one(path, method, options.overrides)
+    if result is None:
+        return row, None
+    if options.cage_dir is not None:
+        target = cage_file(options.cage_dir, row["mesh"], method, options.cage_format, row["status"] == "ok")
+        row["cage_path"] = str(write_mesh(target, result.cage.vertices, result.cage.faces, protect=(path,)))
     png = None
-    if thumbnail and result is not None:
+    if options.thumbnail:
         from o3dcage.report.render import render_thumbnail
 
         try:
@@ -204,10 +254,10 @@ def run_with_thumbnail(path: Path, method: str, overrides: Sequence[str], thumbn
     return row, png
 
 
-def _child(conn: Any, path: Path, method: str, overrides: Sequence[str], thumbnail: bool) -> None:
+def _child(conn: Any, path: Path, method: str, options: RunOptions) -> None:
     """Worker process body: one run, its row and thumbnail sent back through ``conn``."""
     try:
-        conn.send(run_with_thumbnail(path, method, overrides, thumbnail))
+        conn.send(run_task(path, method, options))
     finally:
         conn.close()
 
@@ -217,8 +267,8 @@ def _lost_row(path: Path, method: str, kind: str, message: str, seconds: float) 
             "error": {"type": kind, "message": message, "facts": {}}}
 
 
-def run_isolated(tasks: Sequence[tuple[Path, str]], overrides: Sequence[str], thumbnail: bool, jobs: int,
-                 timeout_s: float | None, on_done: Any = None) -> list[tuple[dict[str, Any], bytes | None]]:
+def run_isolated(tasks: Sequence[tuple[Path, str]], options: RunOptions, jobs: int, timeout_s: float | None,
+                 on_done: Any = None) -> list[tuple[dict[str, Any], bytes | None]]:
     """Run every ``(path, method)`` in its own process, at most ``jobs`` at a time.
 
     A run that exceeds ``timeout_s`` is killed and recorded as ``Timeout``; one whose
@@ -243,7 +293,7 @@ def run_isolated(tasks: Sequence[tuple[Path, str]], overrides: Sequence[str], th
             index = queue.pop()
             path, method = tasks[index]
             receiver, sender = ctx.Pipe(duplex=False)
-            process = ctx.Process(target=_child, args=(sender, path, method, list(overrides), thumbnail), daemon=True)
+            process = ctx.Process(target=_child, args=(sender, path, method, options), daemon=True)
             process.start()
             sender.close()
             active[receiver] = (index, process, time.monotonic())
@@ -279,9 +329,18 @@ def run_isolated(tasks: Sequence[tuple[Path, str]], overrides: Sequence[str], th
 
 
 # --------------------------------------------------------------------------- summary
+#: per-run values whose ratios to the baselines the summary gives: summary key prefix -> value of a row
+RATIO_VALUES = {
+    "cv": lambda row: row["cv"],
+    "f": lambda row: row["f"],
+    "total_s": lambda row: row["timings"].get("total", math.nan),
+}
+
+
 def summarize(rows: list[dict[str, Any]], methods: Sequence[str]) -> dict[str, Any]:
-    """Per method: counts, means of c/v, f and total seconds, and c/v ratios to the baselines
-    (mean over the meshes where both runs verified)."""
+    """Per method: counts, means of c/v, f and total seconds over the verified runs, and the ratios of
+    c/v, f and total seconds to each baseline (``cv_ratio_to_hull``...: the mean over the meshes where
+    both runs verified of the per-mesh ratio)."""
     by = {(r["mesh"], r["method"]): r for r in rows}
     meshes = sorted({r["mesh"] for r in rows})
     summary: dict[str, Any] = {}
@@ -299,15 +358,17 @@ def summarize(rows: list[dict[str, Any]], methods: Sequence[str]) -> dict[str, A
         for base in BASELINES:
             if base == method or base not in methods:
                 continue
-            ratios = [
-                by[(m, method)]["cv"] / by[(m, base)]["cv"]
-                for m in meshes
-                if by.get((m, method), {}).get("status") == "ok" and by.get((m, base), {}).get("status") == "ok"
-            ]
-            entry[f"cv_ratio_to_{base}"] = _mean(ratios)
-            entry[f"cv_ratio_to_{base}_meshes"] = len(ratios)
+            pairs = [(by[(m, method)], by[(m, base)]) for m in meshes
+                     if by.get((m, method), {}).get("status") == "ok" and by.get((m, base), {}).get("status") == "ok"]
+            for key, value in RATIO_VALUES.items():
+                entry[f"{key}_ratio_to_{base}"] = _mean([_ratio(value(a), value(b)) for a, b in pairs])
+            entry[f"cv_ratio_to_{base}_meshes"] = len(pairs)
         summary[method] = entry
     return summary
+
+
+def _ratio(numerator: float, denominator: float) -> float:
+    return float(numerator) / float(denominator) if denominator else math.nan
 
 
 def _mean(values: Sequence[float]) -> float | None:
@@ -425,22 +486,18 @@ def results_html(results: dict[str, Any], thumbnails: dict[tuple[str, str], byte
 
 
 # --------------------------------------------------------------------------- the batch
-def run_bench(cfg: BenchConfig) -> dict[str, Any]:
-    """Run the benchmark described by ``cfg`` and write the three result files into ``cfg.out``.
-
-    Returns the results.json content.
-    """
-    from tqdm import tqdm
-
-    from o3dcage.report import render
-
+def check_config(cfg: BenchConfig) -> None:
+    """Range checks of the values the type system cannot express; raises ConfigError."""
     if cfg.jobs < 1:
         raise ConfigError(f"jobs must be >= 1, got {cfg.jobs}")
-    out = Path(cfg.out)
-    out.mkdir(parents=True, exist_ok=True)
-    start = time.perf_counter()
-    if cfg.meshes:
-        folder = Path(cfg.meshes)
+    if cfg.isolate and cfg.timeout_s is not None and cfg.timeout_s <= 0:
+        raise ConfigError(f"timeout_s must be > 0 or null, got {cfg.timeout_s}")
+
+
+def bench_inputs(cfg: BenchConfig, out: Path) -> tuple[Path, list[Path]]:
+    """(the mesh folder, its meshes to run): ``input``, else ../shared/meshes, else the synthetic set."""
+    if cfg.input:
+        folder = Path(cfg.input)
         paths = list_meshes(folder)
     elif (found := default_mesh_dir()) is not None:
         folder = found
@@ -452,10 +509,38 @@ def run_bench(cfg: BenchConfig) -> dict[str, Any]:
         paths = paths[: max(int(cfg.limit), 0)]
     if not paths:
         raise ConfigError(f"no mesh files ({', '.join(MESH_SUFFIXES)}) in {folder}")
-    methods, default = resolve_methods(cfg.methods)
-    overrides = list(cfg.overrides)
+    return folder, paths
 
-    tasks = [(path, method) for path in paths for method in methods]
+
+def run_options(cfg: BenchConfig, out: Path) -> RunOptions:
+    fmt = cfg.output.format
+    return RunOptions(
+        overrides=tuple(cfg.overrides),
+        thumbnail=bool(cfg.thumbnails),
+        cage_dir=None if fmt is None else out / "cages",
+        cage_format=str(getattr(fmt, "value", fmt or "obj")),
+    )
+
+
+def _import_for_workers(thumbnails: bool) -> None:
+    """Import the heavy modules once, so that forked workers inherit them instead of importing them per run."""
+    import open3d  # noqa: F401
+
+    import o3dcage.baselines  # noqa: F401
+    import o3dcage.pipeline  # noqa: F401
+    import o3dcage.verify.checks  # noqa: F401
+
+    if thumbnails:
+        import matplotlib.backends.backend_agg  # noqa: F401
+        import matplotlib.collections  # noqa: F401
+        import matplotlib.figure  # noqa: F401
+
+
+def run_tasks(cfg: BenchConfig, tasks: Sequence[tuple[Path, str]], options: RunOptions
+              ) -> list[tuple[dict[str, Any], bytes | None]]:
+    """Every (mesh, method) run, in task order, with a progress bar on stderr."""
+    from tqdm import tqdm
+
     bar = tqdm(total=len(tasks), desc="o3dcage-bench", unit="run", disable=not cfg.progress, file=sys.stderr,
                dynamic_ncols=True)
 
@@ -465,42 +550,22 @@ def run_bench(cfg: BenchConfig) -> dict[str, Any]:
 
     try:
         if cfg.isolate:
-            if cfg.timeout_s is not None and cfg.timeout_s <= 0:
-                raise ConfigError(f"timeout_s must be > 0 or null, got {cfg.timeout_s}")
-            # imported once here: forked workers inherit the modules instead of importing them per run
-            import open3d  # noqa: F401
-
-            import o3dcage.baselines  # noqa: F401
-            import o3dcage.pipeline  # noqa: F401
-            import o3dcage.verify.checks  # noqa: F401
-
-            if cfg.thumbnails:
-                import matplotlib.backends.backend_agg  # noqa: F401
-                import matplotlib.collections  # noqa: F401
-                import matplotlib.figure  # noqa: F401
-
-            outcomes = run_isolated(tasks, overrides, cfg.thumbnails, cfg.jobs, cfg.timeout_s, on_done=done)
-        else:
-            outcomes = []
-            for path, method in tasks:
-                outcomes.append(run_with_thumbnail(path, method, overrides, cfg.thumbnails))
-                done(outcomes[-1][0])
+            _import_for_workers(cfg.thumbnails)
+            return run_isolated(tasks, options, cfg.jobs, cfg.timeout_s, on_done=done)
+        outcomes = []
+        for path, method in tasks:
+            outcomes.append(run_task(path, method, options))
+            done(outcomes[-1][0])
+        return outcomes
     finally:
         bar.close()
-    rows = [row for row, _ in outcomes]
-    thumbnails = {(row["mesh"], row["method"]): png for row, png in outcomes if png is not None}
 
-    results: dict[str, Any] = {
-        "meshes": str(folder),
-        "mesh_names": [p.stem for p in paths],
-        "methods": methods,
-        "default_method": default,
-        "overrides": overrides,
-        "rows": rows,
-        "summary": summarize(rows, methods),
-        "seconds": time.perf_counter() - start,
-        "config": config_dict(cfg),
-    }
+
+def write_results(out: Path, results: dict[str, Any], thumbnails: dict[tuple[str, str], bytes]) -> None:
+    """results.json, results.md, results.html and scatter.png in ``out``."""
+    from o3dcage.report import render
+
+    rows, methods = results["rows"], results["methods"]
     groups = {m: ([r["f"] for r in rows if r["method"] == m and "cv" in r],
                   [r["cv"] for r in rows if r["method"] == m and "cv" in r]) for m in methods}
     scatter = render.render_scatter(groups, title="c/v versus cage faces (one point per mesh)")
@@ -508,7 +573,90 @@ def run_bench(cfg: BenchConfig) -> dict[str, Any]:
     write_text(out / "results.md", results_markdown(results))
     write_text(out / "results.html", results_html(results, thumbnails, scatter))
     write_bytes(out / "scatter.png", scatter)
+
+
+@dataclass(frozen=True, eq=False, slots=True)
+class RecordTargets:
+    """Where a run's benchmarks page and history copy go (None: not written)."""
+
+    docs: Optional[Path]
+    history: Optional[Path]
+    #: the history folder as the page names it (relative to the checkout when inside it)
+    history_shown: str
+
+    def to_dict(self) -> dict[str, Optional[str]]:
+        return {"docs": None if self.docs is None else str(self.docs),
+                "history": None if self.history is None else str(self.history)}
+
+
+def _shown(path: Path, root: Path | None) -> str:
+    """``path`` relative to the checkout when it lies inside it."""
+    try:
+        return str(path.resolve().relative_to(root.resolve())) if root is not None else str(path)
+    except ValueError:
+        return str(path)
+
+
+def record_targets(cfg: BenchConfig, stamp: dict[str, Any], root: Path | None) -> RecordTargets:
+    """Resolve ``cfg.docs`` and ``cfg.history`` (``auto``: inside the checkout ``root``)."""
+    folder = resolve_target(cfg.history, HISTORY_IN_CHECKOUT, root)
+    return RecordTargets(
+        docs=resolve_target(cfg.docs, DOCS_IN_CHECKOUT, root),
+        history=None if folder is None else folder / history_name(stamp),
+        history_shown=HISTORY_IN_CHECKOUT if folder is None else _shown(folder, root),
+    )
+
+
+def write_records(targets: RecordTargets, results: dict[str, Any]) -> None:
+    """The history copy of ``results`` and the benchmarks page, where ``targets`` says."""
+    if targets.history is not None:
+        write_json(targets.history, results)
+    if targets.docs is not None:
+        write_benchmarks_page(targets.docs, results, history_dir=targets.history_shown)
+
+
+def run_bench(cfg: BenchConfig) -> dict[str, Any]:
+    """Run the benchmark described by ``cfg``; write the result files into ``cfg.output.dir``, the
+    benchmarks page into ``cfg.docs`` and the history copy into ``cfg.history``.
+
+    Returns the results.json content: with its ``stamp`` (see :mod:`o3dcage.apps.stamp`) and the
+    ``records`` written (the page and the history copy, null when skipped).
+    """
+    check_config(cfg)
+    started_utc, start = utc_now(), time.perf_counter()
+    out = Path(cfg.output.dir)
+    out.mkdir(parents=True, exist_ok=True)
+    folder, paths = bench_inputs(cfg, out)
+    methods, default = resolve_methods(cfg.methods)
+    loop_start = loop_seconds()
+    outcomes = run_tasks(cfg, [(path, method) for path in paths for method in methods], run_options(cfg, out))
+    rows = [row for row, _ in outcomes]
+    seconds = time.perf_counter() - start
+    root = checkout_root()
+    stamp = make_stamp(started_utc, loop_start, root).to_dict()
+    targets = record_targets(cfg, stamp, root)
+    results: dict[str, Any] = {
+        "meshes": str(folder),
+        "mesh_names": [p.stem for p in paths],
+        "methods": methods,
+        "default_method": default,
+        "overrides": list(cfg.overrides),
+        "rows": rows,
+        "summary": summarize(rows, methods),
+        "seconds": seconds,
+        "config": config_dict(cfg),
+        "stamp": stamp,
+        "records": targets.to_dict(),
+    }
+    write_results(out, results, {(row["mesh"], row["method"]): png for row, png in outcomes if png is not None})
+    write_records(targets, results)
     return results
+
+
+#: ``meshes=`` and ``out=`` are the old ``input=`` and ``output.dir=``
+BENCH_COMMAND_LINE = CommandLine(
+    "o3dcage-bench", aliases=(KeyAlias("meshes", "input"), KeyAlias("out", "output.dir"))
+)
 
 
 def _bench_app(cfg: Any) -> None:
@@ -524,7 +672,8 @@ def _bench_app(cfg: Any) -> None:
 
     print(results_markdown(results))
     print(json.dumps({"summary": results["summary"], "seconds": results["seconds"]}, indent=2))
-    print(f"o3dcage-bench: wrote {Path(bench_cfg.out) / 'results.json'}, results.md, results.html")
+    written = ", ".join(["results.md", "results.html", *[p for p in results["records"].values() if p]])
+    print(f"o3dcage-bench: wrote {Path(bench_cfg.output.dir) / 'results.json'}, {written}")
 
 
 def main() -> None:
@@ -534,6 +683,7 @@ def main() -> None:
     from o3dcage.config import CONFIG_PATH
 
     register_bench_config()
+    prepare_argv(BENCH_COMMAND_LINE)
     hydra.main(config_path=CONFIG_PATH, config_name="bench", version_base=None)(_bench_app)()
 
 

@@ -5,6 +5,11 @@ writes ``cage.<fmt>``, ``report.json`` and ``report.md`` (+ ``report.html``).
 Exit codes: 0 verified cage; 1 a cage that failed verification; 2 bad input
 or configuration (one line on stderr, no traceback; ``report.json`` still
 written with the error).
+
+``o3dcage-verify input=MESH cage=CAGE [output.dir=DIR]`` verifies any cage and
+writes ``report.json`` / ``report.md`` (+ ``report.html``); exit 0 when it
+verifies, 1 when it does not, 2 on bad input.  The command-line keys are those
+of :mod:`o3dcage.apps.overrides`.
 """
 from __future__ import annotations
 
@@ -19,6 +24,7 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
 
+from o3dcage.apps.overrides import CommandLine, KeyAlias, prepare_argv
 from o3dcage.config import CONFIG_PATH, register_configs, rewrite_overrides, to_object
 from o3dcage.errors import ConfigError, O3dcageError
 from o3dcage.mesh.io import write_json, write_mesh, write_text
@@ -222,10 +228,10 @@ def run_verify(cfg: Any) -> int:
     out_dir = Path.cwd()
     try:
         config = to_object(cfg)
-        mesh_path, cage_path = config.mesh, config.cage_path
+        mesh_path, cage_path = config.input.path or config.mesh, config.cage_path
         out_dir = _output_dir(config.output.dir)
         if not mesh_path or not cage_path:
-            raise ConfigError("o3dcage-verify needs mesh=PATH and cage=PATH")
+            raise ConfigError("o3dcage-verify needs input=MESH and cage=CAGE")
         start = time.perf_counter()
         shape = api.load_mesh(mesh_path, cfg=config.input)
         loaded = time.perf_counter()
@@ -258,37 +264,29 @@ def _verify_app(cfg: Any) -> int:
     return code
 
 
-def _prepare_argv(rewrite_input: bool) -> int | None:
-    """Rewrite ``input=`` overrides in sys.argv; returns an exit code on a bad pattern.
+#: ``o3dcage``: ``input=PATH`` (a glob or a comma list for a multirun) is ``input.path=...``
+GENERATE_COMMAND_LINE = CommandLine("o3dcage", rewrite=rewrite_overrides)
 
-    For ``o3dcage-verify``, ``cage=PATH`` becomes ``cage_path=PATH`` (``cage`` is
-    also the name of a config group, which Hydra would try to select).
-    """
-    register_configs()
-    if not rewrite_input:
-        sys.argv = [sys.argv[0]] + [
-            "cage_path=" + a.split("=", 1)[1] if a.startswith("cage=") else a for a in sys.argv[1:]
-        ]
-        return None
-    try:
-        sys.argv = [sys.argv[0]] + rewrite_overrides(sys.argv[1:])
-    except O3dcageError as error:
-        _error_line("o3dcage", error)
-        return EXIT_INVALID
-    return None
+#: ``o3dcage-verify input=MESH cage=CAGE``: ``cage`` is also the name of a config group, which
+#: Hydra would try to select, so it stands for ``cage_path``; ``mesh=`` is the old ``input=``
+VERIFY_COMMAND_LINE = CommandLine(
+    "o3dcage-verify",
+    aliases=(KeyAlias("mesh", "input"), KeyAlias("cage", "cage_path", deprecated=False)),
+    rewrite=rewrite_overrides,
+)
 
 
 def main() -> None:
     """Console script ``o3dcage``."""
-    code = _prepare_argv(rewrite_input=True)
-    if code is not None:
-        sys.exit(code)
+    register_configs()
+    prepare_argv(GENERATE_COMMAND_LINE)
     _run_app("o3dcage", _generate_app)
 
 
 def verify_main() -> None:
     """Console script ``o3dcage-verify``."""
-    _prepare_argv(rewrite_input=False)
+    register_configs()
+    prepare_argv(VERIFY_COMMAND_LINE)
     _run_app("o3dcage-verify", _verify_app)
 
 
