@@ -11,8 +11,13 @@ import pytest
 from conftest import box_arrays, sphere_arrays
 
 from o3dcage.apps import bench
-from o3dcage.apps.bench import BenchConfig, BenchMethod, SyntheticSetConfig, resolve_methods, run_bench
+from o3dcage.apps.bench import (
+    BenchConfig, BenchMethod, BenchOutputConfig, RunOptions, SyntheticSetConfig, resolve_methods, run_bench,
+)
+from o3dcage.apps.bench_docs import benchmarks_markdown, resolve_target
 from o3dcage.mesh.io import read_mesh, write_mesh
+
+BENCH = "import sys; from o3dcage.apps.bench import main; sys.argv[0] = 'o3dcage-bench'; main()"
 
 
 @pytest.fixture
@@ -28,8 +33,8 @@ def mesh_folder(tmp_path) -> Path:
 
 def test_bench_runs_every_method_and_records_the_broken_mesh(tmp_path, mesh_folder):
     out = tmp_path / "out"
-    cfg = BenchConfig(meshes=str(mesh_folder), out=str(out), methods=[BenchMethod.default, BenchMethod.obb],
-                      progress=False)
+    cfg = BenchConfig(input=str(mesh_folder), output=BenchOutputConfig(dir=str(out)),
+                      methods=[BenchMethod.default, BenchMethod.obb], progress=False, docs=None, history=None)
     results = run_bench(cfg)
     methods, default = resolve_methods(cfg.methods)
     assert results["methods"] == methods and results["default_method"] == default
@@ -44,6 +49,8 @@ def test_bench_runs_every_method_and_records_the_broken_mesh(tmp_path, mesh_fold
             assert r["status"] == "ok" and r["watertight"] and r["enclosing"] and not r["self_intersecting"]
             assert r["cv"] == pytest.approx(r["c"] / r["v"], rel=1e-9) and r["cv"] > 1.0
             assert r["timings"]["total"] >= r["timings"]["load"] + r["timings"]["kernels"]
+            cage_v, cage_f = read_mesh(out / "cages" / f"{mesh}.{method}.obj")
+            assert Path(r["cage_path"]) == out / "cages" / f"{mesh}.{method}.obj" and len(cage_f) == r["f"]
     assert rows[("brick", "obb")]["f"] == 12
     # the oriented box of a box is the box plus the offset: c/v close to 1
     assert rows[("brick", "obb")]["cv"] < 1.1
@@ -53,6 +60,8 @@ def test_bench_runs_every_method_and_records_the_broken_mesh(tmp_path, mesh_fold
 
     saved = json.loads((out / "results.json").read_text())
     assert saved["summary"]["obb"]["ok"] == 2 and saved["summary"]["obb"]["failed"] == 1
+    assert saved["records"] == {"docs": None, "history": None}
+    assert saved["stamp"]["loop_s_start"] > 0 and saved["stamp"]["loop_s_end"] > 0
     md = (out / "results.md").read_text()
     assert re.search(r"\| mesh \| method \| v \| c \| c/v \| f \| T kernels \| T load \|.*\| T total \| watertight \| enclosing \| "
                      r"self-intersecting \| status \|", md)
@@ -85,30 +94,101 @@ def test_default_method_resolves_and_duplicates_run_once():
 def test_synthetic_set_when_no_folder(tmp_path, monkeypatch):
     pytest.importorskip("data_synth.families")
     monkeypatch.setattr(bench, "default_mesh_dir", lambda: None)
-    cfg = BenchConfig(out=str(tmp_path / "out"), methods=[BenchMethod.obb], thumbnails=False, progress=False,
+    cfg = BenchConfig(output=BenchOutputConfig(dir=str(tmp_path / "out"), format=None), methods=[BenchMethod.obb],
+                      thumbnails=False, progress=False, docs=None, history=None,
                       synthetic=SyntheticSetConfig(families=["table"], seeds=1, character=False))
     results = run_bench(cfg)
     assert results["meshes"] == str(tmp_path / "out" / "synthetic")
     assert len(results["rows"]) == 1 and results["rows"][0]["status"] == "ok"
     v, f = read_mesh(tmp_path / "out" / "synthetic" / f"{results['mesh_names'][0]}.obj")
     assert len(f) > 100
+    assert not (tmp_path / "out" / "cages").exists()  # output.format=null: no cage files
 
 
 def test_console_script_composes_bench_yaml(tmp_path, mesh_folder):
-    out = tmp_path / "cli_out"
-    code = "import sys; from o3dcage.apps.bench import main; sys.argv[0] = 'o3dcage-bench'; main()"
-    r = subprocess.run([sys.executable, "-c", code, f"meshes={mesh_folder}", f"out={out}", "methods=[obb]", "limit=2",
-                        "thumbnails=false"], cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    """The new keys, the benchmarks page and the history copy of a small run."""
+    out, docs, history = tmp_path / "cli_out", tmp_path / "docs" / "benchmarks.md", tmp_path / "history"
+    r = subprocess.run([sys.executable, "-c", BENCH, f"input={mesh_folder}", f"output.dir={out}", "output.format=ply",
+                        "methods=[obb,hull]", "limit=2", "thumbnails=false", f"docs={docs}", f"history={history}"],
+                       cwd=tmp_path, capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
-    assert "o3dcage-bench" in r.stderr  # the tqdm bar
+    assert "o3dcage-bench" in r.stderr and "deprecated" not in r.stderr  # the tqdm bar, no notice
     results = json.loads((out / "results.json").read_text())
-    assert results["mesh_names"] == ["ball", "brick"] and results["methods"] == ["obb"]
+    assert results["mesh_names"] == ["ball", "brick"] and results["methods"] == ["obb", "hull"]
     assert all(row["status"] == "ok" for row in results["rows"])
     assert (out / "results.md").exists() and (out / "results.html").exists()
+    assert sorted(p.name for p in (out / "cages").iterdir()) == [
+        "ball.hull.ply", "ball.obb.ply", "brick.hull.ply", "brick.obb.ply"]
     assert "| obb | 2 / 2 |" in r.stdout
-    bad = subprocess.run([sys.executable, "-c", code, f"meshes={tmp_path / 'none'}", f"out={out}"], cwd=tmp_path,
-                         capture_output=True, text=True, timeout=300)
-    assert bad.returncode == 2 and "does not exist" in bad.stderr
+    stamp = results["stamp"]
+    copies = list(history.iterdir())
+    assert [p.name for p in copies] == [f"{stamp['started_utc'][:10]}_{stamp['short_commit']}.json"]
+    assert json.loads(copies[0].read_text()) == results
+    page = docs.read_text()
+    assert page == benchmarks_markdown(results, history_dir=str(history))
+    assert f"| ball | {results['rows'][0]['cv']:.3f} | 12 | yes |" in page
+    assert "| obb | 2 / 2 |" in page and f"`{history}/`" in page
+
+
+def test_console_script_old_spellings_print_a_notice(tmp_path):
+    """``meshes=`` and ``out=`` still work (here: the missing folder is reported) after one notice each."""
+    out = tmp_path / "cli_out"
+    bad = subprocess.run([sys.executable, "-c", BENCH, f"meshes={tmp_path / 'none'}", f"out={out}", "docs=null",
+                          "history=null"], cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    lines = bad.stderr.strip().splitlines()
+    assert lines[:2] == ["o3dcage-bench: 'meshes=' is deprecated; use 'input='",
+                         "o3dcage-bench: 'out=' is deprecated; use 'output.dir='"]
+    assert bad.returncode == 2 and "does not exist" in bad.stderr and str(tmp_path / "none") in bad.stderr
+    assert out.is_dir()  # out= reached output.dir
+
+
+def _fake_results() -> dict:
+    def row(mesh, method, cv, f, total, status="ok"):
+        return {"mesh": mesh, "method": method, "status": status, "cv": cv, "f": f, "timings": {"total": total},
+                "error": None if status == "ok" else {"type": "VerificationFailed", "message": "m"}}
+
+    rows = [row("a", "mat", 1.2, 100, 10.0), row("a", "hull", 1.5, 400, 1.0), row("a", "obb", 2.0, 12, 0.5),
+            row("b", "mat", 1.4, 80, 20.0, status="failed"), row("b", "hull", 1.6, 300, 2.0),
+            {"mesh": "b", "method": "obb", "status": "failed", "seconds": 900.0,
+             "error": {"type": "Timeout", "message": "stopped after 900 s"}}]
+    methods = ["mat", "hull", "obb"]
+    stamp = {"commit": "f" * 40, "short_commit": "fffffff", "dirty": False, "started_utc": "2024-01-02T03:04:05Z",
+             "python": "3.11.0", "packages": {"numpy": "2.0.0", "torch": "not installed"}, "cpu_model": "Test CPU",
+             "cpu_cores": 2, "loop_s_start": 0.5, "loop_s_end": 0.75}
+    return {"meshes": "/somewhere/meshes", "mesh_names": ["a", "b"], "methods": methods, "default_method": "mat",
+            "overrides": [], "rows": rows, "summary": bench.summarize(rows, methods), "seconds": 42.0,
+            "config": {"jobs": 2}, "stamp": stamp}
+
+
+def test_benchmarks_page_of_a_fake_run():
+    page = benchmarks_markdown(_fake_results())
+    assert page.startswith("# Benchmarks\n") and "do not edit by hand" in page
+    for fact in ("| commit | `fffffff` |", "| started (UTC) | 2024-01-02T03:04:05Z |", "| meshes | 2 from `meshes/` |",
+                 "| CPU | Test CPU, 2 cores |", "| loop figure | 0.50 s at the start, 0.75 s at the end |",
+                 "python 3.11.0, numpy 2.0.0, torch not installed", "| wall time | 42.0 s, 2 runs at once |",
+                 "| methods | mat (default), hull, obb |"):
+        assert fact in page, fact
+    # summary: means over the verified runs, ratios to the hull over the meshes where both verified
+    assert "| mat (default) | 1 / 2 | 1.200 | 100.0 | 10.00 | 0.800 | 0.250 | 10.000 |" in page
+    assert "| hull | 2 / 2 | 1.550 | 350.0 | 1.50 | – | – | – |" in page
+    assert "| obb | 1 / 2 | 2.000 | 12.0 | 0.50 | 1.333 | 0.030 | 0.500 |" in page
+    # per mesh: c/v, faces, verified, seconds of every method; a lost run shows its error
+    assert "| a | 1.200 | 100 | yes | 10.00 | 1.500 | 400 | yes | 1.00 | 2.000 | 12 | yes | 0.50 |" in page
+    assert "| b | 1.400 | 80 | no | 20.00 | 1.600 | 300 | yes | 2.00 | – | – | Timeout | 900.00 |" in page
+    assert "| mean | 1.200 | 100.0 | 1 / 2 | 10.00 | 1.550 | 350.0 | 2 / 2 | 1.50 | 2.000 | 12.0 | 1 / 2 | 0.50 |" in page
+    assert "| ÷ hull | 0.800 | 0.250 |  | 10.000 | – | – |  | – | 1.333 | 0.030 |  | 0.500 |" in page
+    assert "`benchmarks/history/`" in page and "/somewhere" not in page
+    dirty = _fake_results()
+    dirty["stamp"]["dirty"] = True
+    assert "| commit | `fffffff` with uncommitted changes |" in benchmarks_markdown(dirty)
+
+
+def test_docs_and_history_targets(tmp_path):
+    assert resolve_target(None, "docs/benchmarks.md", tmp_path) is None
+    assert resolve_target("auto", "docs/benchmarks.md", tmp_path) == tmp_path / "docs" / "benchmarks.md"
+    assert resolve_target("auto", "docs/benchmarks.md", None) is None  # not run from a checkout
+    assert resolve_target("x/page.md", "docs/benchmarks.md", tmp_path) == Path("x/page.md")
+    assert BenchConfig().docs == "auto" and BenchConfig().history == "auto"
 
 
 def _misbehaving_run(path, method, overrides):
@@ -131,7 +211,7 @@ def test_isolated_runs_survive_hangs_and_crashes(tmp_path, mesh_folder, monkeypa
     monkeypatch.setattr(bench, "run_one", _misbehaving_run)
     tasks = [(mesh_folder / "ball.obj", "obb"), (mesh_folder / "brick.off", "obb"), (mesh_folder / "open.obj", "obb")]
     done = []
-    outcomes = bench.run_isolated(tasks, [], thumbnail=False, jobs=2, timeout_s=3.0, on_done=done.append)
+    outcomes = bench.run_isolated(tasks, RunOptions(), jobs=2, timeout_s=3.0, on_done=done.append)
     rows = [row for row, _ in outcomes]
     assert [r["mesh"] for r in rows] == ["ball", "brick", "open"] and len(done) == 3
     assert rows[0]["error"]["type"] == "Timeout" and rows[0]["seconds"] >= 3.0

@@ -76,17 +76,32 @@ def test_verify_cli_exit_codes(tmp_path):
     mesh = write_mesh(tmp_path / "ball.off", mv, mf)
     big = write_mesh(tmp_path / "big.obj", *box_arrays((2.5, 2.5, 2.5)))
     small = write_mesh(tmp_path / "small.obj", *box_arrays((1.5, 1.5, 1.5)))
-    r = run_verify(f"mesh={mesh}", f"cage={big}", f"output.dir={tmp_path / 'v1'}", cwd=tmp_path)
+    r = run_verify(f"input={mesh}", f"cage={big}", f"output.dir={tmp_path / 'v1'}", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
+    assert "deprecated" not in r.stderr
     rep = json.loads((tmp_path / "v1" / "report.json").read_text())
     assert rep["status"] == "ok" and rep["verification"]["enclosing"]
-    r = run_verify(f"mesh={mesh}", f"cage={small}", f"output.dir={tmp_path / 'v2'}", cwd=tmp_path)
+    assert rep["input"]["path"] == str(mesh)
+    r = run_verify(f"input={mesh}", f"cage={small}", f"output.dir={tmp_path / 'v2'}", cwd=tmp_path)
     assert r.returncode == 1
     rep = json.loads((tmp_path / "v2" / "report.json").read_text())
     assert rep["status"] == "failed" and not rep["verification"]["enclosing"]
     assert rep["verification"]["outside_volume"] > 0
-    r = run_verify(f"mesh={tmp_path / 'nope.obj'}", f"cage={big}", f"output.dir={tmp_path / 'v3'}", cwd=tmp_path)
+    r = run_verify(f"input={tmp_path / 'nope.obj'}", f"cage={big}", f"output.dir={tmp_path / 'v3'}", cwd=tmp_path)
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_verify_cli_old_mesh_key_prints_a_notice(tmp_path):
+    """``mesh=`` is the old spelling of ``input=``: it still works, after one line on stderr."""
+    mesh = write_mesh(tmp_path / "ball.off", *sphere_arrays(1.0, 32))
+    big = write_mesh(tmp_path / "big.obj", *box_arrays((2.5, 2.5, 2.5)))
+    r = run_verify(f"mesh={mesh}", f"cage={big}", f"output.dir={tmp_path / 'v'}", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert r.stderr.strip().splitlines() == ["o3dcage-verify: 'mesh=' is deprecated; use 'input='"]
+    rep = json.loads((tmp_path / "v" / "report.json").read_text())
+    assert rep["status"] == "ok" and rep["input"]["path"] == str(mesh)
+    missing = run_verify(f"cage={big}", f"output.dir={tmp_path / 'w'}", cwd=tmp_path)
+    assert missing.returncode == 2 and "needs input=MESH and cage=CAGE" in missing.stderr
 
 
 @pytest.mark.parametrize("override, words", [
@@ -102,7 +117,7 @@ def test_cli_bad_override_is_one_line_and_exit_2(tmp_path, override, words):
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("o3dcage: error: ") and words in lines[0], r.stderr
     assert not out.exists()
-    rv = run_verify("mesh=m.obj", "cage=c.obj", "verify.volume_tolerance=abc", cwd=tmp_path)
+    rv = run_verify("input=m.obj", "cage=c.obj", "verify.volume_tolerance=abc", cwd=tmp_path)
     assert rv.returncode == 2 and len(rv.stderr.strip().splitlines()) == 1
     assert rv.stderr.startswith("o3dcage-verify: error: ")
 
@@ -134,3 +149,35 @@ def report_hull_ratio(tmp_path: Path) -> float:
     r = run("cage=hull", f"output.dir={out}", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     return json.loads((out / "report.json").read_text())["verification"]["volume_ratio"]
+
+
+def test_one_spelling_across_the_entry_points():
+    """Every console script renames its old keys in the one shared place, with one notice per old key."""
+    import io
+
+    from data_synth.cli import SYNTH_COMMAND_LINE
+    from o3dcage.apps.bench import BENCH_COMMAND_LINE
+    from o3dcage.apps.cli import GENERATE_COMMAND_LINE, VERIFY_COMMAND_LINE
+    from o3dcage.apps.overrides import rewrite_args
+
+    def rewrite(command, *args):
+        notices = io.StringIO()
+        return rewrite_args(command, args, notices), notices.getvalue().splitlines()
+
+    current = ("output.dir=o", "output.format=ply")
+    assert rewrite(GENERATE_COMMAND_LINE, "input=m.obj", *current) == (["input.path=m.obj", *current], [])
+    assert rewrite(VERIFY_COMMAND_LINE, "input=m.obj", "cage=c.obj", *current) == (
+        ["input.path=m.obj", "cage_path=c.obj", *current], [])
+    assert rewrite(VERIFY_COMMAND_LINE, "mesh=m.obj", "cage=c.obj") == (
+        ["input.path=m.obj", "cage_path=c.obj"], ["o3dcage-verify: 'mesh=' is deprecated; use 'input='"])
+    assert rewrite(BENCH_COMMAND_LINE, "input=d", *current) == (["input=d", *current], [])
+    assert rewrite(BENCH_COMMAND_LINE, "meshes=d", "out=o", "jobs=2", "out=p") == (
+        ["input=d", "output.dir=o", "jobs=2", "output.dir=p"],
+        ["o3dcage-bench: 'meshes=' is deprecated; use 'input='",
+         "o3dcage-bench: 'out=' is deprecated; use 'output.dir='"])
+    assert rewrite(SYNTH_COMMAND_LINE, "out=o", "medial=false", "output.format=obj") == (
+        ["output.dir=o", "medial.enabled=false", "output.format=obj"],
+        ["o3dcage-synth: 'out=' is deprecated; use 'output.dir='"])
+    # Hydra's prefixes stay; flags, their values and keys that only start like an old one are left alone
+    assert rewrite(BENCH_COMMAND_LINE, "+out=o", "~meshes", "-m", "--cfg", "job", "outer=1", "out.x=2")[0] == [
+        "+output.dir=o", "~input", "-m", "--cfg", "job", "outer=1", "out.x=2"]

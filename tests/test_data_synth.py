@@ -171,7 +171,7 @@ import subprocess  # noqa: E402
 import sys  # noqa: E402
 from pathlib import Path  # noqa: E402
 
-from data_synth.config import SynthConfig, rewrite_overrides  # noqa: E402
+from data_synth.config import SynthConfig, SynthOutputConfig, rewrite_overrides  # noqa: E402
 from data_synth.dataset import shape_plan, write_dataset  # noqa: E402
 from o3dcage.mesh.io import read_mesh  # noqa: E402
 
@@ -221,12 +221,12 @@ def test_rewrite_medial_flag() -> None:
 
 
 def test_write_dataset_valid_and_deterministic(tmp_path: Path) -> None:
-    cfg = SynthConfig(n=len(FAMILIES), out=str(tmp_path / "a"), progress=False)
+    cfg = SynthConfig(n=len(FAMILIES), output=SynthOutputConfig(dir=str(tmp_path / "a")), progress=False)
     cfg.medial.enabled = False
     manifest = write_dataset(cfg)
     _check_dataset(tmp_path / "a", len(FAMILIES))
     assert set(manifest["families"]) == set(FAMILIES)
-    cfg2 = SynthConfig(n=3, out=str(tmp_path / "b"), progress=False)
+    cfg2 = SynthConfig(n=3, output=SynthOutputConfig(dir=str(tmp_path / "b")), progress=False)
     cfg2.medial.enabled = False
     write_dataset(cfg2)
     for entry in manifest["shapes"][:3]:
@@ -238,12 +238,16 @@ def test_cli_writes_valid_dataset(tmp_path: Path) -> None:
     out = tmp_path / "synth"
     n = 4
     proc = subprocess.run(
-        [sys.executable, "-m", "data_synth.cli", f"n={n}", f"out={out}", "medial=false", "progress=false", "seed=100"],
+        [sys.executable, "-m", "data_synth.cli", f"n={n}", f"output.dir={out}", "output.format=obj", "medial=false",
+         "progress=false", "seed=100"],
         cwd=REPO, capture_output=True, text=True, timeout=300,
     )
     assert proc.returncode == 0, proc.stderr
+    assert "deprecated" not in proc.stderr
     manifest = _check_dataset(out, n)
     assert [e["seed"] for e in manifest["shapes"]] == list(range(100, 100 + n))
+    assert all(e["mesh"] == f"meshes/{e['name']}.obj" for e in manifest["shapes"])
+    assert manifest["config"]["output"] == {"format": "obj"}
     # nothing but the dataset in the output directory
     assert sorted(p.name for p in out.iterdir()) == ["labels", "manifest.json", "meshes"]
 
@@ -255,11 +259,18 @@ def test_cli_bad_family_exits_2(tmp_path: Path) -> None:
     )
     assert proc.returncode == 2
     assert "unknown families" in proc.stderr and "Traceback" not in proc.stderr
+    # ``out=`` is the old spelling of ``output.dir=``: one notice, then the run goes on to its config error
+    assert proc.stderr.splitlines()[0] == "o3dcage-synth: 'out=' is deprecated; use 'output.dir='"
+    proc = subprocess.run(
+        [sys.executable, "-m", "data_synth.cli", "n=2", f"output.dir={tmp_path / 'y'}", "output.format=stl"],
+        cwd=REPO, capture_output=True, text=True, timeout=120,
+    )
+    assert proc.returncode == 2 and "output.format must be one of ['ply', 'obj', 'off']" in proc.stderr
 
 
 @pytest.mark.skipif(not _medial_available(), reason="o3dcage.medial.shrinking_ball / o3dcage.mesh.sampling not available")
 def test_dataset_medial_balls_inside(tmp_path: Path) -> None:
-    cfg = SynthConfig(n=1, families=["humanoid"], out=str(tmp_path), progress=False)
+    cfg = SynthConfig(n=1, families=["humanoid"], output=SynthOutputConfig(dir=str(tmp_path)), progress=False)
     cfg.sampling.points = 4000
     cfg.medial.keep = 500
     manifest = write_dataset(cfg)
