@@ -1,4 +1,4 @@
-"""o3dcage-bench: every method on every mesh, failures recorded, the three result files."""
+"""o3dcage-bench: every method on every mesh, failures recorded, the result files, the benchmarks page."""
 from __future__ import annotations
 
 import json
@@ -7,6 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 from conftest import box_arrays, sphere_arrays
 
@@ -217,3 +218,20 @@ def test_isolated_runs_survive_hangs_and_crashes(tmp_path, mesh_folder, monkeypa
     assert rows[0]["error"]["type"] == "Timeout" and rows[0]["seconds"] >= 3.0
     assert rows[1]["error"]["type"] == "WorkerCrashed" and "exit code 7" in rows[1]["error"]["message"]
     assert rows[2]["status"] == "ok"
+
+
+def test_stamp_facts(tmp_path):
+    from o3dcage.apps import stamp
+
+    cpuinfo = tmp_path / "cpuinfo"
+    cpuinfo.write_text("processor\t: 0\nvendor_id\t: X\nmodel name\t: Test CPU 9000 @ 3.0GHz\n\nprocessor\t: 1\n"
+                       "model name\t: Test CPU 9000 @ 3.0GHz\n")
+    assert stamp.cpu_model(cpuinfo) == "Test CPU 9000 @ 3.0GHz"
+    assert stamp.git_commit(None) == ("unknown", "unknown", False)  # outside a checkout
+    assert stamp.git_commit(tmp_path) == ("unknown", "unknown", False)  # not a git repository
+    versions = stamp.package_versions()
+    assert list(versions) == ["numpy", "numba", "open3d", "manifold3d", "torch", "scipy"]
+    assert versions["numpy"] == np.__version__
+    made = stamp.make_stamp("2024-01-02T03:04:05Z", 0.5, None).to_dict()
+    assert made["commit"] == "unknown" and made["loop_s_start"] == 0.5 and made["loop_s_end"] > 0
+    assert made["cpu_cores"] >= 1 and made["python"].count(".") == 2
