@@ -20,6 +20,16 @@ CONFIG_MODULE = "o3dcage.conf"
 CONFIG_PATH = "pkg://o3dcage.conf"
 
 
+def _require(ok: bool, key: str, value: Any, rule: str) -> None:
+    """Raise ConfigError ``"<key> must be <rule>, got <value>"`` unless ``ok``.
+
+    The schemas below call it from ``__post_init__``, so a bad value is refused
+    wherever a config object is built: by hand, or by ``OmegaConf.to_object``
+    from a composed config (:func:`to_object`)."""
+    if not ok:
+        raise ConfigError(f"{key} must be {rule}, got {value!r}")
+
+
 class ComponentsPolicy(str, enum.Enum):
     union = "union"
     largest = "largest"
@@ -46,7 +56,7 @@ class SymmetryMode(str, enum.Enum):
 
 
 class SupportMode(str, enum.Enum):
-    """Which mesh vertices bound a cage face in Eq. 3 (inflate.support)."""
+    """Which mesh vertices bound a cage face in Eq. 3 (inflate.eq5.support)."""
 
     #: the paper: every vertex of the face's part M'
     part = "part"
@@ -67,7 +77,7 @@ class InflateMethod(str, enum.Enum):
     parts = "parts"
     #: one coarse convex hull around the whole mesh (the last resort)
     hull = "hull"
-    #: the mesh itself pushed out by Δd (meshes of at most inflate.mesh_max_faces faces)
+    #: the mesh itself pushed out by Δd (meshes of at most inflate.mesh.max_faces faces)
     mesh = "mesh"
 
 
@@ -81,7 +91,7 @@ class MedialMethod(str, enum.Enum):
 
 
 class PiecePlanes(str, enum.Enum):
-    """Where the planes of a convex piece come from (inflate.piece_planes, parts method)."""
+    """Where the planes of a convex piece come from (inflate.parts.piece_planes)."""
 
     #: the hull of the coarse piece
     coarse = "coarse"
@@ -113,6 +123,9 @@ class InputConfig:
     #: |volume| below this fraction of the bbox diagonal cubed is "near zero"
     min_volume_fraction: float = 1e-6
 
+    def __post_init__(self) -> None:
+        _require(self.weld_tolerance >= 0, "input.weld_tolerance", self.weld_tolerance, ">= 0")
+
 
 @dataclass
 class SamplingConfig:
@@ -123,6 +136,9 @@ class SamplingConfig:
     #: sample normals interpolate corner normals averaged over the faces around each
     #: vertex within this angle of the sample's face (0 = flat triangle normals)
     smooth_angle_deg: float = 30.0
+
+    def __post_init__(self) -> None:
+        _require(self.points >= 1000, "sampling.points", self.points, ">= 1000")
 
 
 @dataclass
@@ -168,6 +184,10 @@ class SkeletonConfig:
     #: node radius = this quantile of the distances to the node's surface samples
     #: (at least the inscribed radius); 0 = inscribed radius
     radius_quantile: float = 0.3
+
+    def __post_init__(self) -> None:
+        _require(self.band_width > 0, "skeleton.band_width", self.band_width, "> 0")
+        _require(0 <= self.radius_quantile <= 1, "skeleton.radius_quantile", self.radius_quantile, "in [0, 1]")
 
 
 @dataclass
@@ -252,6 +272,10 @@ class SectionsConfig:
     #: smallest quad half-size (unit space); thinner quads are widened
     min_quad_half: float = 0.002
 
+    def __post_init__(self) -> None:
+        _require(0 <= self.short_tube_fraction <= 1, "sections.short_tube_fraction", self.short_tube_fraction,
+                 "in [0, 1]")
+
 
 @dataclass
 class SymmetryConfig:
@@ -272,7 +296,8 @@ class SymmetryConfig:
 
 @dataclass
 class CageConfig:
-    method: CageMethod = CageMethod.hull
+    #: ``mat`` (the medial-axis pipeline) or a baseline: ``hull``, ``obb``
+    method: CageMethod = CageMethod.mat
     #: outward offset of baseline cages, fraction of the bbox diagonal
     offset: float = 0.005
     #: cage=mat, coarse cage (:func:`o3dcage.coarse.build.build_coarse_cage`): 0 = a leaf
@@ -282,27 +307,192 @@ class CageConfig:
     #: ... coplanar triangles of the welded cage merge within this distance (unit space; 0 = off)
     merge_tolerance: float = 1e-4
 
+    def __post_init__(self) -> None:
+        _require(self.offset >= 0, "cage.offset", self.offset, ">= 0")
+
 
 @dataclass
-class InflateConfig:
-    """Cage inflation (:mod:`o3dcage.inflate.driver`): Eq. 3-5, repair rounds, fallbacks."""
+class SurfacePointsConfig:
+    """The mesh points that bound the cage faces (``inflate.points``)."""
 
-    #: anchor offset Δd, fraction of the bbox diagonal (0 = tight wrapping)
-    delta: float = 0.002
+    #: spacing of the surface points on long triangles, fraction of the bbox diagonal
+    spacing: float = 0.01
+    #: at most this many extra surface points (the spacing grows to fit)
+    budget: int = 50000
+
+    def __post_init__(self) -> None:
+        _require(self.spacing > 0, "inflate.points.spacing", self.spacing, "> 0")
+        _require(self.budget >= 0, "inflate.points.budget", self.budget, ">= 0")
+
+
+@dataclass
+class CleanConfig:
+    """Clean-up of the coarse cage before and of the cages after inflation (``inflate.clean``)."""
+
+    #: simplify the coarse cage within this fraction of the diagonal first (0 = off)
+    coarse_simplify: float = 0.003
+    #: vertices closer than this fraction of the diagonal are welded (else move as one);
+    #: thinner faces get no anchor plane
+    tie_tolerance: float = 0.001
+    #: degenerate output triangles (lower than this fraction of the diagonal) are welded / flipped away
+    tidy_tolerance: float = 1.0e-6
+
+    def __post_init__(self) -> None:
+        for key in ("coarse_simplify", "tie_tolerance", "tidy_tolerance"):
+            value = getattr(self, key)
+            _require(value >= 0, f"inflate.clean.{key}", value, ">= 0")
+
+
+@dataclass
+class Eq5Config:
+    """The paper's Eq. 3-5 on the coarse cage's own faces (``inflate.eq5``, method ``eq5``)."""
+
     #: λ of Eq. 5: weight of the face-normal term against the proximity term
     lambda_normal: float = 0.1
     #: Eq. 3-5 passes per solve
     iterations: int = 5
-    #: local repair rounds after the iterations (per method)
-    repair_budget: int = 12
     #: weight of the (soft) plane rows against the proximity rows in the least squares
     plane_weight: float = 100.0
-    #: let faces that start outside their part move in to it (the paper keeps them)
-    inward: bool = False
     #: each Eq. 3-5 pass takes the faces' current normals (else the coarse ones throughout)
     update_normals: bool = True
     #: which mesh points bound a face in Eq. 3 (see SupportMode)
     support: SupportMode = SupportMode.nearest
+
+    def __post_init__(self) -> None:
+        _require(self.lambda_normal >= 0, "inflate.eq5.lambda_normal", self.lambda_normal, ">= 0")
+        _require(self.iterations >= 1, "inflate.eq5.iterations", self.iterations, ">= 1")
+        _require(self.plane_weight > 0, "inflate.eq5.plane_weight", self.plane_weight, "> 0")
+
+
+@dataclass
+class PartsConfig:
+    """Convex pieces pushed out to their mesh parts and re-welded (``inflate.parts``, methods
+    ``parts`` and ``split``)."""
+
+    #: the planes of a piece come from its points' hull or the coarse piece
+    piece_planes: PiecePlanes = PiecePlanes.points
+    #: facet normals of a piece within this angle (degrees) merge into one plane
+    piece_angle: float = 16.0
+    #: piece hulls triangulated from qhull instead of manifold3d's hull (which can fold on
+    #: near-degenerate points); a parts / split cage that fails crossing itself is built
+    #: once more this way in any case
+    robust_hulls: bool = False
+    #: manifold3d simplification tolerance of the weld, fraction of the diagonal (0 = off)
+    weld_simplify: float = 0.0005
+
+    def __post_init__(self) -> None:
+        _require(0 <= self.piece_angle <= 90, "inflate.parts.piece_angle", self.piece_angle, "in [0, 90]")
+        _require(self.weld_simplify >= 0, "inflate.parts.weld_simplify", self.weld_simplify, ">= 0")
+
+
+@dataclass
+class SplitConfig:
+    """Concave pieces cut before the parts inflation (``inflate.split``, method ``split``)."""
+
+    #: a piece whose hull has a facet farther than this fraction of the diagonal from its
+    #: points is cut in two (recursively, up to ``depth`` cuts)
+    concavity: float = 0.03
+    depth: int = 2
+    #: ... the most concave pieces first, at most this many cuts in all (null = no limit)
+    budget: Optional[int] = None
+
+    def __post_init__(self) -> None:
+        _require(self.concavity >= 0, "inflate.split.concavity", self.concavity, ">= 0")
+        _require(self.depth >= 0, "inflate.split.depth", self.depth, ">= 0")
+        _require(self.budget is None or self.budget >= 0, "inflate.split.budget", self.budget, "null or >= 0")
+
+
+@dataclass
+class HullConfig:
+    """One coarse convex hull around the whole mesh (``inflate.hull``, method ``hull``)."""
+
+    #: facet normals within this angle (degrees) merge into one plane
+    angle: float = 8.0
+
+    def __post_init__(self) -> None:
+        _require(0 <= self.angle <= 90, "inflate.hull.angle", self.angle, "in [0, 90]")
+
+
+@dataclass
+class MeshMethodConfig:
+    """The mesh itself pushed out by Δd (``inflate.mesh``, method ``mesh``)."""
+
+    #: only for meshes with at most this many faces (offsets of finer meshes cross
+    #: themselves at creases and thin parts too often to be worth the decimation)
+    max_faces: int = 160
+
+    def __post_init__(self) -> None:
+        _require(self.max_faces >= 0, "inflate.mesh.max_faces", self.max_faces, ">= 0")
+
+
+@dataclass
+class DecimateConfig:
+    """Enclosing edge collapses of a verified cage down to ``inflate.max_faces`` (``inflate.decimate``)."""
+
+    #: no collapse may add more than this fraction of the mesh volume
+    max_cost: float = 0.003
+    #: ... raised by this factor when the collapses stall above max_faces, at most
+    #: ``cap_levels`` times
+    cap_growth: float = 2.0
+    cap_levels: int = 5
+    #: the cheapest collapses whose star has at most this many planes get the exact (LP) position
+    lp_planes: int = 16
+    #: ... once the cage has at most this multiple of max_faces faces (earlier collapses are cheap)
+    lp_faces: float = 4.0
+    #: at most this many rounds of collapses per decimation call (then the next cap level, or
+    #: the mesh collapses, go on)
+    rounds: int = 60
+
+    def __post_init__(self) -> None:
+        _require(self.max_cost >= 0, "inflate.decimate.max_cost", self.max_cost, ">= 0")
+        _require(self.cap_growth >= 1.0, "inflate.decimate.cap_growth", self.cap_growth, ">= 1")
+        _require(self.cap_levels >= 0, "inflate.decimate.cap_levels", self.cap_levels, ">= 0")
+        _require(self.lp_planes >= 0, "inflate.decimate.lp_planes", self.lp_planes, ">= 0")
+        _require(self.lp_faces >= 0, "inflate.decimate.lp_faces", self.lp_faces, ">= 0")
+        _require(self.rounds >= 1, "inflate.decimate.rounds", self.rounds, ">= 1")
+
+
+@dataclass
+class MeshCollapseConfig:
+    """Collapses tested against the mesh for a cage the decimation leaves above
+    ``inflate.max_faces`` (``inflate.mesh_collapse``, :mod:`o3dcage.inflate.mesh_collapse`)."""
+
+    #: on: a cage stuck above max_faces gets these collapses, each adding at most the
+    #: volume cap of its level
+    enabled: bool = True
+    #: ... from this cap level on (0: already at the first cap), before the cap is raised
+    level: int = 1
+
+
+@dataclass
+class ShrinkConfig:
+    """Vertices moved back towards the mesh after every decimation (``inflate.shrink``)."""
+
+    #: a shrunk cage the verification finds leaking gets its vertices near the leak put back
+    #: (then verified again) at most this many times before the whole shrink is undone
+    repairs: int = 2
+    #: decimate-then-shrink rounds per cap level (each capped decimation is followed by a shrink)
+    rounds: int = 1
+    #: shrink sweeps after every decimation (0 = off)
+    sweeps: int = 4
+    #: ... but only this many while the cage is still above max_faces (its next decimation
+    #: undoes part of it, so the full sweeps there cost time for little volume)
+    sweeps_between: int = 1
+
+    def __post_init__(self) -> None:
+        _require(self.repairs >= 0, "inflate.shrink.repairs", self.repairs, ">= 0")
+        _require(self.rounds >= 0, "inflate.shrink.rounds", self.rounds, ">= 0")
+        _require(self.sweeps <= 0 or 0 <= self.sweeps_between <= self.sweeps, "inflate.shrink.sweeps_between",
+                 self.sweeps_between, f"in 0..inflate.shrink.sweeps ({self.sweeps})")
+
+
+@dataclass
+class InflateConfig:
+    """Cage inflation (:mod:`o3dcage.inflate.driver`): Eq. 3-5, repair rounds, fallbacks,
+    then decimation and shrink.  The settings of one method or step are in its section."""
+
+    #: anchor offset Δd, fraction of the bbox diagonal (0 = tight wrapping)
+    delta: float = 0.002
     #: methods tried in order until one verifies
     methods: list[InflateMethod] = field(
         default_factory=lambda: [
@@ -311,69 +501,34 @@ class InflateConfig:
     )
     #: after the first method that verifies, these run too; the best verified cage wins
     compete: list[InflateMethod] = field(default_factory=lambda: [InflateMethod.hull])
-    #: simplify the coarse cage within this fraction of the diagonal first (0 = off)
-    coarse_simplify: float = 0.003
-    #: vertices closer than this fraction of the diagonal are welded (else move as one);
-    #: thinner faces get no anchor plane
-    tie_tolerance: float = 0.001
-    #: smallest clearance a face keeps when it gives up Δd to untangle, fraction of the diagonal
-    min_clearance: float = 0.0001
-    #: spacing of the surface points on long triangles, fraction of the bbox diagonal
-    point_spacing: float = 0.01
-    #: at most this many extra surface points (the spacing grows to fit)
-    point_budget: int = 50000
-    #: parts: manifold3d simplification tolerance of the weld, fraction of the diagonal
-    weld_simplify: float = 0.0005
-    #: parts: the planes of a piece come from its points' hull or the coarse piece
-    piece_planes: PiecePlanes = PiecePlanes.points
-    #: split: a piece whose hull has a facet farther than this fraction of the diagonal
-    #: from its points is cut in two (recursively, up to split_depth cuts)
-    split_concavity: float = 0.03
-    split_depth: int = 2
-    #: ... the most concave pieces first, at most this many cuts in all (null = no limit)
-    split_budget: Optional[int] = None
-    #: parts: facet normals of a piece within this angle (degrees) merge into one plane
-    piece_angle: float = 16.0
-    #: parts / split: piece hulls triangulated from qhull instead of manifold3d's hull (which
-    #: can fold on near-degenerate points); a parts / split cage that fails crossing itself
-    #: is built once more this way in any case
-    robust_hulls: bool = False
-    #: hull: facet normals within this angle (degrees) merge into one plane
-    hull_angle: float = 8.0
-    #: degenerate output triangles (lower than this fraction of the diagonal) are welded / flipped away
-    tidy_tolerance: float = 1.0e-6
     #: a verified cage with more faces is decimated (enclosing edge collapses) down to this
     max_faces: int = 160
-    #: no collapse may add more than this fraction of the mesh volume
-    decimate_max_cost: float = 0.003
-    #: ... raised by this factor when the collapses stall above max_faces, at most this many times
-    decimate_cap_growth: float = 2.0
-    decimate_cap_levels: int = 5
-    #: the cheapest collapses whose star has at most this many planes get the exact (LP) position
-    decimate_lp_planes: int = 16
-    #: ... once the cage has at most this multiple of max_faces faces (earlier collapses are cheap)
-    decimate_lp_faces: float = 4.0
-    #: at most this many rounds of collapses per decimation call (then the next cap level, or the
-    #: mesh collapses, go on); 30 was no faster than 60 over the shared meshes (interleaved runs)
-    decimate_rounds: int = 60
-    #: a cage the decimation leaves above max_faces gets collapses tested against the mesh
-    #: (o3dcage/inflate/mesh_collapse.py), each adding at most the cap of its level
-    mesh_collapse: bool = True
-    #: ... from this cap level on (0: already at the first cap), before the cap is raised
-    mesh_collapse_level: int = 1
-    #: a shrunk cage the verification finds leaking gets its vertices near the leak put back
-    #: (then verified again) at most this many times before the whole shrink is undone
-    shrink_repairs: int = 2
-    #: decimate-then-shrink rounds (each capped decimation is followed by a shrink)
-    shrink_rounds: int = 1
-    #: shrink sweeps after every decimation (vertices moved back towards the mesh; 0 = off)
-    shrink_sweeps: int = 4
-    #: ... but only this many while the cage is still above max_faces (its next decimation
-    #: undoes part of it; measured: same c/v on the shared meshes at ~10 % less time)
-    shrink_sweeps_between: int = 1
-    #: mesh: only for meshes with at most this many faces (offsets of finer meshes cross
-    #: themselves at creases and thin parts too often to be worth the decimation)
-    mesh_max_faces: int = 160
+    #: local repair rounds after the solve (eq5) or the weld (parts, split), per method
+    repair_budget: int = 12
+    #: let faces (eq5) and piece planes (parts, split) that start outside their part move
+    #: in to it (the paper keeps them)
+    inward: bool = False
+    #: smallest clearance a face keeps when it gives up Δd to untangle, fraction of the diagonal
+    min_clearance: float = 0.0001
+    points: SurfacePointsConfig = field(default_factory=SurfacePointsConfig)
+    clean: CleanConfig = field(default_factory=CleanConfig)
+    eq5: Eq5Config = field(default_factory=Eq5Config)
+    parts: PartsConfig = field(default_factory=PartsConfig)
+    split: SplitConfig = field(default_factory=SplitConfig)
+    hull: HullConfig = field(default_factory=HullConfig)
+    mesh: MeshMethodConfig = field(default_factory=MeshMethodConfig)
+    decimate: DecimateConfig = field(default_factory=DecimateConfig)
+    mesh_collapse: MeshCollapseConfig = field(default_factory=MeshCollapseConfig)
+    shrink: ShrinkConfig = field(default_factory=ShrinkConfig)
+
+    def __post_init__(self) -> None:
+        _require(self.delta >= 0, "inflate.delta", self.delta, ">= 0")
+        _require(self.max_faces >= 4, "inflate.max_faces", self.max_faces, ">= 4")
+        _require(self.repair_budget >= 0, "inflate.repair_budget", self.repair_budget, ">= 0")
+        _require(self.min_clearance >= 0, "inflate.min_clearance", self.min_clearance, ">= 0")
+        levels = self.decimate.cap_levels
+        _require(0 <= self.mesh_collapse.level <= levels, "inflate.mesh_collapse.level", self.mesh_collapse.level,
+                 f"in 0..inflate.decimate.cap_levels ({levels})")
 
 
 @dataclass
@@ -384,6 +539,10 @@ class VerifyConfig:
     distance_tolerance: float = 1e-5
     #: run the self-intersection check (costly for dense cages)
     self_intersection: bool = True
+
+    def __post_init__(self) -> None:
+        _require(self.volume_tolerance >= 0, "verify.volume_tolerance", self.volume_tolerance, ">= 0")
+        _require(self.distance_tolerance >= 0, "verify.distance_tolerance", self.distance_tolerance, ">= 0")
 
 
 @dataclass
@@ -489,45 +648,12 @@ def compose(overrides: Sequence[str] = (), config_name: str = "config") -> Any:
 
 
 def to_object(cfg: Any) -> Any:
-    """DictConfig -> the typed dataclass tree (``Config`` or ``VerifyAppConfig``)."""
+    """DictConfig -> the typed dataclass tree (``Config`` or ``VerifyAppConfig``).
+
+    ``OmegaConf.to_object`` builds every dataclass through its constructor, so the
+    range checks of their ``__post_init__`` run here and raise ConfigError."""
     from omegaconf import OmegaConf
 
     if isinstance(cfg, (Config, VerifyAppConfig)):
         return cfg
-    obj = OmegaConf.to_object(cfg)
-    validate(obj)
-    return obj
-
-
-def validate(cfg: Any) -> None:
-    """Range checks that the type system cannot express; raises ConfigError."""
-    checks: list[tuple[bool, str]] = []
-    if isinstance(cfg, Config):
-        checks += [
-            (cfg.sampling.points >= 1000, f"sampling.points must be >= 1000, got {cfg.sampling.points}"),
-            (cfg.cage.offset >= 0, f"cage.offset must be >= 0, got {cfg.cage.offset}"),
-            (cfg.inflate.delta >= 0, f"inflate.delta must be >= 0, got {cfg.inflate.delta}"),
-            (cfg.inflate.iterations >= 1, f"inflate.iterations must be >= 1, got {cfg.inflate.iterations}"),
-            (cfg.inflate.decimate_rounds >= 1,
-             f"inflate.decimate_rounds must be >= 1, got {cfg.inflate.decimate_rounds}"),
-            (cfg.inflate.decimate_cap_levels >= 0 and cfg.inflate.decimate_cap_growth >= 1.0,
-             "inflate.decimate_cap_levels must be >= 0 and inflate.decimate_cap_growth >= 1, got "
-             f"{cfg.inflate.decimate_cap_levels} and {cfg.inflate.decimate_cap_growth}"),
-            (0 <= cfg.inflate.mesh_collapse_level <= cfg.inflate.decimate_cap_levels,
-             f"inflate.mesh_collapse_level must be in 0..decimate_cap_levels ({cfg.inflate.decimate_cap_levels}), "
-             f"got {cfg.inflate.mesh_collapse_level}"),
-            (cfg.inflate.shrink_repairs >= 0, f"inflate.shrink_repairs must be >= 0, got {cfg.inflate.shrink_repairs}"),
-            (0 <= cfg.inflate.shrink_sweeps_between <= max(cfg.inflate.shrink_sweeps, 0)
-             or cfg.inflate.shrink_sweeps <= 0,
-             f"inflate.shrink_sweeps_between must be in 0..shrink_sweeps ({cfg.inflate.shrink_sweeps}), "
-             f"got {cfg.inflate.shrink_sweeps_between}"),
-            (cfg.skeleton.band_width > 0, f"skeleton.band_width must be > 0, got {cfg.skeleton.band_width}"),
-        ]
-    inp = cfg.input
-    checks += [
-        (inp.weld_tolerance >= 0, f"input.weld_tolerance must be >= 0, got {inp.weld_tolerance}"),
-        (cfg.verify.volume_tolerance >= 0, "verify.volume_tolerance must be >= 0"),
-    ]
-    for ok, message in checks:
-        if not ok:
-            raise ConfigError(message)
+    return OmegaConf.to_object(cfg)

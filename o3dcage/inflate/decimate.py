@@ -22,6 +22,8 @@ Rounds repeat until the face target is met or nothing can collapse.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numba
 import numpy as np
 
@@ -165,6 +167,102 @@ def volume_gradient(
     return np.where(on_edge[..., None], 0.0, corner_cross[sid, pos]).sum(axis=1) / 6.0
 
 
+@dataclass(frozen=True, eq=False, slots=True)
+class DecimationFacts:
+    """What one :func:`decimate_enclosing` call did: rounds run, collapses kept, collapses undone."""
+
+    rounds: int
+    collapses: int
+    undone: int
+
+    def to_dict(self) -> dict[str, int]:
+        return {"rounds": self.rounds, "collapses": self.collapses, "undone": self.undone}
+
+
+@dataclass(frozen=True, eq=False, slots=True)
+class DecimationResult:
+    """The decimated cage: vertices (k, 3) float64, faces (g, 3) int64, and its facts."""
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    facts: DecimationFacts
+
+
+@dataclass(slots=True)
+class _CostCache:
+    """Per-edge collapse positions and costs of the last round, keyed by ``a * n + b``
+    (ascending: the edges come sorted); ``refined``: the LP placement ran on it."""
+
+    key: np.ndarray
+    pos: np.ndarray
+    cost: np.ndarray
+    refined: np.ndarray
+
+    @staticmethod
+    def empty() -> "_CostCache":
+        return _CostCache(np.zeros(0, dtype=np.int64), np.zeros((0, 3)), np.zeros(0), np.zeros(0, dtype=bool))
+
+
+@dataclass(frozen=True, eq=False, slots=True)
+class _LpPolicy:
+    """When the cheapest candidates of a round get the exact LP position (see :func:`decimate_enclosing`)."""
+
+    planes: int
+    faces_factor: float
+    batch_fraction: float
+    target_faces: int
+
+
+def _want(batch_fraction: float, faces: int, target_faces: int) -> int:
+    """How many collapses a round takes at most: a batch, but no more than the target needs."""
+    return max(1, min(int(batch_fraction * faces / 2), (faces - target_faces + 1) // 2))
+
+
+def _round_costs(
+    v: np.ndarray, f: np.ndarray, edges: np.ndarray, key: np.ndarray, table: np.ndarray, normals: np.ndarray,
+    clearance: float, cache: _CostCache, dirty: np.ndarray, lp: _LpPolicy,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Position (e, 3) and cost (e,) of every edge's collapse this round: the cached
+    ones where neither endpoint's neighbourhood changed, fresh candidates elsewhere,
+    the cheapest of them placed exactly (LP) once the cage is small enough.  The
+    cache is updated in place."""
+    slot = np.clip(np.searchsorted(cache.key, key), 0, max(len(cache.key) - 1, 0))
+    known = (len(cache.key) > 0) & ~dirty[edges[:, 0]] & ~dirty[edges[:, 1]]
+    if len(cache.key):
+        known &= cache.key[slot] == key
+    pos = np.empty((len(edges), 3))
+    cost = np.empty(len(edges))
+    if np.any(known):
+        pos[known], cost[known] = cache.pos[slot[known]], cache.cost[slot[known]]
+    fresh = ~known
+    if np.any(fresh):
+        pos[fresh], cost[fresh] = collapse_candidates(v, f, edges[fresh], table, normals, clearance)
+    if lp.planes > 0 and len(f) <= lp.faces_factor * lp.target_faces:
+        # exact placement for the cheapest candidates not refined yet
+        refined = np.zeros(len(edges), dtype=bool)
+        if np.any(known):
+            refined[known] = cache.refined[slot[known]]
+        top = np.argsort(cost, kind="stable")[: 3 * _want(lp.batch_fraction, len(f), lp.target_faces)]
+        top = top[~refined[top]]
+        if len(top):
+            pos[top], cost[top] = _lp_refine(v, f, edges[top], table, normals, clearance, pos[top], cost[top],
+                                             max_planes=lp.planes)
+            refined[top] = True
+        cache.refined = refined
+    else:
+        cache.refined = np.zeros(len(edges), dtype=bool)
+    cache.key, cache.pos, cache.cost = key, pos.copy(), cost.copy()
+    return pos, cost
+
+
+def _compact(v: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The vertices (k, 3) the faces use, and the faces (g, 3) renumbered onto them."""
+    used = np.unique(f)
+    remap = np.full(len(v), -1, dtype=np.int64)
+    remap[used] = np.arange(len(used))
+    return v[used], remap[f]
+
+
 def decimate_enclosing(
     vertices: np.ndarray,
     faces: np.ndarray,
@@ -175,7 +273,7 @@ def decimate_enclosing(
     max_cost: float = np.inf,
     lp_planes: int = 16,
     lp_faces_factor: float = np.inf,
-) -> tuple[np.ndarray, np.ndarray, dict]:
+) -> DecimationResult:
     """Collapse edges of a closed, self-intersection-free cage down to about
     ``target_faces`` while it keeps containing itself (see module doc).
 
@@ -184,8 +282,7 @@ def decimate_enclosing(
     collapse may add more volume than this (so the target may not be met);
     ``lp_planes``: the cheapest candidates of each round whose star has at most
     this many planes get the exact (LP) position (0 = heuristic only), once the
-    cage has at most ``lp_faces_factor`` × ``target_faces`` faces.  Returns
-    (vertices (k, 3), faces (g, 3) int64, facts).
+    cage has at most ``lp_faces_factor`` × ``target_faces`` faces.
     """
     v = np.array(vertices, dtype=np.float64, copy=True)
     f = np.array(faces, dtype=np.int64, copy=True)
@@ -194,10 +291,8 @@ def decimate_enclosing(
     rounds = collapses = undone = 0
     failed: set[tuple[int, int]] = set()  # collapses undone since their neighbourhood last changed
     n = len(v)  # vertex ids stay valid: a collapse moves a and retires b
-    cache_key = np.zeros(0, dtype=np.int64)
-    cache_pos = np.zeros((0, 3))
-    cache_cost = np.zeros(0)
-    cache_refined = np.zeros(0, dtype=bool)
+    cache = _CostCache.empty()
+    lp = _LpPolicy(lp_planes, lp_faces_factor, batch_fraction, target_faces)
     dirty = np.ones(n, dtype=bool)
     for rounds in range(1, max_rounds + 1):
         if len(f) <= target_faces:
@@ -206,40 +301,13 @@ def decimate_enclosing(
         normals, _ = face_normals(v, f)
         edges, _, _ = undirected_edges(f)
         key = edges[:, 0] * n + edges[:, 1]
-        slot = np.clip(np.searchsorted(cache_key, key), 0, max(len(cache_key) - 1, 0))
-        known = (len(cache_key) > 0) & ~dirty[edges[:, 0]] & ~dirty[edges[:, 1]]
-        if len(cache_key):
-            known &= cache_key[slot] == key
-        pos = np.empty((len(edges), 3))
-        cost = np.empty(len(edges))
-        if np.any(known):
-            pos[known], cost[known] = cache_pos[slot[known]], cache_cost[slot[known]]
-        fresh = ~known
-        if np.any(fresh):
-            pos[fresh], cost[fresh] = collapse_candidates(v, f, edges[fresh], table, normals, clearance)
-        if lp_planes > 0 and len(f) <= lp_faces_factor * target_faces:
-            # exact placement for the cheapest candidates not refined yet
-            refined = np.zeros(len(edges), dtype=bool)
-            if np.any(known):
-                refined[known] = cache_refined[slot[known]]
-            want0 = max(1, min(int(batch_fraction * len(f) / 2), (len(f) - target_faces + 1) // 2))
-            top = np.argsort(cost, kind="stable")[: 3 * want0]
-            top = top[~refined[top]]
-            if len(top):
-                pos[top], cost[top] = _lp_refine(v, f, edges[top], table, normals, clearance, pos[top], cost[top],
-                                                 max_planes=lp_planes)
-                refined[top] = True
-            cache_refined = refined
-        else:
-            cache_refined = np.zeros(len(edges), dtype=bool)
-        cache_key, cache_pos, cache_cost = key, pos.copy(), cost.copy()  # edges come sorted by key
+        pos, cost = _round_costs(v, f, edges, key, table, normals, clearance, cache, dirty, lp)
         if failed:
             fkey = np.array([a * n + b for a, b in failed], dtype=np.int64)
             cost = np.where(np.isin(key, fkey), np.inf, cost)
         order = np.argsort(cost, kind="stable")
         order = order[np.isfinite(cost[order]) & (cost[order] <= max_cost)]
-        want = max(1, min(int(batch_fraction * len(f) / 2), (len(f) - target_faces + 1) // 2))
-        chosen = independent_collapses(order, edges, f, table, want)
+        chosen = independent_collapses(order, edges, f, table, _want(batch_fraction, len(f), target_faces))
         if not chosen:
             break
         f_new, v_new, changed = apply_collapses(f, v, edges[chosen], pos[chosen], table)
@@ -259,10 +327,8 @@ def decimate_enclosing(
         dirty[ring] = True
         failed = {(a, b) for a, b in failed if not dirty[a] and not dirty[b]}
         f, v = f_new, v_new
-    used = np.unique(f)
-    remap = np.full(len(v), -1, dtype=np.int64)
-    remap[used] = np.arange(len(used))
-    return v[used], remap[f], {"rounds": rounds, "collapses": collapses, "undone": undone}
+    v_out, f_out = _compact(v, f)
+    return DecimationResult(v_out, f_out, DecimationFacts(rounds=rounds, collapses=collapses, undone=undone))
 
 
 def independent_collapses(
@@ -490,6 +556,105 @@ def _star_gradient(f: np.ndarray, corner_cross: np.ndarray, fid: int, a: int, b:
 
 
 @numba.njit(cache=True)
+def _gather_star(
+    a: int, b: int, f: np.ndarray, table: np.ndarray, normals: np.ndarray, clearance: float, offset: np.ndarray,
+    corner_cross: np.ndarray, volume: np.ndarray, sid: np.ndarray, nrm: np.ndarray, dd: np.ndarray,
+    sums: np.ndarray, gram: np.ndarray, rhs: np.ndarray,
+) -> tuple[int, float]:
+    """The star of edge (a, b) into the work arrays: face ids ``sid``, their planes
+    ``nrm`` (S, 3) . x >= ``dd`` (S,) (offset + clearance); ``sums`` (4, 3): the sums
+    of the normals over the star, over a's fan and over b's fan, and the volume
+    gradient c of the collapse; ``gram`` (3, 3) and ``rhs`` (3,): the normal
+    equations of the planes.  Returns (star size, the old star's volume)."""
+    na = _fan_into(a, table, sid, 0)  # a's fan first, then b's (a face on the edge twice)
+    s_count = _fan_into(b, table, sid, na)
+    sums[:] = 0.0
+    gram[:] = 0.0
+    rhs[:] = 0.0
+    old = 0.0
+    for s in range(s_count):
+        t = sid[s]
+        for d in range(3):
+            nrm[s, d] = normals[t, d]
+        dd[s] = offset[t] + clearance
+        for d in range(3):
+            sums[0, d] += nrm[s, d]
+            if s < na:
+                sums[1, d] += nrm[s, d]
+            else:
+                sums[2, d] += nrm[s, d]
+            rhs[d] += nrm[s, d] * dd[s]
+            for q in range(3):
+                gram[d, q] += nrm[s, d] * nrm[s, q]
+        _star_gradient(f, corner_cross, t, a, b, sums[3])
+        # the old star's volume, each face once (a face of b's fan holding a is in a's fan too)
+        if s < na or not _holds(f, t, a):
+            old += volume[t]
+    for d in range(3):
+        sums[3, d] /= 6.0
+    return s_count, old
+
+
+@numba.njit(cache=True)
+def _start_points(v: np.ndarray, a: int, b: int, gram: np.ndarray, rhs: np.ndarray, starts: np.ndarray) -> None:
+    """The two starting points of a collapse into ``starts`` (2, 3): the midpoint of
+    (a, b) and the least-squares point of the star's planes (the midpoint when that
+    lies more than four edge lengths away)."""
+    for d in range(3):
+        gram[d, d] += 1e-9
+    lsq = _solve3(gram, rhs)
+    length = 0.0
+    far = 0.0
+    for d in range(3):
+        starts[0, d] = 0.5 * (v[a, d] + v[b, d])
+        length += (v[a, d] - v[b, d]) ** 2
+    for d in range(3):
+        far += (lsq[d] - starts[0, d]) ** 2
+    if np.sqrt(far) > 4.0 * np.sqrt(length):
+        lsq = starts[0].copy()
+    starts[1] = lsq
+
+
+@numba.njit(cache=True)
+def _cheapest_push(
+    starts: np.ndarray, dirs: np.ndarray, nrm: np.ndarray, dd: np.ndarray, s_count: int, c: np.ndarray,
+    slack: np.ndarray, best: np.ndarray, cost: np.ndarray, e: int,
+) -> None:
+    """Push each starting point along each direction just far enough to clear every
+    plane of the star; the cheapest point (volume c . x) that clears them all goes
+    to ``best[e]``, its volume to ``cost[e]`` (left at inf when none does)."""
+    for p in range(2):
+        for s in range(s_count):
+            slack[p, s] = dd[s] - (nrm[s, 0] * starts[p, 0] + nrm[s, 1] * starts[p, 1] + nrm[s, 2] * starts[p, 2])
+    for q in range(3):
+        uu = dirs[q]
+        for p in range(2):
+            blocked = False
+            tmax = 0.0
+            for s in range(s_count):
+                if slack[p, s] > 0:
+                    nu = nrm[s, 0] * uu[0] + nrm[s, 1] * uu[1] + nrm[s, 2] * uu[2]
+                    if nu <= 1e-6:
+                        blocked = True
+                        break
+                    tmax = max(tmax, slack[p, s] / nu)
+            if blocked:
+                continue
+            x = starts[p] + tmax * uu
+            ok = True
+            for s in range(s_count):
+                if nrm[s, 0] * x[0] + nrm[s, 1] * x[1] + nrm[s, 2] * x[2] < dd[s] - 1e-12:
+                    ok = False
+                    break
+            if not ok:
+                continue
+            vol = c[0] * x[0] + c[1] * x[1] + c[2] * x[2]
+            if vol < cost[e]:
+                best[e] = x
+                cost[e] = vol
+
+
+@numba.njit(cache=True)
 def _candidates_kernel(
     v: np.ndarray, f: np.ndarray, edges: np.ndarray, table: np.ndarray, normals: np.ndarray, clearance: float,
     offset: np.ndarray, corner_cross: np.ndarray, volume: np.ndarray,
@@ -506,81 +671,17 @@ def _candidates_kernel(
     slack = np.empty((2, 2 * width))
     starts = np.empty((2, 3))
     dirs = np.empty((3, 3))
+    sums = np.empty((4, 3))
+    gram = np.empty((3, 3))
+    rhs = np.empty(3)
     for e in range(ne):
         a, b = edges[e, 0], edges[e, 1]
-        na = _fan_into(a, table, sid, 0)  # a's fan first, then b's (a face on the edge twice)
-        s_count = _fan_into(b, table, sid, na)
-        u = np.zeros(3)
-        ua = np.zeros(3)
-        ub = np.zeros(3)
-        c = np.zeros(3)
-        gram = np.zeros((3, 3))
-        rhs = np.zeros(3)
-        old = 0.0
-        for s in range(s_count):
-            t = sid[s]
-            for d in range(3):
-                nrm[s, d] = normals[t, d]
-            dd[s] = offset[t] + clearance
-            for d in range(3):
-                u[d] += nrm[s, d]
-                if s < na:
-                    ua[d] += nrm[s, d]
-                else:
-                    ub[d] += nrm[s, d]
-                rhs[d] += nrm[s, d] * dd[s]
-                for q in range(3):
-                    gram[d, q] += nrm[s, d] * nrm[s, q]
-            _star_gradient(f, corner_cross, t, a, b, c)
-            # the old star's volume, each face once (a face of b's fan holding a is in a's fan too)
-            if s < na or not _holds(f, t, a):
-                old += volume[t]
-        c /= 6.0
-        for d in range(3):
-            gram[d, d] += 1e-9
-        lsq = _solve3(gram, rhs)
-        length = 0.0
-        far = 0.0
-        for d in range(3):
-            starts[0, d] = 0.5 * (v[a, d] + v[b, d])
-            length += (v[a, d] - v[b, d]) ** 2
-        for d in range(3):
-            far += (lsq[d] - starts[0, d]) ** 2
-        if np.sqrt(far) > 4.0 * np.sqrt(length):
-            lsq = starts[0].copy()
-        starts[1] = lsq
-        dirs[0] = _unit3(u)
-        dirs[1] = _unit3(ua)
-        dirs[2] = _unit3(ub)
-        for p in range(2):
-            for s in range(s_count):
-                slack[p, s] = dd[s] - (nrm[s, 0] * starts[p, 0] + nrm[s, 1] * starts[p, 1] + nrm[s, 2] * starts[p, 2])
+        s_count, old = _gather_star(a, b, f, table, normals, clearance, offset, corner_cross, volume, sid, nrm, dd,
+                                    sums, gram, rhs)
+        _start_points(v, a, b, gram, rhs, starts)
         for q in range(3):
-            uu = dirs[q]
-            for p in range(2):
-                blocked = False
-                tmax = 0.0
-                for s in range(s_count):
-                    if slack[p, s] > 0:
-                        nu = nrm[s, 0] * uu[0] + nrm[s, 1] * uu[1] + nrm[s, 2] * uu[2]
-                        if nu <= 1e-6:
-                            blocked = True
-                            break
-                        tmax = max(tmax, slack[p, s] / nu)
-                if blocked:
-                    continue
-                x = starts[p] + tmax * uu
-                ok = True
-                for s in range(s_count):
-                    if nrm[s, 0] * x[0] + nrm[s, 1] * x[1] + nrm[s, 2] * x[2] < dd[s] - 1e-12:
-                        ok = False
-                        break
-                if not ok:
-                    continue
-                vol = c[0] * x[0] + c[1] * x[1] + c[2] * x[2]
-                if vol < cost[e]:
-                    best[e] = x
-                    cost[e] = vol
+            dirs[q] = _unit3(sums[q])
+        _cheapest_push(starts, dirs, nrm, dd, s_count, sums[3], slack, best, cost, e)
         cost[e] -= old
     return best, cost
 

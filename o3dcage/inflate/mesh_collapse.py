@@ -33,6 +33,8 @@ collapses is re-tested without them.  The tests are in float32 ray precision
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from o3dcage.inflate.solve import incident_table
@@ -136,6 +138,71 @@ class _EdgeCosts:
         self.dv[~np.isfinite(hull_cost), 3] = np.inf
 
 
+@dataclass(frozen=True, eq=False, slots=True)
+class MeshCollapseFacts:
+    """What one :func:`collapse_against_mesh` call did: rounds run, collapses kept,
+    collapses undone, and of those the ones the cage tests and the mesh tests refused."""
+
+    rounds: int
+    collapses: int
+    undone: int
+    refused_by_cage: int
+    refused_by_mesh: int
+
+    def to_dict(self) -> dict[str, int]:
+        return {"rounds": self.rounds, "collapses": self.collapses, "undone": self.undone,
+                "refused_by_cage": self.refused_by_cage, "refused_by_mesh": self.refused_by_mesh}
+
+
+@dataclass(frozen=True, eq=False, slots=True)
+class MeshCollapseResult:
+    """The cage after the collapses: vertices (k, 3) float64, faces (h, 3) int64, and its facts."""
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    facts: MeshCollapseFacts
+
+
+@dataclass(slots=True)
+class _Tally:
+    """Counts of one :func:`collapse_against_mesh` call."""
+
+    collapses: int = 0
+    undone: int = 0
+    refused_by_cage: int = 0
+    refused_by_mesh: int = 0
+
+
+def _tested_collapses(
+    mesh: MeshSide, v: np.ndarray, f: np.ndarray, geometry: _EdgeCosts, pick: np.ndarray, chosen: list[int],
+    clearance: float, eps: float, refused: set[tuple[int, int, int]], tally: _Tally,
+) -> tuple[list[int], tuple[np.ndarray, np.ndarray] | None]:
+    """Apply the ``chosen`` collapses (edge ids, candidate ``pick`` per edge) and test
+    them, re-testing without the refused ones: the cage tests first, the (costlier)
+    mesh tests only on a set the cage tests pass, at most three times.  Refused
+    collapses go to ``refused`` (edge, candidate) and ``tally``.  Returns the
+    collapses kept and the cage (faces, vertices) they give, or None when no set passed."""
+    edges = geometry.edges
+    mesh_tests = 0
+    while chosen and mesh_tests < 3:
+        pos = geometry.cands[chosen, pick[chosen]]
+        f_new, v_new, changed = apply_collapses(f, v, edges[chosen], pos, geometry.table)
+        bad_cage = bad_collapses(v_new, f_new, changed, geometry.normals, eps)
+        bad_mesh = np.zeros_like(bad_cage)
+        if not np.any(bad_cage):
+            bad_mesh = _mesh_refusals(mesh, v_new, f_new, changed, 0.5 * clearance, v, f)
+            mesh_tests += 1
+        bad = bad_cage | bad_mesh
+        if not np.any(bad):
+            return chosen, (f_new, v_new)
+        tally.undone += int(bad.sum())
+        tally.refused_by_cage += int(bad_cage.sum())
+        tally.refused_by_mesh += int(bad_mesh.sum())
+        refused.update((int(edges[c, 0]), int(edges[c, 1]), int(pick[c])) for c, b in zip(chosen, bad) if b)
+        chosen = [c for c, b in zip(chosen, bad) if not b]
+    return chosen, None
+
+
 def collapse_against_mesh(
     cage_vertices: np.ndarray,
     cage_faces: np.ndarray,
@@ -146,7 +213,7 @@ def collapse_against_mesh(
     max_rounds: int = 40,
     batch_fraction: float = 0.25,
     patience: int = 3,
-) -> tuple[np.ndarray, np.ndarray, dict]:
+) -> MeshCollapseResult:
     """Collapse edges of an enclosing cage towards ``target_faces`` while the
     mesh stays inside (module doc).
 
@@ -155,8 +222,7 @@ def collapse_against_mesh(
     ``clearance``: new faces keep about half of it from every mesh point (module doc);
     ``max_cost``: no collapse may add more volume than this (one that removes
     volume is always welcome); it stops after ``patience`` rounds in a row
-    without a collapse.  Returns (vertices (k, 3), faces (h, 3) int64, facts:
-    rounds, collapses, refusals by cause).  Deterministic.
+    without a collapse.  Deterministic.
     """
     v = np.array(cage_vertices, dtype=np.float64, copy=True)
     f = np.array(cage_faces, dtype=np.int64, copy=True)
@@ -164,19 +230,19 @@ def collapse_against_mesh(
     scale = float(np.linalg.norm(v.max(axis=0) - v.min(axis=0))) or 1.0
     eps = 1e-9 * scale
     refused: set[tuple[int, int, int]] = set()  # (a, b, candidate) refused since the star last changed
-    rounds = collapses = undone = idle = refused_cage = refused_mesh = 0
+    rounds = idle = 0
+    tally = _Tally()
     geometry = None  # the round's per-edge terms: kept while the cage stays the same
     for rounds in range(1, max_rounds + 1):
         if len(f) <= target_faces or idle >= patience:
             break
         if geometry is None:
             geometry = _EdgeCosts(v, f, n)
-        table, normals, edges, cands = geometry.table, geometry.normals, geometry.edges, geometry.cands
-        dv = geometry.dv
+        edges, dv = geometry.edges, geometry.dv
         if refused:
             # each refused (a, b, candidate) as one code, matched against every edge's four
             key = np.array(list(refused), dtype=np.int64)
-            width = cands.shape[1]
+            width = geometry.cands.shape[1]
             codes = (edges[:, 0] * n + edges[:, 1])[:, None] * width + np.arange(width)
             dv = np.where(np.isin(codes, (key[:, 0] * n + key[:, 1]) * width + key[:, 2]), np.inf, dv)
         pick = np.argmin(np.abs(dv), axis=1)
@@ -184,43 +250,24 @@ def collapse_against_mesh(
         order = np.argsort(np.abs(cost), kind="stable")
         order = order[np.isfinite(cost[order]) & (cost[order] <= max_cost)]
         want = max(1, min(int(batch_fraction * len(f) / 2), (len(f) - target_faces + 1) // 2))
-        chosen = independent_collapses(order, edges, f, table, want)
+        chosen = independent_collapses(order, edges, f, geometry.table, want)
         if not chosen:
             break
-        # re-tested without the refused ones: the cage tests first, the (costlier) mesh
-        # tests only on a set the cage tests pass, at most three times a round
-        mesh_tests = 0
-        accepted = False
-        while chosen and mesh_tests < 3:
-            pos = cands[chosen, pick[chosen]]
-            f_new, v_new, changed = apply_collapses(f, v, edges[chosen], pos, table)
-            bad_cage = bad_collapses(v_new, f_new, changed, normals, eps)
-            bad_mesh = np.zeros_like(bad_cage)
-            if not np.any(bad_cage):
-                bad_mesh = _mesh_refusals(mesh, v_new, f_new, changed, 0.5 * clearance, v, f)
-                mesh_tests += 1
-            bad = bad_cage | bad_mesh
-            if not np.any(bad):
-                accepted = True
-                break
-            undone += int(bad.sum())
-            refused_cage += int(bad_cage.sum())
-            refused_mesh += int(bad_mesh.sum())
-            refused.update((int(edges[c, 0]), int(edges[c, 1]), int(pick[c])) for c, b in zip(chosen, bad) if b)
-            chosen = [c for c, b in zip(chosen, bad) if not b]
-        if not accepted:
+        chosen, accepted = _tested_collapses(mesh, v, f, geometry, pick, chosen, clearance, eps, refused, tally)
+        if accepted is None:
             idle += 1
             continue
         idle = 0
-        collapses += len(chosen)
+        tally.collapses += len(chosen)
+        table = geometry.table
         star = np.concatenate([table[edges[chosen, 0]].ravel(), table[edges[chosen, 1]].ravel()])
         ring = set(np.unique(f[star[star >= 0]]).tolist())
         refused = {r for r in refused if r[0] not in ring and r[1] not in ring}
-        f, v = f_new, v_new
+        f, v = accepted
         geometry = None
     used = np.unique(f)
     remap = np.full(len(v), -1, dtype=np.int64)
     remap[used] = np.arange(len(used))
-    facts = {"rounds": rounds, "collapses": collapses, "undone": undone,
-             "refused_by_cage": refused_cage, "refused_by_mesh": refused_mesh}
-    return v[used], remap[f], facts
+    facts = MeshCollapseFacts(rounds=rounds, collapses=tally.collapses, undone=tally.undone,
+                              refused_by_cage=tally.refused_by_cage, refused_by_mesh=tally.refused_by_mesh)
+    return MeshCollapseResult(v[used], remap[f], facts)

@@ -28,6 +28,37 @@ from o3dcage.geometry.manifold_ops import status_name
 from o3dcage.geometry.vec3 import cross
 
 
+@dataclass(frozen=True, eq=False, slots=True)
+class Planes:
+    """Half-spaces ``normals @ x <= offsets`` of a convex polytope: normals (p, 3)
+    unit, offsets (p,), and center (3,) an interior point."""
+
+    normals: np.ndarray
+    offsets: np.ndarray
+    center: np.ndarray
+
+
+@dataclass(frozen=True, eq=False, slots=True)
+class Weld:
+    """The union of the pieces: vertices (c, 3) float64, faces (f, 3) int32,
+    face_part (f,) int32 the part of each face, face_piece (f,) int64 the index
+    of the piece each face came from (-1 if unknown)."""
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    face_part: np.ndarray
+    face_piece: np.ndarray
+
+
+@dataclass(frozen=True, eq=False, slots=True)
+class CachedSolid:
+    """A piece's solid from an earlier weld and the key of the piece it was built
+    from (:func:`_piece_key`): it serves while the piece's key is unchanged."""
+
+    key: tuple
+    solid: object  # m3d.Manifold
+
+
 @dataclass(slots=True)
 class Piece:
     """One convex piece: half-spaces ``normals @ x <= offsets``.
@@ -65,21 +96,19 @@ def coarse_pieces(
         planes = support_planes(v[np.unique(f[fp == p])], angle_deg)
         if planes is None:
             continue
-        normals, offsets, center = planes
         corners = v[np.unique(f[fp == p])]
-        pieces.append(Piece(p, normals, offsets, offsets.copy(), center, corners))
+        pieces.append(Piece(p, planes.normals, planes.offsets, planes.offsets.copy(), planes.center, corners))
     return pieces
 
 
-def support_planes(points: np.ndarray, angle_deg: float) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+def support_planes(points: np.ndarray, angle_deg: float) -> Planes | None:
     """Supporting planes of the convex hull of ``points`` (k, 3).
 
     The hull's facets, coplanar ones merged; with ``angle_deg`` > 0, facets
     whose normals lie within that angle of a larger facet's normal join it
     (greedy by area) and the group's plane is the support plane along its
     area-weighted normal — a polytope that still contains the hull, with fewer
-    faces.  Returns (normals (p, 3), offsets (p,), interior point (3,)) or None
-    for a flat / degenerate set.
+    faces.  None for a flat / degenerate set.
     """
     import manifold3d as m3d
 
@@ -103,7 +132,7 @@ def support_planes(points: np.ndarray, angle_deg: float) -> tuple[np.ndarray, np
     np.add.at(normals, label, n * area[:, None])
     normals /= np.linalg.norm(normals, axis=1, keepdims=True)
     offsets = np.max(normals @ hv.T, axis=1)
-    return normals, offsets, hv.mean(axis=0)
+    return Planes(normals, offsets, hv.mean(axis=0))
 
 
 def _greedy_groups(n: np.ndarray, order: np.ndarray, cos: float) -> np.ndarray:
@@ -140,8 +169,8 @@ def hull_manifold(points: np.ndarray, robust: bool = False):  # -> m3d.Manifold
     By default manifold3d's own hull.  For near-degenerate point sets (many
     nearly coplanar points: the octahedral offsets of a sliver hull, clusters
     of half-space vertices) that hull can come out folded — tiny triangles
-    turned over that cross their neighbours (seen on a synthetic airplane: 7
-    crossings in a 340-face piece, none for the same points in another order).
+    turned over that cross their neighbours, and whether they do depends even
+    on the order of the points.
     ``robust=True`` triangulates qhull's hull instead (facets oriented by
     qhull's outward facet normals), falling back to manifold3d's when that
     mesh is not a valid manifold."""
@@ -195,8 +224,8 @@ def _bounded_near(polytope: np.ndarray, reference: np.ndarray, margin: float, re
     around (r, 3): within their bounding box grown by ``reach`` × its diagonal
     plus twice the margin.  Merged facet planes of a flat or sliver piece can
     leave its half-spaces open along the flat directions, and qhull then
-    returns far-away vertices (seen: a two-plane tube piece of 9 × the mesh
-    volume); such a piece falls back to its scaled hull."""
+    returns far-away vertices (a two-plane tube piece can then span many times
+    the mesh volume); such a piece falls back to its scaled hull."""
     if len(polytope) < 4:
         return False
     if len(reference) == 0:
@@ -263,12 +292,11 @@ def _piece_key(piece: Piece, robust: bool) -> tuple:
 
 
 def weld(
-    pieces: list[Piece], simplify: float, robust: bool = False, solids_cache: dict[int, tuple] | None = None
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Union of the pieces: ((c, 3) vertices, (f, 3) int32 faces, (f,) int32
-    part, (f,) int64 index of the piece each face came from; -1 if unknown).
+    pieces: list[Piece], simplify: float, robust: bool = False, solids_cache: dict[int, CachedSolid] | None = None
+) -> Weld:
+    """Union of the pieces, simplified within ``simplify`` (0 = not).
     ``robust``: every piece's hull from qhull (:func:`hull_manifold`).
-    ``solids_cache``: piece index -> (key, solid) of earlier welds of the same
+    ``solids_cache``: piece index -> its solid of earlier welds of the same
     pieces (filled here); a piece unchanged since (same planes, offsets,
     points, margin) reuses its solid instead of intersecting its half-spaces again."""
     import manifold3d as m3d
@@ -277,15 +305,15 @@ def weld(
     for k, piece in enumerate(pieces):
         key = _piece_key(piece, robust) if solids_cache is not None else None
         cached = solids_cache.get(k) if solids_cache is not None else None
-        if cached is not None and cached[0] == key:
-            solid = cached[1]
+        if cached is not None and cached.key == key:
+            solid = cached.solid
         else:
             try:
                 solid = piece_manifold(piece, robust)
             except StageError:
                 continue  # a degenerate piece: what it should cover is left to the repair rounds
             if solids_cache is not None:
-                solids_cache[k] = (key, solid)
+                solids_cache[k] = CachedSolid(key, solid)
         solid = solid.as_original()  # a fresh id per weld, in piece order
         piece_of[int(solid.original_id())] = k
         solids.append(solid)
@@ -311,7 +339,7 @@ def weld(
     if len(fk) != len(f):
         fk = np.full(len(f), -1, dtype=np.int64)
     parts = np.array([p.part for p in pieces] + [-1], dtype=np.int32)
-    return v, f, parts[fk], fk
+    return Weld(v, f, parts[fk], fk)
 
 
 def split_concave(
@@ -374,8 +402,8 @@ def _cut(piece: Piece, threshold: float, angle_deg: float) -> list[Piece] | None
         planes = support_planes(own, angle_deg) if mask.sum() >= 4 else None
         if planes is None:
             return None
-        normals, offsets, c = planes
-        halves.append(Piece(piece.part, normals, offsets, offsets.copy(), c, np.zeros((0, 3)), own))
+        halves.append(Piece(piece.part, planes.normals, planes.offsets, planes.offsets.copy(), planes.center,
+                            np.zeros((0, 3)), own))
     return halves
 
 

@@ -23,6 +23,8 @@ repairs a failure.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from o3dcage.inflate.anchors import nearest_face_pairs
@@ -96,6 +98,23 @@ def edge_faces(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return edges, out
 
 
+@dataclass(frozen=True, eq=False, slots=True)
+class Offenders:
+    """What :meth:`MeshProbe.offenders` found: push face ``faces[k]`` past ``points[k]``.
+
+    faces: (k,) int64 cage faces; points: (k, 3) float64; and the counts behind
+    them: mesh edges through cage faces, cage edges through mesh triangles,
+    surface points outside the cage, interior points outside it (a cavity).
+    """
+
+    faces: np.ndarray
+    points: np.ndarray
+    mesh_edge_hits: int
+    cage_edge_hits: int
+    outside_points: int
+    cavity_points: int
+
+
 class MeshProbe:
     """The mesh side of the repair checks.
 
@@ -124,10 +143,8 @@ class MeshProbe:
         inside = self.scene.compute_occupancy(o3d.core.Tensor(np.array(p, dtype=np.float32)), nsamples=3).numpy()
         return p[inside > 0.5]
 
-    def offenders(
-        self, cage_vertices: np.ndarray, cage_faces: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, dict[str, int]]:
-        """((k,) cage faces, (k, 3) points, counts): push face k past point k."""
+    def offenders(self, cage_vertices: np.ndarray, cage_faces: np.ndarray) -> Offenders:
+        """The (face, point) pairs that repair the cage (c, 3), (f, 3) where the mesh escapes it."""
         import open3d as o3d
 
         cv = np.asarray(cage_vertices, dtype=np.float64)
@@ -173,13 +190,11 @@ class MeshProbe:
                 faces.append(pairs[:, 0])
                 points.append(self.interior[cavity][pairs[:, 1]])
 
-        facts = {
-            "mesh_edge_hits": int(len(seg)),
-            "cage_edge_hits": int(len(seg2)),
-            "outside_points": int(len(outside)),
-            "cavity_points": int(len(cavity)),
-        }
-        return np.concatenate(faces).astype(np.int64), np.concatenate(points).reshape(-1, 3), facts
+        return Offenders(
+            faces=np.concatenate(faces).astype(np.int64), points=np.concatenate(points).reshape(-1, 3),
+            mesh_edge_hits=int(len(seg)), cage_edge_hits=int(len(seg2)), outside_points=int(len(outside)),
+            cavity_points=int(len(cavity)),
+        )
 
 
 def cage_self_crossings(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:

@@ -19,8 +19,7 @@ the cage sweeps is free of the mesh:
   that passes the other tests (a ray per point is the dearest test, and a
   mesh that meets the new surface crosses it along an edge, which the next
   test finds: the points catch a piece swept whole, or a crossing the float32
-  rays missed; over 280 tests on five shared meshes none failed on points
-  alone);
+  rays missed, so they rarely refuse a proposal the other tests passed);
 - no mesh edge crosses a moved face and no edge of a moved face crosses a
   mesh triangle;
 - moved faces keep their orientation (they turn by less than ``max_turn_deg``)
@@ -43,6 +42,8 @@ are local and in float32 ray precision: the caller verifies the result
 (:func:`o3dcage.verify.checks.verify_arrays`) and keeps it only if it verifies.
 """
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -229,6 +230,112 @@ def _swept_bad(
     return bad
 
 
+@dataclass(frozen=True, eq=False, slots=True)
+class ShrinkFacts:
+    """What one :func:`shrink_cage` call did: proposals given the swept-region tests,
+    proposals refused by the faces' own tests, vertices that moved, their mean move."""
+
+    tests: int
+    own_failures: int
+    moved_vertices: int
+    mean_move: float
+
+    def to_dict(self) -> dict[str, float]:
+        return {"tests": self.tests, "own_failures": self.own_failures, "moved_vertices": self.moved_vertices,
+                "mean_move": self.mean_move}
+
+
+@dataclass(frozen=True, eq=False, slots=True)
+class ShrinkResult:
+    """The shrunk cage's vertices (c, 3) float64 (the faces are unchanged) and its facts."""
+
+    vertices: np.ndarray
+    facts: ShrinkFacts
+
+
+@dataclass(frozen=True, eq=False, slots=True)
+class _Limits:
+    """The fixed terms of one shrink: clearance kept from the mesh, float tolerance,
+    smallest step worth testing, cosine of the largest face turn, step backoff."""
+
+    clearance: float
+    eps: float
+    scale: float
+    min_move: float
+    cos_turn: float
+    backoff: float
+
+
+@dataclass(frozen=True, eq=False, slots=True)
+class _Settled:
+    """The end of one sweep's proposals: whether one passed, the per-vertex steps
+    (n,) it took (all zero when none passed), and the tests it cost."""
+
+    accepted: bool
+    steps: np.ndarray
+    tests: int
+    own_failures: int
+
+
+def _first_steps(
+    mesh: MeshSide, v: np.ndarray, nv: np.ndarray, used: np.ndarray, step: float, limits: _Limits
+) -> np.ndarray:
+    """(n,) the step every used vertex tries first: ``step`` × its ray distance to the
+    mesh along −normal (twice its distance when the ray misses), less the clearance;
+    steps below the smallest move are 0."""
+    import open3d as o3d
+
+    rays = np.concatenate([v, -nv], axis=1).astype(np.float32)
+    hit = mesh.scene.cast_rays(o3d.core.Tensor(rays))["t_hit"].numpy().astype(np.float64)
+    near = mesh.scene.compute_distance(o3d.core.Tensor(v.astype(np.float32))).numpy().astype(np.float64)
+    reach = np.where(np.isfinite(hit), hit, 2.0 * near)
+    s = np.where(used, step * (reach - limits.clearance), 0.0)
+    s[s < limits.min_move] = 0.0
+    return s
+
+
+def _settle(
+    mesh: MeshSide, v: np.ndarray, f: np.ndarray, nv: np.ndarray, s: np.ndarray, normals_old: np.ndarray,
+    d_pts: np.ndarray, d_edges: np.ndarray, limits: _Limits,
+) -> _Settled:
+    """Test the proposal ``v - s nv`` and back the culprits' steps off until one passes
+    every test of the module doc (or every step is zero).  ``d_pts`` / ``d_edges``:
+    lower bounds of the mesh points' / edges' distances to the cage ``v``."""
+    clearance, eps, scale = limits.clearance, limits.eps, limits.scale
+    tests = own_failures = 0
+    own_at = swept_at = None  # the steps at the last own / swept test of this proposal
+    while np.any(s > 0):
+        new = v - s[:, None] * nv
+        test = v - (s + np.where(s > 0, clearance, 0.0))[:, None] * nv
+        moved = (s[f] > 0).any(axis=1)
+        # the cheap own tests first (faces whose corners changed since they last passed them);
+        # the swept-region tests only on a proposal whose faces all pass theirs
+        own = moved if own_at is None else moved & (s[f] != own_at[f]).any(axis=1)
+        bad = _own_bad(mesh, new, test, f, np.flatnonzero(own), normals_old, limits.cos_turn, eps)
+        own_at = s.copy()
+        if np.any(bad):
+            own_failures += 1
+        else:
+            tests += 1
+            # a mesh point / edge the move reaches lies in the box of a moved face's old and
+            # tested corners (its swept prism is in their hull), within the face's largest
+            # tested corner move (step + clearance) of the old cage
+            corners = np.concatenate([v[f[moved]], test[f[moved]]], axis=1)
+            pad = 2.0 * eps + 1e-6 * scale
+            reach = s[f[moved]].max(axis=1) + clearance + pad
+            near_points, near_edges = mesh.within_reach(
+                corners.min(axis=1) - pad, corners.max(axis=1) + pad, reach, d_pts, d_edges)
+            changed = None if swept_at is None else (s[f] != swept_at[f]).any(axis=1)
+            bad = _swept_bad(mesh, new, test, f, moved, eps, near_points, near_edges, changed)
+            swept_at = s.copy()
+            if not np.any(bad):
+                return _Settled(True, s, tests, own_failures)
+        culprits = np.unique(f[bad].ravel())
+        s[culprits] *= limits.backoff
+        s[s < limits.min_move] = 0.0
+    return _Settled(False, s, tests, own_failures)
+
+
 def shrink_cage(
     cage_vertices: np.ndarray,
     cage_faces: np.ndarray,
@@ -242,7 +349,7 @@ def shrink_cage(
     max_turn_deg: float = 60.0,
     mesh_scene=None,
     mesh_side: MeshSide | None = None,
-) -> tuple[np.ndarray, dict]:
+) -> ShrinkResult:
     """Move the vertices of an enclosing cage inward while the tests of the
     module doc pass.
 
@@ -252,20 +359,16 @@ def shrink_cage(
     distance kept from the mesh (unit space); sweeps: rounds of moves; step:
     fraction of the ray distance to the mesh tried first; mesh_scene / mesh_side:
     the mesh's RaycastingScene / its whole :class:`MeshSide` (for the same mesh
-    and points) when the caller has them.  Returns ((c, 3) vertices, facts).
-    Deterministic.
+    and points) when the caller has them.  Deterministic.
     """
     v = np.array(cage_vertices, dtype=np.float64, copy=True)
     f = np.asarray(cage_faces, dtype=np.int64)
     mesh = mesh_side if mesh_side is not None else MeshSide(mesh_vertices, mesh_faces, points, mesh_scene)
-    import open3d as o3d
-
     from o3dcage.geometry.distance_scene import distance_scene
 
     scale = float(np.linalg.norm(v.max(axis=0) - v.min(axis=0))) or 1.0
-    eps = 1e-9 * scale
-    min_move = 2e-4 * scale
-    cos_turn = float(np.cos(np.deg2rad(max_turn_deg)))
+    limits = _Limits(clearance=clearance, eps=1e-9 * scale, scale=scale, min_move=2e-4 * scale,
+                     cos_turn=float(np.cos(np.deg2rad(max_turn_deg))), backoff=backoff)
     used = np.zeros(len(v), dtype=bool)
     used[f.ravel()] = True
     moved_total = np.zeros(len(v))
@@ -274,61 +377,27 @@ def shrink_cage(
     for _sweep in range(sweeps):
         normals_old, _ = face_normals(v, f)
         nv = vertex_normals(v, f)
-        rays = np.concatenate([v, -nv], axis=1).astype(np.float32)
-        hit = mesh.scene.cast_rays(o3d.core.Tensor(rays))["t_hit"].numpy().astype(np.float64)
-        near = mesh.scene.compute_distance(o3d.core.Tensor(v.astype(np.float32))).numpy().astype(np.float64)
-        reach = np.where(np.isfinite(hit), hit, 2.0 * near)
-        s = np.where(used, step * (reach - clearance), 0.0)
-        s[s < min_move] = 0.0
+        s = _first_steps(mesh, v, nv, used, step, limits)
         if not np.any(s > 0):
             break
         # lower bounds of the mesh points' / edges' distances to the cage (see the test below):
         # to the first cage, less the displacements since
         if d_pts is None:
             d_pts, d_edges = mesh.distance_bounds(distance_scene(v, f))
-        accepted = False
-        own_at = swept_at = None  # the steps at the last own / swept test of this proposal
-        while np.any(s > 0):
-            new = v - s[:, None] * nv
-            test = v - (s + np.where(s > 0, clearance, 0.0))[:, None] * nv
-            moved = (s[f] > 0).any(axis=1)
-            # the cheap own tests first (faces whose corners changed since they last passed them);
-            # the swept-region tests only on a proposal whose faces all pass theirs
-            own = moved if own_at is None else moved & (s[f] != own_at[f]).any(axis=1)
-            bad = _own_bad(mesh, new, test, f, np.flatnonzero(own), normals_old, cos_turn, eps)
-            own_at = s.copy()
-            if np.any(bad):
-                own_failures += 1
-            else:
-                tests += 1
-                # a mesh point / edge the move reaches lies in the box of a moved face's old and
-                # tested corners (its swept prism is in their hull), within the face's largest
-                # tested corner move (step + clearance) of the old cage
-                corners = np.concatenate([v[f[moved]], test[f[moved]]], axis=1)
-                pad = 2.0 * eps + 1e-6 * scale
-                reach = s[f[moved]].max(axis=1) + clearance + pad
-                near_points, near_edges = mesh.within_reach(
-                    corners.min(axis=1) - pad, corners.max(axis=1) + pad, reach, d_pts, d_edges)
-                changed = None if swept_at is None else (s[f] != swept_at[f]).any(axis=1)
-                bad = _swept_bad(mesh, new, test, f, moved, eps, near_points, near_edges, changed)
-                swept_at = s.copy()
-                if not np.any(bad):
-                    moved_total += s
-                    d_pts = d_pts - float(s.max())
-                    d_edges = d_edges - float(s.max())
-                    v = new
-                    accepted = True
-                    break
-            culprits = np.unique(f[bad].ravel())
-            s[culprits] *= backoff
-            s[s < min_move] = 0.0
-        if not accepted or float(s[used].mean()) < min_move:
+        settled = _settle(mesh, v, f, nv, s, normals_old, d_pts, d_edges, limits)
+        tests += settled.tests
+        own_failures += settled.own_failures
+        s = settled.steps
+        if settled.accepted:
+            moved_total += s
+            d_pts = d_pts - float(s.max())
+            d_edges = d_edges - float(s.max())
+            v = v - s[:, None] * nv
+        if not settled.accepted or float(s[used].mean()) < limits.min_move:
             break
-    facts = {
-        "tests": tests, "own_failures": own_failures, "moved_vertices": int(np.count_nonzero(moved_total)),
-        "mean_move": float(moved_total[used].mean()),
-    }
-    return v, facts
+    facts = ShrinkFacts(tests=tests, own_failures=own_failures, moved_vertices=int(np.count_nonzero(moved_total)),
+                        mean_move=float(moved_total[used].mean()))
+    return ShrinkResult(v, facts)
 
 
 def revert_near(
