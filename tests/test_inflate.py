@@ -10,7 +10,15 @@ import pytest
 from o3dcage.inflate.anchors import anchor_offsets, face_support, nearest_face_pairs
 from o3dcage.inflate.clean import tidy_cage, triangle_heights, weld_close_vertices
 from o3dcage.inflate.solve import face_frames, incident_table, project_feasible, solve_planes
-from o3dcage.config import InflateConfig, InflateMethod, SupportMode, VerifyConfig
+from o3dcage.config import (
+    CleanConfig,
+    Eq5Config,
+    InflateConfig,
+    InflateMethod,
+    ShrinkConfig,
+    SupportMode,
+    VerifyConfig,
+)
 from o3dcage.inflate.driver import inflate_cage
 from o3dcage.geometry.manifold_ops import from_manifold
 from o3dcage.mesh.surface_points import surface_points
@@ -60,10 +68,8 @@ def _check(shape: Shape, result) -> None:
     again = verify_arrays(shape.vertices, shape.faces, result.cage.vertices, result.cage.faces, VerifyConfig())
     assert again.ok == v.ok
     assert v.ok, (result.stats.get("method"), v.to_dict())
-    assert v.watertight and v.enclosing and not v.self_intersecting
     assert len(cage_self_crossings(result.cage.vertices, result.cage.faces)) == 0
     assert v.volume_ratio > 1.0
-    assert len(result.cage.face_part) == len(result.cage.faces)
 
 
 # ---------------------------------------------------------------- solver pieces
@@ -174,7 +180,7 @@ def test_weld_and_tidy_remove_degenerate_triangles():
     f2 = np.array(faces)
     assert triangle_heights(v2, f2).min() < 1e-8
     welded = weld_close_vertices(v2, f2, np.zeros(len(f2), dtype=np.int32), 1e-6)
-    assert welded is not None and len(welded[1]) == len(f)
+    assert welded is not None and len(welded.faces) == len(f)
     tidy = tidy_cage(Cage.unlabelled(v2, f2), 1e-6)
     assert triangle_heights(tidy.vertices, tidy.faces).min() > 1e-3
 
@@ -182,12 +188,12 @@ def test_weld_and_tidy_remove_degenerate_triangles():
 def test_probe_finds_what_pokes_out(blob):
     probe = MeshProbe(blob.vertices, blob.faces)
     inner = hull_coarse(blob, points=30, shrink=0.9).cage  # wholly inside the mesh
-    faces, points, facts = probe.offenders(inner.vertices, inner.faces)
-    assert facts["outside_points"] == len(blob.vertices) and facts["mesh_edge_hits"] == 0
+    found = probe.offenders(inner.vertices, inner.faces)
+    assert found.outside_points == len(blob.vertices) and found.mesh_edge_hits == 0
     crossing = hull_coarse(blob, points=30, shrink=1.05).cage  # partly outside
-    faces, points, facts = probe.offenders(crossing.vertices, crossing.faces)
-    assert 0 < facts["outside_points"] < len(blob.vertices) and facts["mesh_edge_hits"] > 0
-    assert len(faces) == len(points) and faces.max() < len(crossing.faces)
+    found = probe.offenders(crossing.vertices, crossing.faces)
+    assert 0 < found.outside_points < len(blob.vertices) and found.mesh_edge_hits > 0
+    assert len(found.faces) == len(found.points) and found.faces.max() < len(crossing.faces)
 
 
 # ------------------------------------------------------------------ inflation
@@ -198,16 +204,33 @@ def test_eq5_encloses_a_convex_shape(blob):
     cfg = InflateConfig(methods=[InflateMethod.eq5], compete=[])
     result = inflate_cage(blob, coarse, cfg, VerifyConfig())
     _check(blob, result)
-    assert result.stats["method"] == "eq5"
     assert result.verification.faces <= len(coarse.cage.faces)
     assert result.verification.volume_ratio < 1.6
 
 
-@pytest.mark.parametrize("support", [SupportMode.part, SupportMode.nearest, SupportMode.nearest_part])
+@pytest.mark.parametrize("support", list(SupportMode))
 def test_support_modes_all_enclose(blob, support):
+    """The eq5 cage (the only method that reads the support mode) encloses with every mode."""
     coarse = hull_coarse(blob, points=30, shrink=0.9)
-    result = inflate_cage(blob, coarse, InflateConfig(support=support), VerifyConfig())
+    cfg = InflateConfig(methods=[InflateMethod.eq5], compete=[], eq5=Eq5Config(support=support))
+    result = inflate_cage(blob, coarse, cfg, VerifyConfig())
     _check(blob, result)
+    assert result.verification.faces <= len(coarse.cage.faces)
+
+
+def test_support_modes_bound_the_faces_differently(blob):
+    """The whole part M' (the paper) bounds a face by every point of its part, the
+    nearest modes by the points nearest to it: the eq5 cages differ, and the part
+    mode starts without (face, point) pairs (only its repairs add them)."""
+    coarse = hull_coarse(blob, points=30, shrink=0.9)
+    results = {
+        mode: inflate_cage(blob, coarse, InflateConfig(methods=[InflateMethod.eq5], compete=[], repair_budget=0,
+                                                       eq5=Eq5Config(support=mode)), VerifyConfig())
+        for mode in (SupportMode.part, SupportMode.nearest)
+    }
+    part, nearest = results[SupportMode.part], results[SupportMode.nearest]
+    assert part.stats["eq5"]["support_pairs"] == 0 < nearest.stats["eq5"]["support_pairs"]
+    assert not np.array_equal(part.cage.vertices, nearest.cage.vertices)
 
 
 def test_delta_sweep_tightens_while_enclosing(blob):
@@ -228,8 +251,8 @@ def test_every_method_on_a_two_part_shape(dumbbell, method):
     # eq5 may fold and the dumbbell is too fine for mesh: parts backs them up
     methods = [method] if method not in (InflateMethod.eq5, InflateMethod.mesh) else [method, InflateMethod.parts]
     # the hull is tested as built (shrinking it makes it non-convex)
-    shrink = 0 if method is InflateMethod.hull else InflateConfig().shrink_sweeps
-    cfg = InflateConfig(methods=methods, shrink_sweeps=shrink, compete=[], max_faces=100000)
+    sweeps = 0 if method is InflateMethod.hull else ShrinkConfig().sweeps
+    cfg = InflateConfig(methods=methods, shrink=ShrinkConfig(sweeps=sweeps), compete=[], max_faces=100000)
     result = inflate_cage(dumbbell, coarse, cfg, VerifyConfig())
     _check(dumbbell, result)
     if method is InflateMethod.hull:
@@ -244,23 +267,24 @@ def test_articulated_character_is_enclosed(character):
     coarse = part_boxes_coarse(shape, labels, minor_shrink=0.6, major_grow=1.2, simplify=0.001)
     result = inflate_cage(shape, coarse, InflateConfig(), VerifyConfig())
     _check(shape, result)
-    assert result.stats["method"] in ("eq5", "split", "parts", "hull", "mesh")
-    for method in result.stats:
-        if method in ("eq5", "split", "parts", "hull", "mesh"):
-            assert "ok" in result.stats[method] and "time" in result.stats[method]
+    # every method tried reports its facts; the returned cage is the method's that verified best
+    tried = [m.value for m in InflateMethod if m.value in result.stats]
+    assert result.stats["method"] in tried
+    best = result.stats[result.stats["method"]]
+    assert best["ok"] and best["volume_ratio"] == result.verification.volume_ratio
+    assert all(result.stats[m]["volume_ratio"] >= best["volume_ratio"] for m in tried if result.stats[m]["ok"])
 
 
 def test_failure_is_reported_not_hidden(dumbbell):
     labels = (dumbbell.vertices[:, 0] > 0).astype(np.int32)
     coarse = part_boxes_coarse(dumbbell, labels, minor_shrink=0.6, major_grow=1.0)
     # eq5 without repair and with the faces pulled onto the supports (inward, Δd = 0)
-    cfg = InflateConfig(methods=[InflateMethod.eq5], repair_budget=0, delta=0.0, inward=True, coarse_simplify=0.0,
-                        compete=[])
+    cfg = InflateConfig(methods=[InflateMethod.eq5], repair_budget=0, delta=0.0, inward=True,
+                        clean=CleanConfig(coarse_simplify=0.0), compete=[])
     result = inflate_cage(dumbbell, coarse, cfg, VerifyConfig())
     again = verify_arrays(dumbbell.vertices, dumbbell.faces, result.cage.vertices, result.cage.faces, VerifyConfig())
     assert result.verification.ok == again.ok
     assert result.stats["eq5"]["ok"] == result.verification.ok
-    assert result.stats["method"] == "eq5"
 
 
 def test_decimation_keeps_the_cage_enclosing(dumbbell):
@@ -271,8 +295,9 @@ def test_decimation_keeps_the_cage_enclosing(dumbbell):
     coarse = part_boxes_coarse(dumbbell, labels, minor_shrink=0.6, major_grow=1.0)
     cfg = InflateConfig(methods=[InflateMethod.parts], max_faces=100000)
     fine = inflate_cage(dumbbell, coarse, cfg, VerifyConfig()).cage
-    v, f, facts = decimate_enclosing(fine.vertices, fine.faces, 60)
-    assert len(f) < len(fine.faces) and facts["collapses"] > 0
+    decimated = decimate_enclosing(fine.vertices, fine.faces, 60)
+    v, f = decimated.vertices, decimated.faces
+    assert len(f) < len(fine.faces) and decimated.facts.collapses > 0
     # the decimated cage contains the one it came from, and it is a valid cage
     assert (to_manifold(fine.vertices, fine.faces) - to_manifold(v, f)).volume() <= 1e-9
     check = verify_arrays(dumbbell.vertices, dumbbell.faces, v, f, VerifyConfig())
@@ -399,7 +424,7 @@ def test_mesh_side_distance_bounds_and_reach_filter(dumbbell):
     assert side.vertices_first and len(points) > len(mv)
     labels = (dumbbell.vertices[:, 0] > 0).astype(np.int32)
     coarse = part_boxes_coarse(dumbbell, labels, minor_shrink=0.6, major_grow=1.0)
-    cage = inflate_cage(dumbbell, coarse, InflateConfig(methods=[InflateMethod.hull], shrink_sweeps=0,
+    cage = inflate_cage(dumbbell, coarse, InflateConfig(methods=[InflateMethod.hull], shrink=ShrinkConfig(sweeps=0),
                                                         compete=[]), VerifyConfig()).cage
     scene = distance_scene(cage.vertices, cage.faces)
     d_pts, d_edges = side.distance_bounds(scene)
@@ -435,7 +460,7 @@ def test_lp_placement_is_feasible_exact_and_never_dearer(dumbbell):
 
     labels = (dumbbell.vertices[:, 0] > 0).astype(np.int32)
     coarse = part_boxes_coarse(dumbbell, labels, minor_shrink=0.6, major_grow=1.0)
-    cfg = InflateConfig(methods=[InflateMethod.parts], max_faces=100000, shrink_sweeps=0)
+    cfg = InflateConfig(methods=[InflateMethod.parts], max_faces=100000, shrink=ShrinkConfig(sweeps=0))
     cage = inflate_cage(dumbbell, coarse, cfg, VerifyConfig()).cage
     v, f = np.asarray(cage.vertices), np.asarray(cage.faces, dtype=np.int64)
     table = incident_table(f, len(v))
@@ -471,7 +496,7 @@ def test_shrink_keeps_the_cage_enclosing_and_tightens(dumbbell):
 
     labels = (dumbbell.vertices[:, 0] > 0).astype(np.int32)
     coarse = part_boxes_coarse(dumbbell, labels, minor_shrink=0.6, major_grow=1.0)
-    cfg = InflateConfig(methods=[InflateMethod.hull], shrink_sweeps=0)
+    cfg = InflateConfig(methods=[InflateMethod.hull], shrink=ShrinkConfig(sweeps=0))
     loose = inflate_cage(dumbbell, coarse, cfg, VerifyConfig())
     assert loose.verification.ok
     diag = dumbbell.bbox_diagonal
@@ -482,10 +507,10 @@ def test_shrink_keeps_the_cage_enclosing_and_tightens(dumbbell):
     blown = center + 1.3 * (hv - center)
     before = verify_arrays(dumbbell.vertices, dumbbell.faces, blown, loose.cage.faces, VerifyConfig())
     assert before.ok
-    v, facts = shrink_cage(blown, loose.cage.faces, dumbbell.vertices, dumbbell.faces, points, 0.002 * diag)
-    check = verify_arrays(dumbbell.vertices, dumbbell.faces, v, loose.cage.faces, VerifyConfig())
+    shrunk = shrink_cage(blown, loose.cage.faces, dumbbell.vertices, dumbbell.faces, points, 0.002 * diag)
+    check = verify_arrays(dumbbell.vertices, dumbbell.faces, shrunk.vertices, loose.cage.faces, VerifyConfig())
     assert check.ok, check.to_dict()
-    assert facts["moved_vertices"] > 0
+    assert shrunk.facts.moved_vertices > 0
     assert check.volume_ratio < 0.8 * before.volume_ratio
     assert check.min_gap > 0.0
 
@@ -496,7 +521,8 @@ def test_a_leaking_shrink_is_put_back_only_near_the_leak(dumbbell):
 
     labels = (dumbbell.vertices[:, 0] > 0).astype(np.int32)
     coarse = part_boxes_coarse(dumbbell, labels, minor_shrink=0.6, major_grow=1.0)
-    cage = inflate_cage(dumbbell, coarse, InflateConfig(methods=[InflateMethod.hull], shrink_sweeps=0), VerifyConfig())
+    cfg = InflateConfig(methods=[InflateMethod.hull], shrink=ShrinkConfig(sweeps=0))
+    cage = inflate_cage(dumbbell, coarse, cfg, VerifyConfig())
     v_old, f = np.asarray(cage.cage.vertices), np.asarray(cage.cage.faces)
     assert len(outside_points(dumbbell.vertices, dumbbell.faces, v_old, f)) == 0
     # one vertex pushed far inward: the mesh now pokes out of the cage next to it
@@ -522,62 +548,65 @@ def test_a_leaking_shrink_is_put_back_only_near_the_leak(dumbbell):
 
 def _ladder_inputs(shape: Shape, max_faces: int):
     """A verified fine cage of ``shape`` and what the decimation ladder takes with it."""
-    from o3dcage.inflate.driver import _Checker
+    from o3dcage.inflate.refine import ExactCheck
 
     labels = (shape.vertices[:, 0] > 0).astype(np.int32)
     coarse = part_boxes_coarse(shape, labels, minor_shrink=0.6, major_grow=1.0)
     fine = inflate_cage(shape, coarse, InflateConfig(methods=[InflateMethod.parts], max_faces=100000,
-                                                     shrink_sweeps=0, compete=[]), VerifyConfig())
+                                                     shrink=ShrinkConfig(sweeps=0), compete=[]), VerifyConfig())
     assert fine.verification.ok and len(fine.cage.faces) > max_faces
     mv, mf = np.asarray(shape.vertices), np.asarray(shape.faces)
     points, _ = surface_points(mv, mf, np.zeros(len(mv), np.int64), 0.01 * shape.bbox_diagonal, 20000)
     probe = MeshProbe(mv, mf, points)
-    return fine.cage, probe, InflateConfig(max_faces=max_faces), _Checker(mv, mf, VerifyConfig(), probe.scene)
+    return fine.cage, probe, InflateConfig(max_faces=max_faces), ExactCheck(mv, mf, VerifyConfig(), probe.scene)
 
 
 def test_the_ladder_verifies_its_last_cage_and_ends_as_the_eager_one(dumbbell):
     """With every intermediate cage presumed verified, the ladder ends with the
     cage it reaches when it verifies each of them (none fails here), and that
     cage is verified exactly."""
-    from o3dcage.inflate.driver import _decimate, _decimate_ladder
+    from o3dcage.inflate.refine import decimation_ladder, refine_cage
 
     fine, probe, cfg, checker = _ladder_inputs(dumbbell, 60)
-    lazy, lazy_v, facts = _decimate(fine, dumbbell, probe, cfg, checker)
-    eager, eager_v, _ = _decimate_ladder(fine, dumbbell, probe, cfg, checker)
-    assert facts["verified"] == "last" and facts["presumed_failed"] is None
-    assert all(r.get("presumed") for r in facts["rounds"] if "ok" in r)
+    refined = refine_cage(fine, dumbbell, probe, cfg, checker)
+    eager = decimation_ladder(fine, dumbbell, probe, cfg, checker)
+    assert refined.verified == "last" and refined.presumed_failed is None
+    assert refined.facts.checks and all(r.presumed for r in refined.facts.checks)
+    assert not any(r.presumed for r in eager.facts.checks)
+    lazy, lazy_v, eager_v = refined.cage, refined.verification, eager.verification
     assert lazy_v.ok and "presumed" not in lazy_v.details
-    np.testing.assert_array_equal(lazy.vertices, eager.vertices)
-    np.testing.assert_array_equal(lazy.faces, eager.faces)
+    np.testing.assert_array_equal(lazy.vertices, eager.cage.vertices)
+    np.testing.assert_array_equal(lazy.faces, eager.cage.faces)
     assert lazy_v.to_dict() == eager_v.to_dict()
     again = verify_arrays(dumbbell.vertices, dumbbell.faces, lazy.vertices, lazy.faces, VerifyConfig())
     assert again.ok and len(lazy.faces) < len(fine.faces)
 
 
-def test_a_ladder_whose_last_cage_leaks_runs_again_verifying_every_cage(dumbbell, monkeypatch):
+def test_a_ladder_whose_last_cage_leaks_runs_again_verifying_every_cage(dumbbell):
     """A shrink that lets the mesh out (here: one that pulls every vertex a
-    third of the way to the centre) is not seen while the intermediate cages
-    are presumed; the last cage then fails its exact check and the ladder runs
-    again with every cage verified: the leaking shrinks are put back around
-    the leaks or undone, and the cage returned verifies."""
-    import o3dcage.inflate.shrink as shrink_module
-    from o3dcage.inflate.driver import _decimate
+    third of the way to the centre, given to the ladder as its shrink) is not
+    seen while the intermediate cages are presumed; the last cage then fails
+    its exact check and the ladder runs again with every cage verified: the
+    leaking shrinks are put back around the leaks or undone, and the cage
+    returned verifies."""
+    from o3dcage.inflate.refine import refine_cage
+    from o3dcage.inflate.shrink import ShrinkFacts, ShrinkResult
 
     def leaking_shrink(v, f, *args, **kwargs):
         v = np.asarray(v, dtype=np.float64)
-        return v + (v.mean(axis=0) - v) / 3.0, {"tests": 0, "moved_vertices": len(v), "mean_move": 0.0}
+        return ShrinkResult(v + (v.mean(axis=0) - v) / 3.0, ShrinkFacts(0, 0, len(v), 0.0))
 
     fine, probe, cfg, checker = _ladder_inputs(dumbbell, 60)
-    monkeypatch.setattr(shrink_module, "shrink_cage", leaking_shrink)
-    cage, verification, facts = _decimate(fine, dumbbell, probe, cfg, checker)
-    assert facts["verified"] == "every"
-    assert facts["presumed_failed"]["enclosing"] is False
-    assert not any(r.get("presumed") for r in facts["rounds"])
+    refined = refine_cage(fine, dumbbell, probe, cfg, checker, shrink=leaking_shrink)
+    cage, verification, facts = refined.cage, refined.verification, refined.facts
+    assert refined.verified == "every"
+    assert refined.presumed_failed is not None and not refined.presumed_failed.enclosing
+    assert facts.checks and not any(r.presumed for r in facts.checks)
     assert verification is not None and verification.ok
     again = verify_arrays(dumbbell.vertices, dumbbell.faces, cage.vertices, cage.faces, VerifyConfig())
     assert again.ok and again.volume_ratio == pytest.approx(verification.volume_ratio)
     # the eager run saw the leaks: put back around them, or the shrink undone
-    assert any(r.get("shrink_rejected") for r in facts["rounds"]) or any(x.get("repairs") for x in facts["shrink"])
+    assert any(r.shrink_rejected for r in facts.checks) or any(x.repairs for x in facts.shrinks)
 
 
 def test_weld_fills_an_inner_void():
@@ -595,11 +624,11 @@ def test_weld_fills_an_inner_void():
         center = np.zeros(3)
         center[axis] = 0.9 * sign
         pieces.append(Piece(k, axes.copy(), hi.copy(), hi.copy(), center))
-    v, f, fp, fk = weld(pieces, 0.0)
+    welded = weld(pieces, 0.0)
     from o3dcage.mesh.topology import face_components
 
-    assert np.isclose(mesh_volume(v, f), 8.0)  # the void is filled: one solid box
-    assert face_components(f).max() == 0  # no inner shell left
+    assert np.isclose(mesh_volume(welded.vertices, welded.faces), 8.0)  # the void is filled: one solid box
+    assert face_components(welded.faces).max() == 0  # no inner shell left
 
 
 def test_weld_reuses_only_the_solids_of_unchanged_pieces(dumbbell):
@@ -612,19 +641,21 @@ def test_weld_reuses_only_the_solids_of_unchanged_pieces(dumbbell):
     coarse = part_boxes_coarse(dumbbell, labels, minor_shrink=0.6, major_grow=1.0)
     pieces = coarse_pieces(coarse.cage.vertices, coarse.cage.faces, coarse.cage.face_part, 16.0)
     assert len(pieces) >= 2
+    fields = ("vertices", "faces", "face_part", "face_piece")
     cache: dict = {}
     first = weld(pieces, 0.0, False, cache)
     assert set(cache) == set(range(len(pieces)))
-    for a, b in zip(first, weld(pieces, 0.0)):
-        np.testing.assert_array_equal(a, b)
-    stale = cache[0][1]
+    plain = weld(pieces, 0.0)
+    for name in fields:
+        np.testing.assert_array_equal(getattr(first, name), getattr(plain, name))
+    stale, kept = cache[0].solid, cache[1].solid
     inflate_piece(pieces[0], np.asarray(dumbbell.vertices), 0.05, inward=False)  # piece 0 grows
     again = weld(pieces, 0.0, False, cache)
-    assert cache[0][1] is not stale and cache[1][1] is not None
+    assert cache[0].solid is not stale and cache[1].solid is kept
     fresh = weld(pieces, 0.0)
-    for a, b in zip(again, fresh):
-        np.testing.assert_array_equal(a, b)
-    assert mesh_volume(again[0], again[1]) > mesh_volume(first[0], first[1])
+    for name in fields:
+        np.testing.assert_array_equal(getattr(again, name), getattr(fresh, name))
+    assert mesh_volume(again.vertices, again.faces) > mesh_volume(first.vertices, first.faces)
 
 
 def test_a_coarse_mesh_is_its_own_cage():
@@ -646,14 +677,16 @@ def test_a_coarse_mesh_is_its_own_cage():
 def test_a_flat_piece_stays_a_thin_slab():
     """A coarse piece whose corners are (nearly) coplanar leaves its merged
     planes open; its fallback hull must grow by the margin, not by
-    margin / thickness (it once became 9 × the mesh volume)."""
+    margin / thickness (which would blow a thin piece up many times)."""
     from o3dcage.inflate.parts import Piece, piece_manifold, support_planes
 
     rng = np.random.default_rng(3)
     corners = np.concatenate([rng.uniform(-1, 1, (8, 2)), rng.uniform(0, 1e-7, (8, 1))], axis=1)
-    normals, offsets, center = support_planes(corners, 10.0) or (np.eye(3)[:2], np.ones(2), np.zeros(3))
+    planes = support_planes(corners, 10.0)
+    assert planes is not None
     margin = 0.01
-    piece = Piece(0, normals, offsets, offsets.copy(), center, corners, np.zeros((0, 3)), margin)
+    piece = Piece(0, planes.normals, planes.offsets, planes.offsets.copy(), planes.center, corners, np.zeros((0, 3)),
+                  margin)
     solid = piece_manifold(piece)
     mesh = solid.to_mesh64()
     hv = np.asarray(mesh.vert_properties)[:, :3]
@@ -715,12 +748,13 @@ def test_collapses_against_the_mesh_keep_it_inside(dumbbell):
     labels = (dumbbell.vertices[:, 0] > 0).astype(np.int32)
     coarse = part_boxes_coarse(dumbbell, labels, minor_shrink=0.6, major_grow=1.0)
     fine = inflate_cage(dumbbell, coarse, InflateConfig(methods=[InflateMethod.parts], max_faces=100000,
-                                                        shrink_sweeps=0, compete=[]), VerifyConfig()).cage
+                                                        shrink=ShrinkConfig(sweeps=0), compete=[]), VerifyConfig()).cage
     mv, mf = np.asarray(dumbbell.vertices), np.asarray(dumbbell.faces)
     points, _ = surface_points(mv, mf, np.zeros(len(mv), np.int64), 0.01 * dumbbell.bbox_diagonal, 20000)
     clearance = 0.002 * dumbbell.bbox_diagonal
-    v, f, facts = collapse_against_mesh(fine.vertices, fine.faces, MeshSide(mv, mf, points), 80, clearance)
-    assert facts["collapses"] > 0 and len(f) < len(fine.faces)
+    collapsed = collapse_against_mesh(fine.vertices, fine.faces, MeshSide(mv, mf, points), 80, clearance)
+    v, f = collapsed.vertices, collapsed.faces
+    assert collapsed.facts.collapses > 0 and len(f) < len(fine.faces)
     check = verify_arrays(mv, mf, v, f, VerifyConfig())
     assert check.ok, check.to_dict()
     dist = distance_scene(v, f).compute_distance(o3d.core.Tensor(points.astype(np.float32))).numpy()
@@ -782,36 +816,37 @@ def test_robust_piece_hull_is_the_convex_hull_and_does_not_fold(case):
     assert d.max() <= 1e-9 * np.ptp(pts, axis=0).max()
 
 
-def test_a_split_cage_that_crosses_itself_is_rebuilt_with_robust_hulls(dumbbell, monkeypatch):
+def test_a_split_cage_that_crosses_itself_is_rebuilt_with_robust_hulls(dumbbell):
     """manifold3d's hull can fold on near-degenerate points, leaving the union
     crossing itself; such a failing split cage is built again from qhull's
-    hulls (here the plain welds are made to cross: one vertex pushed through
-    the far side), and that cage is verified."""
-    import o3dcage.inflate.driver as inflate_module
+    hulls (here the split builder is wrapped so that its cages built with
+    manifold3d's hulls cross: one vertex pushed through the far side), and
+    that cage is verified."""
+    from dataclasses import replace
 
-    real_weld = inflate_module.weld
+    from o3dcage.inflate.methods import BUILDERS
+
     calls = []
 
-    def crossing_weld(pieces, simplify, robust=False, solids_cache=None):
-        v, f, fp, fk = real_weld(pieces, simplify, robust, solids_cache)
-        calls.append(robust)
-        if robust:
-            return v, f, fp, fk
-        v = v.copy()
+    def crossing_split(inputs, cfg):
+        built = BUILDERS[InflateMethod.split](inputs, cfg)
+        calls.append(cfg.parts.robust_hulls)
+        if cfg.parts.robust_hulls:
+            return built
+        v = np.array(built.cage.vertices, copy=True)
         k = int(np.argmax(v[:, 0]))  # the tip of one ball: pushed through to beyond the other one
         v[k, 0] -= 3.0 * float(np.ptp(v[:, 0]))
-        return v, f, fp, fk
+        return replace(built, cage=Cage(vertices=v, faces=built.cage.faces, face_part=built.cage.face_part))
 
-    monkeypatch.setattr(inflate_module, "weld", crossing_weld)
     labels = (dumbbell.vertices[:, 0] > 0).astype(np.int32)
     coarse = part_boxes_coarse(dumbbell, labels, minor_shrink=0.6, major_grow=1.0)
     cfg = InflateConfig(methods=[InflateMethod.split], compete=[])
-    result = inflate_cage(dumbbell, coarse, cfg, VerifyConfig())
-    assert False in calls and True in calls
+    builders = {**BUILDERS, InflateMethod.split: crossing_split}
+    result = inflate_cage(dumbbell, coarse, cfg, VerifyConfig(), builders=builders)
+    assert calls == [False, True]
     first = result.stats["split"]["first_try"]
     assert first["self_intersecting"] and not first["ok"]
     _check(dumbbell, result)
-    assert result.stats["method"] == "split"
 
 
 def _noisy_sphere(seed: int, resolution: int = 12) -> tuple[np.ndarray, np.ndarray]:

@@ -64,12 +64,13 @@ def _is_closed_manifold(faces: np.ndarray, n_vertices: int) -> bool:
 
 def weld_close_vertices(
     vertices: np.ndarray, faces: np.ndarray, face_part: np.ndarray, tolerance: float
-) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+) -> Cage | None:
     """Merge vertices closer than ``tolerance`` (transitively) into their mean,
     drop the faces that collapse and pairs of opposite duplicate faces.
 
-    Returns (vertices (k, 3), faces (g, 3) int64, face_part (g,)) or None when
-    the result is not a closed 2-manifold (the merge would pinch the surface).
+    vertices: (c, 3); faces: (f, 3); face_part: (f,).  Returns the welded cage,
+    or None when the result is not a closed 2-manifold (the merge would pinch
+    the surface).
     """
     from o3dcage.inflate.solve import vertex_clusters
 
@@ -78,7 +79,7 @@ def weld_close_vertices(
     cl = vertex_clusters(v, tolerance)
     k = int(cl.max()) + 1
     if k == len(v):
-        return v, f, np.asarray(face_part)
+        return Cage(vertices=v, faces=f, face_part=np.asarray(face_part))
     merged = np.zeros((k, 3))
     np.add.at(merged, cl, v)
     merged /= np.bincount(cl, minlength=k)[:, None]
@@ -96,7 +97,7 @@ def weld_close_vertices(
     g = remap[g]
     if not _is_closed_manifold(g, len(used)):
         return None
-    return merged[used], g, fp
+    return Cage(vertices=merged[used], faces=g, face_part=fp)
 
 
 class _EdgeFaces:
@@ -183,7 +184,7 @@ def tidy_cage(cage: Cage, tolerance: float) -> Cage:
     v, f, fp = np.asarray(cage.vertices), np.asarray(cage.faces, dtype=np.int64), np.asarray(cage.face_part)
     welded = weld_close_vertices(v, f, fp, tolerance)
     if welded is not None:
-        v, f, fp = welded
+        v, f, fp = welded.vertices, welded.faces, welded.face_part
     f2, fp2 = flip_caps(v, f, fp, tolerance)
     if np.array_equal(f2, f) and np.array_equal(fp2, fp):  # nothing flipped: nothing to check
         return Cage(vertices=v, faces=f, face_part=fp)

@@ -112,7 +112,7 @@ def _prepare(shape: Shape, coarse: CoarseCage, cfg: InflateConfig) -> tuple[Infl
     cleaned = clean_cage(coarse.cage, cfg.clean.coarse_simplify * diag)
     welded = weld_close_vertices(cleaned.vertices, cleaned.faces, cleaned.face_part, cfg.clean.tie_tolerance * diag)
     if welded is not None:
-        cleaned = Cage(vertices=welded[0], faces=welded[1], face_part=welded[2])
+        cleaned = welded
     coarse = CoarseCage(cage=cleaned, vertex_part=vpart, part_kind=coarse.part_kind)
     points, labels = surface_points(mv, mf, vpart, cfg.points.spacing * diag, cfg.points.budget)
     _, centroids, _ = face_frames(coarse.cage.vertices, coarse.cage.faces)
