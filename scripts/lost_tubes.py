@@ -28,14 +28,14 @@ def holders(points: np.ndarray, parts, sections, skip: int) -> list[tuple[int, s
     """(part index, kind, how many of ``points`` (k, 3) it holds) for every part but ``skip`` holding any."""
     import open3d as o3d
 
-    from o3dcage.coarse.build import _part_mesh
+    from o3dcage.coarse.part_mesh import part_mesh
     from o3dcage.geometry.distance_scene import distance_scene
 
     out = []
     for q, part in enumerate(parts):
         if q == skip or part.flat:
             continue
-        mesh = _part_mesh(part, sections)
+        mesh = part_mesh(part, sections)
         if mesh is None:
             continue
         scene = distance_scene(*mesh)
@@ -48,7 +48,8 @@ def holders(points: np.ndarray, parts, sections, skip: int) -> list[tuple[int, s
 def diagnose(name: str, shape, skeleton, joints, cfg) -> list[str]:
     """Lines describing each branch of ``shape`` without a tube."""
     from o3dcage.coarse.plan import sections_and_coarse
-    from o3dcage.coarse.build import _part_mesh, plan_parts
+    from o3dcage.coarse.part_mesh import part_mesh
+    from o3dcage.coarse.part_plan import plan_parts
     from o3dcage.skeleton.paths import branch_paths
     from o3dcage.geometry.tridist import point_triangle_distance
 
@@ -67,7 +68,7 @@ def diagnose(name: str, shape, skeleton, joints, cfg) -> list[str]:
         path = paths[part.branch]
         ids = [i for i, _ in part.borders]
         length = float(np.linalg.norm(np.asarray(sections[ids[0]].origin) - np.asarray(sections[ids[-1]].origin)))
-        mesh = _part_mesh(part, sections)
+        mesh = part_mesh(part, sections)
         line = (f"{name}: branch {part.branch} (length {path.length:.3f}, node degrees {degree[path.start]}, "
                 f"{degree[path.end]}): tube {k} {'tapered' if len(ids) == 1 else f'{length:.3f} long'}, quads "
                 + ", ".join(f"{sections[i].kind.name} {sections[i].half_size:.3f}" for i in ids))

@@ -289,22 +289,24 @@ def test_cone_junction_keeps_a_section_the_hull_would_swallow_outside():
     quad's centre on its surface."""
     import manifold3d as m3d
 
-    from o3dcage.coarse.build import Part, _cone_junction, _hull_mesh, _swallows, _valid
+    from o3dcage.coarse.junctions import cone_junction, swallows
+    from o3dcage.coarse.parts import Part
+    from o3dcage.coarse.solids import hull_mesh, valid
 
     arms = [square_section(c, c, 0.2) for c in ((1, 0, 0), (-1, 0, 0), (0, 1, 0))]  # centre = normal here
     foreign = square_section((0.5, 0.5, 0.0), (1, 1, 0), 0.03)
     sections = (*arms, foreign)
     part = Part("junction", np.concatenate([s.quad for s in arms]), ((0, -1), (1, -1), (2, -1)),
                 nodes=(0,), center=np.zeros(3))
-    assert _swallows(part, sections)
-    assert not _swallows(part, tuple(arms))  # nothing else to swallow
+    assert swallows(part, sections)
+    assert not swallows(part, tuple(arms))  # nothing else to swallow
 
     def holds(mesh, point) -> bool:
         probe = m3d.Manifold.cube((1e-3, 1e-3, 1e-3), True).translate(tuple(point))
         return (to_manifold(*mesh) ^ probe).volume() > 0.5e-9
 
-    hull, cones = _hull_mesh(part.points), _cone_junction(part, sections)
-    assert cones is not None and _valid(cones)
+    hull, cones = hull_mesh(part.points), cone_junction(part, sections)
+    assert cones is not None and valid(cones)
     assert all(holds(hull, p) for p in foreign.quad)
     assert not any(holds(cones, p) for p in foreign.quad)
     # every quad lies on the cones' surface: its centre is within a hair inside and not deeper
@@ -323,7 +325,9 @@ def test_clipped_junction_stays_on_its_side_of_the_cut_quad_planes():
     corners are beyond x = 1), and only the quads' push into their tubes."""
     import manifold3d as m3d
 
-    from o3dcage.coarse.build import Part, _clipped_junction, _hull_mesh, _valid
+    from o3dcage.coarse.junctions import clipped_junction
+    from o3dcage.coarse.parts import Part
+    from o3dcage.coarse.solids import hull_mesh, valid
 
     sections = (square_section((1, 0, 0), (1, 0, 0), 0.2), square_section((-1, 0, 0), (-1, 0, 0), 0.2),
                 square_section((0, 1, 0), (0, 1, 0), 1.4))
@@ -335,9 +339,9 @@ def test_clipped_junction_stays_on_its_side_of_the_cut_quad_planes():
         probe = m3d.Manifold.cube((1e-4, 1e-4, 1e-4), True).translate(tuple(point))
         return (to_manifold(*mesh) ^ probe).volume() > 0.5e-12
 
-    hull = _hull_mesh(part.points)
-    clipped = _clipped_junction(part, sections, only={0}, overlap=overlap, spare_quads=False)
-    assert clipped is not None and _valid(clipped)
+    hull = hull_mesh(part.points)
+    clipped = clipped_junction(part, sections, only={0}, overlap=overlap, spare_quads=False)
+    assert clipped is not None and valid(clipped)
     assert clipped[0][:, 0].max() <= 1 + overlap + 1e-9
     assert hull[0][:, 0].max() == pytest.approx(1.4)
     assert mesh_volume(*clipped) < mesh_volume(*hull)
@@ -345,11 +349,11 @@ def test_clipped_junction_stays_on_its_side_of_the_cut_quad_planes():
         assert holds(clipped, np.asarray(s.origin) + 0.5 * overlap * np.asarray(s.normal))
     # the -x side was not asked for: the hull's bulge past x = -1 stays
     assert clipped[0][:, 0].min() == pytest.approx(-1.4)
-    everywhere = _clipped_junction(part, sections, only=None, overlap=overlap, spare_quads=False)
+    everywhere = clipped_junction(part, sections, only=None, overlap=overlap, spare_quads=False)
     assert everywhere is not None and np.abs(everywhere[0][:, 0]).max() <= 1 + overlap + 1e-9
     # sparing: the x = 1 cut would cut the +y quad's corners off, so it is not made
-    spared = _clipped_junction(part, sections, only={0}, overlap=overlap, spare_quads=True)
-    assert spared is not None and _valid(spared)
+    spared = clipped_junction(part, sections, only={0}, overlap=overlap, spare_quads=True)
+    assert spared is not None and valid(spared)
     assert spared[0][:, 0].max() == pytest.approx(1.4)
     assert spared[0][:, 1].max() == pytest.approx(1 + overlap)  # the +y quad pushed into its tube
 
@@ -366,7 +370,7 @@ def test_buried_tube_is_exposed_by_clipping_its_junctions(monkeypatch, buried_qu
     exposed = build_coarse_cage(shape, skel, sections)
     assert _check_cage(shape, skel, sections, exposed, 0) == every
     with monkeypatch.context() as m:
-        m.setattr(coarse_module, "_expose_buried_tubes", lambda *args: None)
+        m.setattr(coarse_module, "expose_buried_tubes", lambda *args: None)
         plain = build_coarse_cage(shape, skel, sections)
     assert _check_cage(shape, skel, sections, plain, 0) < every
 
@@ -377,16 +381,17 @@ def test_buried_tube_rebuild_clips_cone_junctions_last_when_they_would_swallow(m
     anyway.  With every junction kept and every clipped hull swallowing, the first
     round has nothing to try and the last one is the plain rebuild, trial for trial."""
     from o3dcage.coarse import build as coarse_module
+    from o3dcage.coarse import buried as buried_module
 
     shape, skel, sections = buried_quadruped
     calls = []
-    real = coarse_module._expose_buried_tubes
+    real = buried_module.expose_buried_tubes
 
     def spy(*args):
         calls.append(args)
         return real(*args)
 
-    monkeypatch.setattr(coarse_module, "_expose_buried_tubes", spy)
+    monkeypatch.setattr(coarse_module, "expose_buried_tubes", spy)
     build_coarse_cage(shape, skel, sections)
     assert len(calls) == 1
     parts, meshes, secs, merge_tolerance, jitter, buried, keep = calls[0]
@@ -394,7 +399,7 @@ def test_buried_tube_rebuild_clips_cone_junctions_last_when_they_would_swallow(m
     junctions = {k for k, p in enumerate(parts) if p.kind == "junction"}
 
     unions, events = [], []
-    real_unite = coarse_module._unite
+    real_unite = buried_module.unite
 
     def unite(parts_, trial, *args):
         unions.append([trial[k] for k in sorted(junctions)])
@@ -405,12 +410,12 @@ def test_buried_tube_rebuild_clips_cone_junctions_last_when_they_would_swallow(m
         events.append("swallows")
         return True
 
-    monkeypatch.setattr(coarse_module, "_unite", unite)
+    monkeypatch.setattr(buried_module, "unite", unite)
     plain = real(parts, meshes, secs, merge_tolerance, jitter, buried, set())
     plain_unions, unions[:] = list(unions), []
     assert "swallows" not in events  # nothing kept: never asked
     events.clear()
-    monkeypatch.setattr(coarse_module, "_swallows", swallows)
+    monkeypatch.setattr(buried_module, "swallows", swallows)
     kept = real(parts, meshes, secs, merge_tolerance, jitter, buried, junctions)
     assert plain is not None and kept is not None
     # the first round asks and builds nothing; the last one builds without asking
@@ -419,7 +424,7 @@ def test_buried_tube_rebuild_clips_cone_junctions_last_when_they_would_swallow(m
     assert len(unions) == len(plain_unions) > 0
     for a, b in zip(unions, plain_unions):
         assert all(np.array_equal(x[0], y[0]) and np.array_equal(x[1], y[1]) for x, y in zip(a, b))
-    assert np.array_equal(kept[0], plain[0]) and np.array_equal(kept[1], plain[1])
+    assert np.array_equal(kept.vertices, plain.vertices) and np.array_equal(kept.faces, plain.faces)
     # the junctions it clipped are new meshes; every other part's mesh is the one it was given
-    clipped = {k for k, (a, b) in enumerate(zip(meshes, kept[2])) if a is not b}
+    clipped = {k for k, (a, b) in enumerate(zip(meshes, kept.meshes)) if a is not b}
     assert clipped and clipped <= junctions

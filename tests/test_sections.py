@@ -322,13 +322,13 @@ def test_errors():
 
 
 def test_near_hull_margin_and_flat_sets():
-    from o3dcage.sections.cut import _near_hull
+    from o3dcage.sections.leaf_drop import near_hull
 
     cube = np.array([[x, y, z] for x in (0.0, 1.0) for y in (0.0, 1.0) for z in (0.0, 1.0)])
-    assert _near_hull(np.array([0.5, 0.5, 0.5]), cube, 0.0)
-    assert not _near_hull(np.array([1.3, 0.5, 0.5]), cube, 0.25)  # 0.3 outside a face
-    assert _near_hull(np.array([1.3, 0.5, 0.5]), cube, 0.5)
+    assert near_hull(np.array([0.5, 0.5, 0.5]), cube, 0.0)
+    assert not near_hull(np.array([1.3, 0.5, 0.5]), cube, 0.25)  # 0.3 outside a face
+    assert near_hull(np.array([1.3, 0.5, 0.5]), cube, 0.5)
     flat = cube[cube[:, 2] == 0.0]  # a square: joggled into a thin hull
-    assert _near_hull(np.array([0.5, 0.5, 0.1]), flat, 0.25)
-    assert not _near_hull(np.array([0.5, 0.5, 1.0]), flat, 0.25)
-    assert not _near_hull(np.zeros(3), cube[:3], 1.0)  # fewer than four corners: no hull
+    assert near_hull(np.array([0.5, 0.5, 0.1]), flat, 0.25)
+    assert not near_hull(np.array([0.5, 0.5, 1.0]), flat, 0.25)
+    assert not near_hull(np.zeros(3), cube[:3], 1.0)  # fewer than four corners: no hull
