@@ -116,6 +116,38 @@ def initial_balls(shape: Shape, samples: Samples, ray_offset: float) -> tuple[np
     return 0.5 * dist, valid, hit_points
 
 
+@dataclass(frozen=True, eq=False, slots=True)
+class _Balls:
+    """The balls of the tree search, one per sample (arrays updated in place).
+
+    points, inward: (k, 3) float64 samples and unit inward normals; eps: (k,) depth
+    tolerance; origin: (k, 3) the tangent points offset by ``eps`` inward; radius: (k,)
+    the current bound (from ``origin`` until the search ends, then plus ``eps``);
+    contact: (k,) int64 the sample that limits it (-1: the ray bound).
+    """
+
+    points: np.ndarray
+    inward: np.ndarray
+    eps: np.ndarray
+    origin: np.ndarray
+    radius: np.ndarray
+    contact: np.ndarray
+
+
+@dataclass(frozen=True, eq=False, slots=True)
+class _Leaves:
+    """The leaves of a SurfaceTree: seed_pos (l,) the tree position of each leaf's
+    seed (its first sample), leaf_of (n,) the leaf of each tree position."""
+
+    seed_pos: np.ndarray
+    leaf_of: np.ndarray
+
+    @staticmethod
+    def of(tree: SurfaceTree) -> "_Leaves":
+        starts = tree.level_starts(tree.levels)
+        return _Leaves(seed_pos=starts[:-1], leaf_of=np.repeat(np.arange(len(starts) - 1), np.diff(starts)))
+
+
 def _shrink_tree(
     points: np.ndarray, normals: np.ndarray, r0: np.ndarray, valid: np.ndarray, cfg: MedialConfig
 ) -> tuple[np.ndarray, np.ndarray, int]:
@@ -131,60 +163,82 @@ def _shrink_tree(
     tree = SurfaceTree(points, normals, leaf_size=cfg.leaf_size, workers=cfg.workers)
     eps = np.where(valid, cfg.tolerance * np.nan_to_num(r0), 0.0)
     inward = -normals
-    origin = points + eps[:, None] * inward
-    radius = r0 - eps
-    contact = np.full(len(points), -1, dtype=np.int64)
-    starts = tree.level_starts(tree.levels)
-    n_leaves = len(starts) - 1
-    leaf_of = np.repeat(np.arange(n_leaves), np.diff(starts))  # per tree position
-    seed_pos = starts[:-1]
-    is_seed = np.zeros(len(points), dtype=bool)
-    is_seed[seed_pos] = True
+    balls = _Balls(points, inward, eps, points + eps[:, None] * inward, r0 - eps,
+                   np.full(len(points), -1, dtype=np.int64))
+    leaves = _Leaves.of(tree)
+    pairs = _shrink_seeds(tree, balls, leaves, valid, cfg)
+    pairs += _shrink_from_seeds(tree, balls, leaves, r0, valid, cfg)
+    np.add(balls.radius, balls.eps, out=balls.radius)
+    pairs += _redo_small_balls(tree, balls, valid, cfg)
+    return balls.radius, balls.contact, pairs
 
-    seeds = tree.order[seed_pos]
+
+def _shrink_seeds(tree: SurfaceTree, balls: _Balls, leaves: _Leaves, valid: np.ndarray, cfg: MedialConfig) -> int:
+    """The first pass: one seed sample per leaf, from its ray bound; returns the pairs visited."""
+    seeds = tree.order[leaves.seed_pos]
     seeds = seeds[valid[seeds]]
-    r, c, pairs = tree.shrink(origin[seeds], inward[seeds], radius[seeds], None, 0.0, cfg.workers)
-    radius[seeds], contact[seeds] = r, c
+    r, c, pairs = tree.shrink(balls.origin[seeds], balls.inward[seeds], balls.radius[seeds], None, 0.0, cfg.workers)
+    balls.radius[seeds], balls.contact[seeds] = r, c
+    return pairs
 
-    # the others start from the contacts of the seeds of nearby leaves
+
+def _shrink_from_seeds(
+    tree: SurfaceTree, balls: _Balls, leaves: _Leaves, r0: np.ndarray, valid: np.ndarray, cfg: MedialConfig
+) -> int:
+    """The second pass: the other samples start from the contacts of the seeds of
+    nearby leaves, with ε from the neighbours' estimate of the final radius rather
+    than from r0; returns the pairs visited."""
+    points, inward, eps, origin = balls.points, balls.inward, balls.eps, balls.origin
+    is_seed = np.zeros(len(points), dtype=bool)
+    is_seed[leaves.seed_pos] = True
     rest_pos = np.flatnonzero(~is_seed)
     rest = tree.order[rest_pos]
     keep = valid[rest]
     rest, rest_pos = rest[keep], rest_pos[keep]
+    n_leaves = len(leaves.seed_pos)
     group = 1 << min(cfg.seed_leaves_log2, tree.levels)
     seed_contact = np.full(n_leaves, -1, dtype=np.int64)
-    seed_contact[leaf_of[seed_pos]] = contact[tree.order[seed_pos]]
-    base = (leaf_of[rest_pos] // group) * group
+    seed_contact[leaves.leaf_of[leaves.seed_pos]] = balls.contact[tree.order[leaves.seed_pos]]
+    base = (leaves.leaf_of[rest_pos] // group) * group
     cands = seed_contact[np.minimum(base[:, None] + np.arange(group)[None, :], n_leaves - 1)]  # (m, group)
 
-    def candidate_bound(origins: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Smallest r_q over the candidate contacts, and which one (-1 if none)."""
-        best_r = np.full(len(rest), np.inf)
-        best_c = np.full(len(rest), -1, dtype=np.int64)
-        for j in range(group):
-            cand = cands[:, j]
-            has = cand >= 0
-            rq = np.full(len(rest), np.inf)
-            rq[has] = shrink_radius_to(origins[has], inward[rest[has]], points[cand[has]])
-            better = rq < best_r
-            best_r[better], best_c[better] = rq[better], cand[better]
-        return best_r, best_c
-
-    # ε from the neighbours' estimate of the final radius rather than from r0
-    estimate, _ = candidate_bound(points[rest])
+    estimate, _ = _candidate_bound(points[rest], rest, cands, balls)
     eps[rest] = cfg.tolerance * np.minimum(r0[rest], estimate)
     origin[rest] = points[rest] + eps[rest, None] * inward[rest]
-    r_start, c_start = candidate_bound(origin[rest])
+    r_start, c_start = _candidate_bound(origin[rest], rest, cands, balls)
     use_ray = r0[rest] - eps[rest] <= r_start
     r_start = np.where(use_ray, r0[rest] - eps[rest], r_start)
     c_start = np.where(use_ray, -1, c_start)
     r, c, work = tree.shrink(origin[rest], inward[rest], r_start, c_start, 0.0, cfg.workers, probe=False)
-    radius[rest], contact[rest] = r, c
-    pairs += work
-    radius += eps
+    balls.radius[rest], balls.contact[rest] = r, c
+    return work
 
-    # balls that shrank far below r0 got a depth tolerance too large for them:
-    # redo those with ε from their radius (a smaller ε can only shrink them further)
+
+def _candidate_bound(
+    origins: np.ndarray, rest: np.ndarray, cands: np.ndarray, balls: _Balls
+) -> tuple[np.ndarray, np.ndarray]:
+    """Smallest r_q from ``origins`` (m, 3) of the samples ``rest`` (m,) over their
+    candidate contacts ``cands`` (m, group), and which one (-1 if none)."""
+    best_r = np.full(len(rest), np.inf)
+    best_c = np.full(len(rest), -1, dtype=np.int64)
+    for j in range(cands.shape[1]):
+        cand = cands[:, j]
+        has = cand >= 0
+        rq = np.full(len(rest), np.inf)
+        rq[has] = shrink_radius_to(origins[has], balls.inward[rest[has]], balls.points[cand[has]])
+        better = rq < best_r
+        best_r[better], best_c[better] = rq[better], cand[better]
+    return best_r, best_c
+
+
+def _redo_small_balls(tree: SurfaceTree, balls: _Balls, valid: np.ndarray, cfg: MedialConfig) -> int:
+    """Balls that shrank far below r0 got a depth tolerance too large for them: redo
+    those with ε from their radius (a smaller ε can only shrink them further), at
+    most three rounds; returns the pairs visited."""
+    points, inward, eps, origin, radius, contact = (
+        balls.points, balls.inward, balls.eps, balls.origin, balls.radius, balls.contact
+    )
+    pairs = 0
     for _ in range(3):
         redo = np.flatnonzero(valid & (eps > 2.0 * cfg.tolerance * radius))
         if len(redo) == 0:
@@ -201,7 +255,7 @@ def _shrink_tree(
         r, c, work = tree.shrink(origin[redo], inward[redo], start, contact[redo], 0.0, cfg.workers, probe=False)
         radius[redo], contact[redo] = r + eps[redo], c
         pairs += work
-    return radius, contact, pairs
+    return pairs
 
 
 def _shrink_kdtree(

@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import os
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -159,102 +160,20 @@ class SurfaceTree:
         sphere: centre(3) axis(3) r_min r_max cos_a sin_a;
         tube: point(3) axis(3) r_min r_max z_min z_max cos_b sin_b sector-axis(3).
         """
-        pts, nrm = self.points, self._normals
         starts = self.level_starts(level)
         k = 1 << level
         count = np.diff(starts).astype(np.float64)
         s0 = starts[:-1]
         seg = np.repeat(np.arange(k), np.diff(starts))
-        mean = _seg_sum(pts, s0) / count[:, None]
-        x = pts - mean[seg]
-        rows = np.zeros((3, k, 15))
-        thick = np.full((3, k), np.inf)
-
-        # slab around the mean normal, capped by the radius around that axis
-        nv, _ = _unit(_seg_sum(nrm, s0))
-        a = _dot(x, nv[seg])
-        lo, hi = np.minimum.reduceat(a, s0), np.maximum.reduceat(a, s0)
-        perp = np.sqrt(np.maximum(_dot(x, x) - a * a, 0.0))
-        rows[SLAB, :, 0:3] = mean + (0.5 * (lo + hi))[:, None] * nv
-        rows[SLAB, :, 3:6] = nv
-        rows[SLAB, :, 6] = 0.5 * (hi - lo)
-        rows[SLAB, :, 7] = np.maximum.reduceat(perp, s0)
-        thick[SLAB] = hi - lo
+        mean = _seg_sum(self.points, s0) / count[:, None]
+        nodes = _LevelNodes(self.points, self._normals, s0, seg, count, mean, self.points - mean[seg])
+        slab_rows, slab_thick = _fit_slabs(nodes)
         if not shells:
-            return rows[SLAB], np.zeros(k, dtype=np.int64)
-
-        # spherical shell (algebraic least-squares sphere on centred coordinates)
-        rhs = _dot(x, x)
-        iu = np.triu_indices(3)
-        xx = _seg_sum(x[:, iu[0]] * x[:, iu[1]], s0)  # (k, 6) second moments
-        ata = np.empty((k, 4, 4))
-        ata[:, iu[0], iu[1]] = 4.0 * xx
-        ata[:, iu[1], iu[0]] = 4.0 * xx
-        ata[:, :3, 3] = ata[:, 3, :3] = 0.0  # centred coordinates: sum of x is zero
-        ata[:, 3, 3] = count
-        ata += 1e-12 * np.eye(4)
-        atb = np.column_stack([2.0 * _seg_sum(x * rhs[:, None], s0), _seg_sum(rhs, s0)])
-        with np.errstate(all="ignore"):
-            sol = np.linalg.solve(ata, atb[:, :, None])[:, :, 0]
-        centre = sol[:, :3]
-        radius = np.sqrt(np.maximum(sol[:, 3] + _dot(centre, centre), 0.0))
-        v = x - centre[seg]
-        u_pts, dist = _unit(v)
-        axis, _ = _unit(_seg_sum(u_pts, s0))
-        cos_a = np.clip(np.minimum.reduceat(_dot(u_pts, axis[seg]), s0), -1.0, 1.0)
-        rows[SPHERE, :, 0:3] = mean + centre
-        rows[SPHERE, :, 3:6] = axis
-        rows[SPHERE, :, 6] = np.minimum.reduceat(dist, s0)
-        rows[SPHERE, :, 7] = np.maximum.reduceat(dist, s0)
-        rows[SPHERE, :, 8] = cos_a
-        rows[SPHERE, :, 9] = np.sqrt(1.0 - cos_a**2)
-        ok = np.all(np.isfinite(rows[SPHERE]), axis=1) & (radius < _MAX_FIT_RADIUS)
-        thick[SPHERE] = np.where(ok, rows[SPHERE, :, 7] - rows[SPHERE, :, 6], np.inf)
-
-        # cylindrical shell: axis = least-varying normal direction, circle fit in its plane
-        nn = _seg_sum(nrm[:, iu[0]] * nrm[:, iu[1]], s0)
-        scatter = np.empty((k, 3, 3))
-        scatter[:, iu[0], iu[1]] = nn
-        scatter[:, iu[1], iu[0]] = nn
-        _, vecs = np.linalg.eigh(scatter)
-        ax = vecs[:, :, 0]
-        helper = np.where(np.abs(ax[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
-        e1, _ = _unit(cross(ax, helper))
-        e2 = cross(ax, e1)
-        x1, x2 = _dot(x, e1[seg]), _dot(x, e2[seg])
-        n1, n2 = _dot(nrm, e1[seg]), _dot(nrm, e2[seg])
-        nl = np.maximum(np.hypot(n1, n2), 1e-12)
-        n1, n2 = n1 / nl, n2 / nl
-        s1, s2 = _seg_sum(n1, s0), _seg_sum(n2, s0)
-        m3 = np.zeros((k, 3, 3))
-        m3[:, 0, 0] = m3[:, 1, 1] = m3[:, 2, 2] = count
-        m3[:, 0, 2] = m3[:, 2, 0] = s1
-        m3[:, 1, 2] = m3[:, 2, 1] = s2
-        m3 += 1e-12 * np.eye(3)
-        b3 = np.column_stack([_seg_sum(x1, s0), _seg_sum(x2, s0), _seg_sum(n1 * x1 + n2 * x2, s0)])
-        with np.errstate(all="ignore"):
-            circ = np.linalg.solve(m3, b3[:, :, None])[:, :, 0]
-        origin = mean + circ[:, 0:1] * e1 + circ[:, 1:2] * e2
-        w = pts - origin[seg]
-        z = _dot(w, ax[seg])
-        wp = w - z[:, None] * ax[seg]
-        rad = np.linalg.norm(wp, axis=1)
-        up = wp / np.maximum(rad, 1e-300)[:, None]
-        sector, sector_len = _unit(_seg_sum(up, s0))
-        cos_b = np.clip(np.minimum.reduceat(_dot(up, sector[seg]), s0), -1.0, 1.0)
-        cos_b = np.where(sector_len > 1e-9, cos_b, -1.0)
-        rows[TUBE, :, 0:3] = origin
-        rows[TUBE, :, 3:6] = ax
-        rows[TUBE, :, 6] = np.minimum.reduceat(rad, s0)
-        rows[TUBE, :, 7] = np.maximum.reduceat(rad, s0)
-        rows[TUBE, :, 8] = np.minimum.reduceat(z, s0)
-        rows[TUBE, :, 9] = np.maximum.reduceat(z, s0)
-        rows[TUBE, :, 10] = cos_b
-        rows[TUBE, :, 11] = np.sqrt(1.0 - cos_b**2)
-        rows[TUBE, :, 12:15] = sector
-        ok = np.all(np.isfinite(rows[TUBE]), axis=1) & (np.abs(circ[:, 2]) < _MAX_FIT_RADIUS)
-        thick[TUBE] = np.where(ok, rows[TUBE, :, 7] - rows[TUBE, :, 6], np.inf)
-
+            return slab_rows, np.zeros(k, dtype=np.int64)
+        sphere_rows, sphere_thick = _fit_spherical_shells(nodes)
+        tube_rows, tube_thick = _fit_cylindrical_shells(nodes)
+        rows = np.stack([slab_rows, sphere_rows, tube_rows])
+        thick = np.stack([slab_thick, sphere_thick, tube_thick])
         thick[~np.isfinite(thick)] = np.inf
         model = np.argmin(thick, axis=0)
         return rows[model, np.arange(k)], model
@@ -391,6 +310,127 @@ class SurfaceTree:
             r = shrink_radius_to(p[qi], inward[qi], self.points[cand])
             _take_min(best, where, qi, r, cand)
         return pairs
+
+@dataclass(frozen=True, eq=False, slots=True)
+class _LevelNodes:
+    """The samples of one tree level, by node.
+
+    points, normals: (n, 3) float64 in tree order; s0: (k,) first tree position of
+    each node; seg: (n,) node of each sample; count: (k,) float64 samples per node;
+    mean: (k, 3) node centroids; x: (n, 3) samples relative to their node's centroid.
+    """
+
+    points: np.ndarray
+    normals: np.ndarray
+    s0: np.ndarray
+    seg: np.ndarray
+    count: np.ndarray
+    mean: np.ndarray
+    x: np.ndarray
+
+
+def _fit_slabs(nodes: _LevelNodes) -> tuple[np.ndarray, np.ndarray]:
+    """Slab around the mean normal, capped by the radius around that axis.
+
+    Returns ((k, 15) rows, (k,) thickness)."""
+    x, s0, seg, mean = nodes.x, nodes.s0, nodes.seg, nodes.mean
+    rows = np.zeros((len(s0), 15))
+    nv, _ = _unit(_seg_sum(nodes.normals, s0))
+    a = _dot(x, nv[seg])
+    lo, hi = np.minimum.reduceat(a, s0), np.maximum.reduceat(a, s0)
+    perp = np.sqrt(np.maximum(_dot(x, x) - a * a, 0.0))
+    rows[:, 0:3] = mean + (0.5 * (lo + hi))[:, None] * nv
+    rows[:, 3:6] = nv
+    rows[:, 6] = 0.5 * (hi - lo)
+    rows[:, 7] = np.maximum.reduceat(perp, s0)
+    return rows, hi - lo
+
+
+def _fit_spherical_shells(nodes: _LevelNodes) -> tuple[np.ndarray, np.ndarray]:
+    """Spherical shell sector (algebraic least-squares sphere on centred coordinates).
+
+    Returns ((k, 15) rows, (k,) thickness, inf where the fit failed or is too flat)."""
+    x, s0, seg, mean, count = nodes.x, nodes.s0, nodes.seg, nodes.mean, nodes.count
+    k = len(s0)
+    rows = np.zeros((k, 15))
+    rhs = _dot(x, x)
+    iu = np.triu_indices(3)
+    xx = _seg_sum(x[:, iu[0]] * x[:, iu[1]], s0)  # (k, 6) second moments
+    ata = np.empty((k, 4, 4))
+    ata[:, iu[0], iu[1]] = 4.0 * xx
+    ata[:, iu[1], iu[0]] = 4.0 * xx
+    ata[:, :3, 3] = ata[:, 3, :3] = 0.0  # centred coordinates: sum of x is zero
+    ata[:, 3, 3] = count
+    ata += 1e-12 * np.eye(4)
+    atb = np.column_stack([2.0 * _seg_sum(x * rhs[:, None], s0), _seg_sum(rhs, s0)])
+    with np.errstate(all="ignore"):
+        sol = np.linalg.solve(ata, atb[:, :, None])[:, :, 0]
+    centre = sol[:, :3]
+    radius = np.sqrt(np.maximum(sol[:, 3] + _dot(centre, centre), 0.0))
+    v = x - centre[seg]
+    u_pts, dist = _unit(v)
+    axis, _ = _unit(_seg_sum(u_pts, s0))
+    cos_a = np.clip(np.minimum.reduceat(_dot(u_pts, axis[seg]), s0), -1.0, 1.0)
+    rows[:, 0:3] = mean + centre
+    rows[:, 3:6] = axis
+    rows[:, 6] = np.minimum.reduceat(dist, s0)
+    rows[:, 7] = np.maximum.reduceat(dist, s0)
+    rows[:, 8] = cos_a
+    rows[:, 9] = np.sqrt(1.0 - cos_a**2)
+    ok = np.all(np.isfinite(rows), axis=1) & (radius < _MAX_FIT_RADIUS)
+    return rows, np.where(ok, rows[:, 7] - rows[:, 6], np.inf)
+
+
+def _fit_cylindrical_shells(nodes: _LevelNodes) -> tuple[np.ndarray, np.ndarray]:
+    """Cylindrical shell sector: axis = least-varying normal direction, circle fit in its plane.
+
+    Returns ((k, 15) rows, (k,) thickness, inf where the fit failed or is too flat)."""
+    pts, nrm, x, s0, seg, mean, count = nodes.points, nodes.normals, nodes.x, nodes.s0, nodes.seg, nodes.mean, nodes.count
+    k = len(s0)
+    rows = np.zeros((k, 15))
+    iu = np.triu_indices(3)
+    nn = _seg_sum(nrm[:, iu[0]] * nrm[:, iu[1]], s0)
+    scatter = np.empty((k, 3, 3))
+    scatter[:, iu[0], iu[1]] = nn
+    scatter[:, iu[1], iu[0]] = nn
+    _, vecs = np.linalg.eigh(scatter)
+    ax = vecs[:, :, 0]
+    helper = np.where(np.abs(ax[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
+    e1, _ = _unit(cross(ax, helper))
+    e2 = cross(ax, e1)
+    x1, x2 = _dot(x, e1[seg]), _dot(x, e2[seg])
+    n1, n2 = _dot(nrm, e1[seg]), _dot(nrm, e2[seg])
+    nl = np.maximum(np.hypot(n1, n2), 1e-12)
+    n1, n2 = n1 / nl, n2 / nl
+    s1, s2 = _seg_sum(n1, s0), _seg_sum(n2, s0)
+    m3 = np.zeros((k, 3, 3))
+    m3[:, 0, 0] = m3[:, 1, 1] = m3[:, 2, 2] = count
+    m3[:, 0, 2] = m3[:, 2, 0] = s1
+    m3[:, 1, 2] = m3[:, 2, 1] = s2
+    m3 += 1e-12 * np.eye(3)
+    b3 = np.column_stack([_seg_sum(x1, s0), _seg_sum(x2, s0), _seg_sum(n1 * x1 + n2 * x2, s0)])
+    with np.errstate(all="ignore"):
+        circ = np.linalg.solve(m3, b3[:, :, None])[:, :, 0]
+    origin = mean + circ[:, 0:1] * e1 + circ[:, 1:2] * e2
+    w = pts - origin[seg]
+    z = _dot(w, ax[seg])
+    wp = w - z[:, None] * ax[seg]
+    rad = np.linalg.norm(wp, axis=1)
+    up = wp / np.maximum(rad, 1e-300)[:, None]
+    sector, sector_len = _unit(_seg_sum(up, s0))
+    cos_b = np.clip(np.minimum.reduceat(_dot(up, sector[seg]), s0), -1.0, 1.0)
+    cos_b = np.where(sector_len > 1e-9, cos_b, -1.0)
+    rows[:, 0:3] = origin
+    rows[:, 3:6] = ax
+    rows[:, 6] = np.minimum.reduceat(rad, s0)
+    rows[:, 7] = np.maximum.reduceat(rad, s0)
+    rows[:, 8] = np.minimum.reduceat(z, s0)
+    rows[:, 9] = np.maximum.reduceat(z, s0)
+    rows[:, 10] = cos_b
+    rows[:, 11] = np.sqrt(1.0 - cos_b**2)
+    rows[:, 12:15] = sector
+    ok = np.all(np.isfinite(rows), axis=1) & (np.abs(circ[:, 2]) < _MAX_FIT_RADIUS)
+    return rows, np.where(ok, rows[:, 7] - rows[:, 6], np.inf)
 
 
 def _take_min(best: np.ndarray, where: np.ndarray, q: np.ndarray, r: np.ndarray, cand: np.ndarray) -> None:
