@@ -33,11 +33,20 @@ def embedded_pngs(page: str) -> list[np.ndarray]:
     from matplotlib.image import imread
 
     images = []
-    for data in re.findall(r'src="data:image/png;base64,([A-Za-z0-9+/=]+)"', page):
+    for data in re.findall(r'<img [^>]*src="data:image/png;base64,([A-Za-z0-9+/=]+)"', page):
         raw = base64.b64decode(data)
         assert raw.startswith(PNG_MAGIC)
         images.append(imread(io.BytesIO(raw), format="png"))
     return images
+
+
+def assert_offline(page: str) -> None:
+    """The page loads nothing: every script is inline, no stylesheet, frame or remote image or font."""
+    scripts = re.findall(r"<script\b[^>]*>", page)
+    assert scripts and not [tag for tag in scripts if "src=" in tag]
+    for pattern in (r"<link\b", r"<iframe\b", r"<embed\b", r"<object\b", r'<img [^>]*src="(?!data:)',
+                    r"@import", r"url\(\s*['\"]?https?:"):
+        assert not re.search(pattern, page, re.IGNORECASE), pattern
 
 
 def fact(page: str, key: str) -> str:
@@ -67,7 +76,8 @@ def test_cli_run_writes_self_contained_report_html(tmp_path):
     assert r.returncode == 0, r.stderr
     report = json.loads((out / "report.json").read_text())
     page = (out / "report.html").read_text()
-    assert "<script" not in page and "http://" not in page and "https://" not in page  # nothing fetched
+    assert_offline(page)  # nothing fetched: plotly.js is inline
+    assert 'id="view3d"' in page and "Plotly.newPlot" in page
     images = embedded_pngs(page)
     assert len(images) == 2  # mesh + cage views, timing chart (no skeleton for obb)
     views, timing = images
@@ -86,6 +96,15 @@ def test_cli_run_writes_self_contained_report_html(tmp_path):
     assert "method <b>obb</b> does not build them" in page
     for stage in report["timings"]:
         assert f"<td>{stage}</td>" in page
+
+
+def test_cli_run_with_html_off_writes_no_page(tmp_path):
+    mesh = write_mesh(tmp_path / "ball.obj", *sphere_arrays(1.0, 16))
+    out = tmp_path / "out"
+    r = _cli("main", f"input={mesh}", "cage=obb", f"output.dir={out}", "output.html=false", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert (out / "report.json").is_file() and (out / "report.md").is_file()
+    assert not (out / "report.html").exists()
 
 
 def test_verify_cli_writes_report_html_for_external_cage(tmp_path):
@@ -199,3 +218,101 @@ def test_verification_result_renders_like_a_run(tmp_path):
     page = report_html({"status": "ok", "input": {"path": "ball"}, "verification": ver.to_dict(),
                         "timings": dict(result.timings)}, result)
     assert len(embedded_pngs(page)) == 2
+
+
+# --------------------------------------------------------------------------- the interactive 3D view
+def _traces_named(view, prefix: str) -> list:
+    return [t for t in view.figure.data if t.name and t.name.startswith(prefix)]
+
+
+def _finite_points(trace) -> np.ndarray:
+    """(p, 3) float64 points of a trace, the NaN gap rows dropped."""
+    xyz = np.stack([np.asarray(trace.x, dtype=np.float64), np.asarray(trace.y, dtype=np.float64),
+                    np.asarray(trace.z, dtype=np.float64)], axis=1)
+    return xyz[np.isfinite(xyz).all(axis=1)]
+
+
+def _small_run(stats: dict) -> CageResult:
+    """A ball in a box with a three-branch skeleton, one learned joint and two sections."""
+    nodes = np.array([[0.0, -0.4, 0.0], [0.0, 0.0, 0.0], [0.0, 0.4, 0.0], [0.3, 0.0, 0.0]])
+    skeleton = Skeleton(nodes=nodes, radii=np.full(4, 0.1), edges=np.array([[0, 1], [1, 2], [1, 3]]))
+    joints = Joints(centers=nodes[[1]], radii=np.array([0.15]), source="pointnet2")
+    square = np.array([[-0.2, 0.0, -0.2], [0.2, 0.0, -0.2], [0.2, 0.0, 0.2], [-0.2, 0.0, 0.2]])
+    sections = (Section(node=2, kind=NodeKind.LEAF, origin=[0, 0.2, 0], normal=[0, 1, 0], quad=square + [0, 0.2, 0]),
+                Section(node=0, kind=NodeKind.LEAF, origin=[0, -0.2, 0], normal=[0, 1, 0], quad=square - [0, 0.2, 0]))
+    result = _result_with_cage(sphere_arrays(0.5, 24), box_arrays((1.2, 1.2, 1.2)), skeleton=skeleton, joints=joints,
+                               sections=sections)
+    result.stats.update(stats)
+    return result
+
+
+def test_view3d_draws_every_layer_and_colours_the_unringed_sections():
+    from o3dcage.report import view3d
+
+    result = _small_run({"sections": {"count": 2, "ringed": 1, "unringed": [1]}})
+    view = view3d.build_view3d(result)
+    data = view.figure.data
+    mesh, shell, edges = data[view.moving.mesh], data[view.moving.cage_shell], data[view.moving.cage_edges]
+    assert mesh.type == "mesh3d" and len(mesh.i) == len(result.shape.faces) and not view.mesh.simplified
+    assert shell.type == "mesh3d" and len(shell.i) == 12 and shell.opacity < 0.5  # translucent box
+    assert len(_finite_points(edges)) == 2 * 18  # every box edge once, as a segment
+    assert np.allclose(np.abs(_finite_points(edges)), 0.6, atol=1e-6)  # on the box's corners
+    (skeleton,) = _traces_named(view, "skeleton")
+    assert len(_finite_points(skeleton)) == 2 * 3
+    (joints,) = _traces_named(view, "joints: learned (PointNet++)")
+    sphere_points = _finite_points(joints)
+    assert np.allclose(np.linalg.norm(sphere_points - result.joints.centers[0], axis=1), 0.15, rtol=1e-5)
+    (ringed,) = _traces_named(view, "sections ringed by the cage (1)")
+    (unringed,) = _traces_named(view, "sections not ringed by the cage (1)")
+    assert ringed.line.color == view3d.RINGED_COLOR and unringed.line.color == render.UNRINGED_COLOR
+    assert ringed.line.color != unringed.line.color
+    for trace, section in ((ringed, result.sections[0]), (unringed, result.sections[1])):
+        points = _finite_points(trace)
+        assert len(points) == 5 and np.allclose(points[:4], section.quad, atol=1e-6)  # closed quad
+        assert np.allclose(points[4], points[0])
+    legend = {t.legendgroup for t in data if t.showlegend is not False}
+    assert len(legend) == len([t for t in data if t.showlegend is not False])  # one toggle per layer
+
+
+def test_view3d_without_ring_test_draws_sections_in_one_colour():
+    from o3dcage.report import view3d
+
+    view = view3d.build_view3d(_small_run({}))
+    (sections,) = _traces_named(view, "sections")
+    assert "ring test not run" in sections.name and sections.line.color == view3d.SECTION_COLOR
+    assert len(_finite_points(sections)) == 2 * 5
+
+
+def test_report_page_embeds_the_3d_view_offline(tmp_path):
+    result = _small_run({"sections": {"count": 2, "ringed": 1, "unringed": [1]}})
+    page = write_report_html(tmp_path / "report.html", build_report(result=result, input_path="ball.obj"),
+                             result).read_text()
+    assert_offline(page)
+    assert page.count('id="view3d"') == 1 and "Plotly.newPlot" in page
+    assert len(page) > 3_000_000  # plotly.js itself is in the page
+    assert "shown simplified" not in page
+    assert page.index("<h2>3D view</h2>") < page.index("<h2>Mesh and cage</h2>")
+    assert len(embedded_pngs(page)) == 3  # the PNG views stay
+
+
+def test_report_page_of_a_100k_face_mesh_stays_under_15_mb(tmp_path):
+    from o3dcage.records import Verification
+    from o3dcage.report import view3d
+
+    v, f = sphere_arrays(1.0, 448)
+    assert len(f) >= 100_000
+    cv, cf = box_arrays((2.2, 2.2, 2.2))
+    shape = Shape(vertices=v, faces=f, normalization=Normalization.identity(), name="ball")
+    verification = Verification(watertight=True, enclosing=True, self_intersecting=False, cage_volume=10.648,
+                                mesh_volume=4.18, volume_ratio=2.547, faces=12, outside_volume=0.0,
+                                max_outside_distance=0.0, min_gap=0.1, vertices=8)
+    result = CageResult(cage=Cage.unlabelled(cv, cf), verification=verification, shape=shape, method="external",
+                        timings={"total": 1.0})
+    view = view3d.build_view3d(result)
+    assert view.mesh.simplified and len(view.mesh.faces) <= 1.3 * view3d.VIEW3D_FACES
+    assert np.allclose(np.linalg.norm(view.mesh.vertices, axis=1), 1.0, atol=0.02)  # still the sphere
+    path = write_report_html(tmp_path / "report.html", build_report(result=result, input_path="ball.obj"), result)
+    page = path.read_text()
+    assert path.stat().st_size < 15_000_000
+    assert f"shown simplified to {len(view.mesh.faces)} of its {len(f)} faces" in page
+    assert_offline(page)

@@ -1,9 +1,10 @@
 """``report.html``: one self-contained page per run (PNG renders embedded as base64).
 
-It shows the mesh with its cage from three views, the skeleton with joints and
-sections when the method produced them, the verification facts and a per-stage
-timing chart. :func:`report_html` is pure (report dict + result -> HTML text);
-:func:`write_report_html` writes it atomically.
+It shows an interactive 3D view (plotly, its JavaScript inline: see
+:mod:`o3dcage.report.view3d`), the mesh with its cage from three views, the
+skeleton with joints and sections when the method produced them, the
+verification facts and a per-stage timing chart. :func:`report_html` is pure
+(report dict + result -> HTML text); :func:`write_report_html` writes it atomically.
 """
 from __future__ import annotations
 
@@ -136,6 +137,17 @@ def _render_block(make: Callable[[], bytes], alt: str) -> str:
                f"{html.escape(str(error))}</p>"
 
 
+def _view3d_block(result: CageResult) -> str:
+    """The interactive 3D view with its note; a visible note naming the error when it cannot be built."""
+    try:
+        from o3dcage.report import view3d
+
+        view = view3d.build_view3d(result)
+        return f'<p class="note">{html.escape(view3d.view3d_note(view))}</p>\n' + view3d.view3d_html(view)
+    except Exception as error:  # the PNG views below still stand
+        return f'<p class="error">3D view failed: {html.escape(type(error).__name__)}: {html.escape(str(error))}</p>'
+
+
 def _ring_note(sections: dict[str, Any]) -> str:
     """One line: how many sections the final and the coarse cage ring (empty when not measured)."""
     if "ringed" not in sections:
@@ -168,6 +180,8 @@ def report_html(report: dict[str, Any], result: CageResult | None = None) -> str
     if result is not None:
         mesh_v, mesh_f = result.shape.input_vertices(), result.shape.faces
         parts += [
+            "<h2>3D view</h2>",
+            _view3d_block(result),
             "<h2>Mesh and cage</h2>",
             '<p class="note">Orthographic views; the cage is orange (translucent front faces, wireframe; '
             "edges hidden behind the mesh drawn faint).</p>",
