@@ -1,0 +1,1 @@
+"""Cage-based deformation: mean value and Green coordinates, bindings, bends."""
