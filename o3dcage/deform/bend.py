@@ -6,7 +6,9 @@ the bone direction pointing distally) that are reached from the joint along
 the distal branch, i.e. the connected component (through cage edges between
 far-side vertices) that the distal branch's points fall nearest to. A far-side
 vertex of another limb that merely lies beyond the plane is in another
-component and stays. The picked vertices rotate by the bend's angle about an
+component and stays; when the rest of the skeleton is given, far-side
+vertices nearer to it than to the distal branch are dropped before the
+components are formed (fingers whose cages meet beyond a knuckle's plane). The picked vertices rotate by the bend's angle about an
 axis through the joint perpendicular to the bone.
 
 The measures of a bent mesh (rest -> deformed vertices):
@@ -94,13 +96,16 @@ def bend_axis(bone_direction: np.ndarray, hint: np.ndarray | None = None) -> np.
 
 
 def far_side_components(cage_vertices: np.ndarray, cage_faces: np.ndarray, joint_center: np.ndarray,
-                        bone_direction: np.ndarray) -> np.ndarray:
+                        bone_direction: np.ndarray, keep: np.ndarray | None = None) -> np.ndarray:
     """(c,) int64 component label of every far-side cage vertex (through cage edges whose two
-    ends are both on the far side), -1 for the vertices on the joint's plane or its near side."""
+    ends are both on the far side), -1 for the vertices on the joint's plane or its near side
+    and for those ``keep`` (c,) bool (None: all) leaves out."""
     v = np.asarray(cage_vertices, dtype=np.float64)
     d = _unit(bone_direction, "bone direction")
     diagonal = float(np.linalg.norm(v.max(axis=0) - v.min(axis=0))) if len(v) else 0.0
     far = (v - np.asarray(joint_center, dtype=np.float64).reshape(3)) @ d > PLANE_TOLERANCE * diagonal
+    if keep is not None:
+        far &= np.asarray(keep, dtype=bool)
     labels = np.full(len(v), -1, dtype=np.int64)
     if not far.any():
         return labels
@@ -116,25 +121,37 @@ def far_side_components(cage_vertices: np.ndarray, cage_faces: np.ndarray, joint
 
 
 def distal_cage_vertices(cage_vertices: np.ndarray, cage_faces: np.ndarray, joint_center: np.ndarray,
-                         bone_direction: np.ndarray, distal_points: np.ndarray) -> np.ndarray:
+                         bone_direction: np.ndarray, distal_points: np.ndarray,
+                         other_points: np.ndarray | None = None) -> np.ndarray:
     """(c,) bool: the cage vertices a bend at the joint moves (the module's one rule).
 
     cage_vertices: (c, 3) float64; cage_faces: (f, 3) int; joint_center: (3,);
     bone_direction: (3,) pointing from the joint into the distal branch;
     distal_points: (k, 3) float64, k >= 1, points of the distal branch (its
-    skeleton nodes, or its mesh vertices). Each distal point votes for the
-    component of its nearest far-side vertex; the component with most votes
-    (ties: the smaller summed distance) is returned, or no vertex at all when
-    no cage vertex lies beyond the plane.
+    skeleton nodes); other_points: (o, 3) float64 or None, the rest of the
+    skeleton (without the joint): a far-side vertex nearer to one of them than
+    to every distal point belongs to another branch and is dropped first, so
+    that limbs joined beyond the plane (fingers over a palm) come apart. Each
+    distal point then votes for the component of its nearest remaining
+    far-side vertex; the component with most votes (ties: the smaller summed
+    distance) is returned, or no vertex when no cage vertex lies beyond the plane.
     """
+    v = np.asarray(cage_vertices, dtype=np.float64)
     pts = np.asarray(distal_points, dtype=np.float64).reshape(-1, 3)
     if len(pts) == 0:
         raise InvalidMeshError("no distal points given: the distal branch cannot be told apart")
-    labels = far_side_components(cage_vertices, cage_faces, joint_center, bone_direction)
+    d = _unit(bone_direction, "bone direction")
+    center = np.asarray(joint_center, dtype=np.float64).reshape(3)
+    keep = None
+    if other_points is not None and len(other_points):
+        near_distal, _ = cKDTree(pts).query(v)
+        near_other, _ = cKDTree(np.asarray(other_points, dtype=np.float64).reshape(-1, 3)).query(v)
+        keep = near_distal <= near_other
+    labels = far_side_components(v, cage_faces, center, d, keep)
     far = np.flatnonzero(labels >= 0)
     if len(far) == 0:
         return np.zeros(len(labels), dtype=bool)
-    dist, nearest = cKDTree(np.asarray(cage_vertices, dtype=np.float64)[far]).query(pts)
+    dist, nearest = cKDTree(v[far]).query(pts)
     vote = labels[far[nearest]]
     count = np.bincount(vote, minlength=int(labels.max()) + 1).astype(np.float64)
     total = np.bincount(vote, weights=dist, minlength=len(count))
