@@ -5,12 +5,12 @@
 matrix product. :mod:`o3dcage.deform.bend` picks the cage vertices a joint's
 bend moves and measures how rigidly the bound mesh follows.
 """
-from .bend import Bend, BendMeasures, bend_axis, distal_cage_vertices, measure_bend, rotation_matrix
-from .binding import METHODS, Binding, bind, load
-from .cage_check import cage_hash, check_cage
-from .green import face_stretch, green_weights, unit_normals
-from .mvc import mvc_weights
-from .rigid import RigidFit, rigid_fit, rotation_angle_deg
+from o3dcage.deform.bend import Bend, BendMeasures, bend_axis, distal_cage_vertices, measure_bend, rotation_matrix
+from o3dcage.deform.binding import METHODS, Binding, bind, load
+from o3dcage.deform.cage_check import cage_hash, check_cage
+from o3dcage.deform.green import face_stretch, green_weights, unit_normals
+from o3dcage.deform.mvc import mvc_weights
+from o3dcage.deform.rigid import RigidFit, rigid_fit, rotation_angle_deg
 
 __all__ = [
     "Bend", "BendMeasures", "Binding", "METHODS", "RigidFit", "bend_axis", "bind", "cage_hash", "check_cage",

@@ -29,9 +29,9 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from ..errors import InvalidMeshError
-from ..topology import undirected_edges
-from .rigid import rigid_fit
+from o3dcage.errors import InvalidMeshError
+from o3dcage.mesh.topology import undirected_edges
+from o3dcage.deform.rigid import rigid_fit
 
 #: a cage vertex within this fraction of the cage diagonal of the joint's plane is on the near side
 PLANE_TOLERANCE = 1e-9

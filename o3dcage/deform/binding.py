@@ -13,11 +13,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import ConfigError, InvalidMeshError
-from ..io import write_npz
-from .cage_check import cage_hash, check_cage, check_points
-from .green import face_stretch, green_weights
-from .mvc import mvc_weights
+from o3dcage.errors import ConfigError, InvalidMeshError
+from o3dcage.mesh.io import write_npz
+from o3dcage.deform.cage_check import cage_hash, check_cage, check_points
+from o3dcage.deform.green import face_stretch, green_weights
+from o3dcage.deform.mvc import mvc_weights
 
 #: the coordinate methods ``bind`` knows
 METHODS: tuple[str, ...] = ("mvc", "green")

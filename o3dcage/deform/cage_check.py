@@ -10,9 +10,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import InvalidMeshError
-from ..records import mesh_volume
-from ..topology import face_edges, undirected_edges
+from o3dcage.errors import InvalidMeshError
+from o3dcage.records import mesh_volume
+from o3dcage.mesh.topology import face_edges, undirected_edges
 
 #: a face whose area is below this fraction of the cage's squared bbox diagonal is degenerate
 DEGENERATE_AREA = 1e-14

@@ -41,8 +41,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ..topology import undirected_edges
-from .cage_check import check_cage, check_points
+from o3dcage.mesh.topology import undirected_edges
+from o3dcage.deform.cage_check import check_cage, check_points
 
 #: a face's plane closer than this fraction of the diagonal to η adds no vertex coordinates
 PLANE_EPS = 1e-12

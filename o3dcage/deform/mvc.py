@@ -39,8 +39,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ..topology import undirected_edges
-from .cage_check import check_cage, check_points
+from o3dcage.mesh.topology import undirected_edges
+from o3dcage.deform.cage_check import check_cage, check_points
 
 #: a point closer than this fraction of the cage diagonal to a vertex is at the vertex,
 #: closer to a face's plane is in the plane
