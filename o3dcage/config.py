@@ -139,6 +139,7 @@ class SamplingConfig:
 
     def __post_init__(self) -> None:
         _require(self.points >= 1000, "sampling.points", self.points, ">= 1000")
+        _require(self.oversample >= 1, "sampling.oversample", self.oversample, ">= 1")
 
 
 @dataclass

@@ -865,7 +865,7 @@ def test_compiled_collapse_set_and_stars_equal_the_python_reference(seed):
     collapses and list the same stars as the plain-Python forms, in random orders."""
     from tests.reference import collapse as ref
 
-    from o3dcage.inflate.decimate import apply_collapses, face_normals, independent_collapses
+    from o3dcage.inflate.decimate import apply_collapses, independent_collapses
     from o3dcage.mesh.topology import undirected_edges
 
     v, f = _noisy_sphere(seed)

@@ -57,7 +57,7 @@ def fact(page: str, key: str) -> str:
 
 def orange_pixels(image: np.ndarray) -> int:
     """Pixels with the cage's orange hue (red well above blue)."""
-    r, g, b = image[..., 0], image[..., 1], image[..., 2]
+    r, b = image[..., 0], image[..., 2]
     return int(np.count_nonzero((r - b > 0.25) & (r > 0.5)))
 
 

@@ -6,7 +6,7 @@ import pytest
 from scipy.spatial import cKDTree
 
 from o3dcage.config import SamplingConfig
-from o3dcage.errors import StageError
+from o3dcage.errors import ConfigError
 from o3dcage.geometry.normals import face_normals
 from o3dcage.mesh.sampling import corner_normals, sample_surface, sample_surface_with_faces
 
@@ -78,8 +78,8 @@ def test_sharp_edges_keep_face_normals():
     assert np.allclose(corners, fn[:, None, :])
 
 
-def test_invalid_counts_raise(star_shape):
-    with pytest.raises(StageError):
-        sample_surface(star_shape, SamplingConfig(points=0), 0)
-    with pytest.raises(StageError):
-        sample_surface(star_shape, SamplingConfig(points=100, oversample=0), 0)
+def test_invalid_counts_are_refused_by_the_config():
+    with pytest.raises(ConfigError, match="sampling.points"):
+        SamplingConfig(points=0)
+    with pytest.raises(ConfigError, match="sampling.oversample"):
+        SamplingConfig(oversample=0)

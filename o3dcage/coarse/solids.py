@@ -1,7 +1,6 @@
 """Small closed meshes the parts are made of: quad faces, convex hulls, the validity test."""
 from __future__ import annotations
 
-import manifold3d as m3d
 import numpy as np
 
 from o3dcage.coarse.parts import Mesh

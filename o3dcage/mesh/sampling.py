@@ -131,10 +131,6 @@ def sample_surface(shape: Shape, cfg: SamplingConfig, seed: int) -> Samples:
 
 def sample_surface_with_faces(shape: Shape, cfg: SamplingConfig, seed: int) -> tuple[Samples, np.ndarray]:
     """:func:`sample_surface` plus the (k,) int64 triangle each sample lies on."""
-    if cfg.points < 1:
-        raise StageError("sampling", f"sampling.points must be positive, got {cfg.points}")
-    if cfg.oversample < 1:
-        raise StageError("sampling", f"sampling.oversample must be >= 1, got {cfg.oversample}")
     rng = np.random.default_rng(seed)
     vertices = np.array(shape.vertices, dtype=np.float64)
     faces = np.array(shape.faces, dtype=np.int64)

@@ -468,21 +468,15 @@ def example_spec(cfg: ExampleConfig) -> Any:
     return ExampleSpec(points=cfg.points, oversample=cfg.oversample, keep=cfg.keep, surface=cfg.surface)
 
 
-def run_training(cfg: TrainJointsConfig, log: Callable[[str], None] = print) -> dict[str, Any]:
-    """Generate/load examples, train, choose threshold + NMS distance on validation, write weights + card.
+def _training_examples(cfg: TrainJointsConfig, log: Callable[[str], None]) -> tuple[list, list, str]:
+    """Generate (when ``cfg.generate``) and load the training and validation examples.
 
-    Returns the card (also written as JSON next to the weights).
-    """
-    import datetime
-    import json
-    from dataclasses import asdict
+    Returns (training examples, validation examples, the digest of the generator that made
+    them); refuses overlapping seed ranges, empty sets and examples of another generator."""
     from pathlib import Path
 
     from o3dcage.joints.train.data import build_examples, cached_generator, generator_digest, load_examples
-    from o3dcage.joints.pointnet2 import DEFAULT_WEIGHTS, save_weights, sha256
 
-    torch.set_num_threads(max(1, int(cfg.threads)))
-    t_start = time.perf_counter()
     cache = Path(cfg.cache) / "train"
     spec = example_spec(cfg.example)
     train_range = range(*cfg.train_seeds)
@@ -494,7 +488,6 @@ def run_training(cfg: TrainJointsConfig, log: Callable[[str], None] = print) -> 
         skipped = sorted(k for k, v in status.items() if v.startswith("skipped"))
         if skipped:
             log(f"skipped {len(skipped)} shapes the generator could not make: {skipped[:5]}...")
-    t_data = time.perf_counter()
     train_ex = load_examples(cache, cfg.families, train_range)
     val_ex = load_examples(cache, cfg.families, val_range)
     if not train_ex or not val_ex:
@@ -507,6 +500,25 @@ def run_training(cfg: TrainJointsConfig, log: Callable[[str], None] = print) -> 
             f"{len(stale)} examples in {cache} were made by another data_synth version "
             f"(e.g. {stale[:3]}); run with generate=true to rebuild them"
         )
+    return train_ex, val_ex, digest
+
+
+def run_training(cfg: TrainJointsConfig, log: Callable[[str], None] = print) -> dict[str, Any]:
+    """Generate/load examples, train, choose threshold + NMS distance on validation, write weights + card.
+
+    Returns the card (also written as JSON next to the weights).
+    """
+    import datetime
+    import json
+    from dataclasses import asdict
+    from pathlib import Path
+
+    from o3dcage.joints.pointnet2 import DEFAULT_WEIGHTS, save_weights, sha256
+
+    torch.set_num_threads(max(1, int(cfg.threads)))
+    t_start = time.perf_counter()
+    train_ex, val_ex, digest = _training_examples(cfg, log)
+    t_data = time.perf_counter()
     train_data = prepare(train_ex, cfg.model, cfg.loss, cfg.optim.variants, cfg.seed)
     val_data = prepare(val_ex, cfg.model, cfg.loss, max(cfg.select.resamples), cfg.seed + 1)
     t_prep = time.perf_counter()
