@@ -15,7 +15,7 @@ from o3dcage.apps import bench
 from o3dcage.apps.bench import (
     BenchConfig, BenchMethod, BenchOutputConfig, RunOptions, SyntheticSetConfig, resolve_methods, run_bench,
 )
-from o3dcage.apps.bench_docs import benchmarks_markdown, resolve_target
+from o3dcage.apps.bench_docs import benchmarks_markdown, portable_results, resolve_target
 from o3dcage.mesh.io import read_mesh, write_mesh
 
 BENCH = "import sys; from o3dcage.apps.bench import main; sys.argv[0] = 'o3dcage-bench'; main()"
@@ -124,7 +124,10 @@ def test_console_script_composes_bench_yaml(tmp_path, mesh_folder):
     stamp = results["stamp"]
     copies = list(history.iterdir())
     assert [p.name for p in copies] == [f"{stamp['started_utc'][:10]}_{stamp['short_commit']}.json"]
-    assert json.loads(copies[0].read_text()) == results
+    kept = json.loads(copies[0].read_text())
+    assert kept == portable_results(results)
+    assert kept["meshes"] == mesh_folder.name and [row["path"] for row in kept["rows"]] == [
+        f"{row['mesh']}{Path(row['path']).suffix}" for row in results["rows"]]
     page = docs.read_text()
     assert page == benchmarks_markdown(results, history_dir=str(history))
     assert f"| ball | {results['rows'][0]['cv']:.3f} | 12 | yes |" in page

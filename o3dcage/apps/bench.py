@@ -33,7 +33,8 @@ from typing import Any, Optional, Sequence
 import numpy as np
 
 from o3dcage.apps.bench_docs import (
-    DOCS_IN_CHECKOUT, HISTORY_IN_CHECKOUT, history_name, resolve_target, write_benchmarks_page,
+    DOCS_IN_CHECKOUT, HISTORY_IN_CHECKOUT, history_name, portable_results, resolve_target,
+    write_benchmarks_page,
 )
 from o3dcage.apps.overrides import CommandLine, KeyAlias, prepare_argv
 from o3dcage.apps.stamp import checkout_root, loop_seconds, make_stamp, utc_now
@@ -610,7 +611,7 @@ def record_targets(cfg: BenchConfig, stamp: dict[str, Any], root: Path | None) -
 def write_records(targets: RecordTargets, results: dict[str, Any]) -> None:
     """The history copy of ``results`` and the benchmarks page, where ``targets`` says."""
     if targets.history is not None:
-        write_json(targets.history, results)
+        write_json(targets.history, portable_results(results))
     if targets.docs is not None:
         write_benchmarks_page(targets.docs, results, history_dir=targets.history_shown)
 

@@ -37,6 +37,17 @@ def history_name(stamp: dict[str, Any]) -> str:
     return f"{stamp['started_utc'][:10]}_{stamp['short_commit']}.json"
 
 
+def portable_results(results: dict[str, Any]) -> dict[str, Any]:
+    """``results`` with the machine's paths taken out, for the history kept in the repository:
+    the mesh folder becomes its name and each row's ``path`` its file name in that folder."""
+    out = dict(results)
+    if out.get("meshes"):
+        out["meshes"] = Path(str(out["meshes"])).name
+    out["rows"] = [{**row, "path": Path(str(row["path"])).name} if row.get("path") else row
+                   for row in results.get("rows", [])]
+    return out
+
+
 def write_benchmarks_page(path: Path, results: dict[str, Any], history_dir: str = HISTORY_IN_CHECKOUT) -> Path:
     """Write :func:`benchmarks_markdown` of ``results`` to ``path``."""
     return write_text(path, benchmarks_markdown(results, history_dir))
