@@ -610,7 +610,7 @@ def test_a_ladder_whose_last_cage_leaks_runs_again_verifying_every_cage(dumbbell
 
 
 def test_weld_fills_an_inner_void():
-    from o3dcage.inflate.parts import Piece, weld
+    from o3dcage.inflate.parts import Piece, unite_pieces
     from o3dcage.records import mesh_volume
 
     axes = np.concatenate([np.eye(3), -np.eye(3)])
@@ -624,7 +624,7 @@ def test_weld_fills_an_inner_void():
         center = np.zeros(3)
         center[axis] = 0.9 * sign
         pieces.append(Piece(k, axes.copy(), hi.copy(), hi.copy(), center))
-    welded = weld(pieces, 0.0)
+    welded = unite_pieces(pieces, 0.0)
     from o3dcage.mesh.topology import face_components
 
     assert np.isclose(mesh_volume(welded.vertices, welded.faces), 8.0)  # the void is filled: one solid box
@@ -634,7 +634,7 @@ def test_weld_fills_an_inner_void():
 def test_weld_reuses_only_the_solids_of_unchanged_pieces(dumbbell):
     """A weld served from the solids of an earlier weld gives the union a fresh
     weld gives; a piece changed since (its offsets moved out) gets a new solid."""
-    from o3dcage.inflate.parts import coarse_pieces, inflate_piece, weld
+    from o3dcage.inflate.parts import coarse_pieces, inflate_piece, unite_pieces
     from o3dcage.records import mesh_volume
 
     labels = (dumbbell.vertices[:, 0] > 0).astype(np.int32)
@@ -643,16 +643,16 @@ def test_weld_reuses_only_the_solids_of_unchanged_pieces(dumbbell):
     assert len(pieces) >= 2
     fields = ("vertices", "faces", "face_part", "face_piece")
     cache: dict = {}
-    first = weld(pieces, 0.0, False, cache)
+    first = unite_pieces(pieces, 0.0, False, cache)
     assert set(cache) == set(range(len(pieces)))
-    plain = weld(pieces, 0.0)
+    plain = unite_pieces(pieces, 0.0)
     for name in fields:
         np.testing.assert_array_equal(getattr(first, name), getattr(plain, name))
     stale, kept = cache[0].solid, cache[1].solid
     inflate_piece(pieces[0], np.asarray(dumbbell.vertices), 0.05, inward=False)  # piece 0 grows
-    again = weld(pieces, 0.0, False, cache)
+    again = unite_pieces(pieces, 0.0, False, cache)
     assert cache[0].solid is not stale and cache[1].solid is kept
-    fresh = weld(pieces, 0.0)
+    fresh = unite_pieces(pieces, 0.0)
     for name in fields:
         np.testing.assert_array_equal(getattr(again, name), getattr(fresh, name))
     assert mesh_volume(again.vertices, again.faces) > mesh_volume(first.vertices, first.faces)

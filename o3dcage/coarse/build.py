@@ -87,7 +87,7 @@ def build_coarse_cage(
     cap_height: float | None = None,
     merge_tolerance: float | None = None,
 ) -> CoarseCage:
-    """Weld tubes, junctions and caps into one closed coarse cage (unit space).
+    """Glue tubes, junctions and caps into one closed coarse cage (unit space).
 
     shape: the mesh (for the part labels of its vertices); skeleton: the
     skeleton the sections were cut on; sections: from ``cut_sections`` (and

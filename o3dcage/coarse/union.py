@@ -42,7 +42,7 @@ def assemble(
     parts: list[Part], meshes: list[Mesh | None], sections: tuple[Section, ...], merge_tolerance: float,
     jitter: float = 0.0, collapse: bool = True, rescue: bool = True,
 ) -> Mesh | None:
-    """Weld, unite and merge the part meshes; None when the result is not valid.
+    """Glue, unite and merge the part meshes; None when the result is not valid.
 
     ``jitter > 0`` scales solid ``k`` about its centroid by ``1 + jitter (1 + k mod 5)``.
     ``rescue``: a union that crosses itself may still be kept when the collapses

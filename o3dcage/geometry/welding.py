@@ -1,6 +1,6 @@
 """Vertex welding: which vertices of a mesh become one.
 
-"Weld" names two different merges in the package, and two unions of solids
+"Weld" names the two vertex merges of the package; the two unions of solids
 carry other names:
 
 - :func:`snap_vertex_map` (mesh loading, ``input.weld_tolerance``): vertices on
@@ -8,8 +8,8 @@ carry other names:
   first of them; not transitive across cells;
 - :func:`vertex_clusters` (cage cleaning, :func:`o3dcage.inflate.clean.weld_close_vertices`):
   vertices closer than ``tol``, transitively, form a cluster (merged into its mean there);
-- :func:`o3dcage.inflate.parts.weld`: the boolean union of the inflated convex pieces;
-- ``o3dcage.coarse.build._glue_parts``: coarse parts joined along their shared quads.
+- :func:`o3dcage.inflate.parts.unite_pieces`: the boolean union of the inflated convex pieces;
+- :func:`o3dcage.coarse.glue.glue_parts`: coarse parts joined along their shared quads.
 """
 from __future__ import annotations
 

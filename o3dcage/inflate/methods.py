@@ -21,7 +21,7 @@ from o3dcage.errors import StageError
 from o3dcage.inflate.built import Builder, BuiltCage, HullFacts, InflationInputs, MeshFacts
 from o3dcage.inflate.clean import tidy_cage
 from o3dcage.inflate.eq5 import build_eq5
-from o3dcage.inflate.parts import Piece, inflate_piece, support_planes, weld
+from o3dcage.inflate.parts import Piece, inflate_piece, support_planes, unite_pieces
 from o3dcage.inflate.pieces import build_parts, build_split
 from o3dcage.records import Cage
 
@@ -34,7 +34,7 @@ def build_hull(inputs: InflationInputs, cfg: InflateConfig) -> BuiltCage:
         raise StageError("inflate", "the mesh points span no volume")
     piece = Piece(-1, planes.normals, planes.offsets, planes.offsets.copy(), planes.center)
     inflate_piece(piece, inputs.points, inputs.delta, inward=False)
-    welded = weld([piece], 0.0)
+    welded = unite_pieces([piece], 0.0)
     cage = tidy_cage(Cage.unlabelled(welded.vertices, welded.faces), cfg.clean.tidy_tolerance * inputs.diag)
     return BuiltCage(cage, 0, HullFacts(planes=int(len(planes.normals))))
 

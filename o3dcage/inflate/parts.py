@@ -40,7 +40,7 @@ class Planes:
 
 
 @dataclass(frozen=True, eq=False, slots=True)
-class Weld:
+class PieceUnion:
     """The union of the pieces: vertices (c, 3) float64, faces (f, 3) int32,
     face_part (f,) int32 the part of each face, face_piece (f,) int64 the index
     of the piece each face came from (-1 if unknown)."""
@@ -253,9 +253,9 @@ def _piece_key(piece: Piece, robust: bool) -> tuple:
             piece.corners.tobytes(), piece.points.tobytes())
 
 
-def weld(
+def unite_pieces(
     pieces: list[Piece], simplify: float, robust: bool = False, solids_cache: dict[int, CachedSolid] | None = None
-) -> Weld:
+) -> PieceUnion:
     """Union of the pieces, simplified within ``simplify`` (0 = not).
     ``robust``: every piece's hull from qhull (:func:`hull_manifold`).
     ``solids_cache``: piece index -> its solid of earlier welds of the same
@@ -301,7 +301,7 @@ def weld(
     if len(fk) != len(f):
         fk = np.full(len(f), -1, dtype=np.int64)
     parts = np.array([p.part for p in pieces] + [-1], dtype=np.int32)
-    return Weld(v, f, parts[fk], fk)
+    return PieceUnion(v, f, parts[fk], fk)
 
 
 def split_concave(

@@ -16,7 +16,7 @@ from o3dcage.config import InflateConfig, PiecePlanes
 from o3dcage.inflate.anchors import nearest_face_pairs
 from o3dcage.inflate.built import BuiltCage, InflationInputs, PartsFacts, RepairRound
 from o3dcage.inflate.clean import tidy_cage
-from o3dcage.inflate.parts import CachedSolid, Piece, coarse_pieces, inflate_piece, split_concave, support_planes, weld
+from o3dcage.inflate.parts import CachedSolid, Piece, coarse_pieces, inflate_piece, split_concave, support_planes, unite_pieces
 from o3dcage.inflate.probe import cage_self_crossings
 from o3dcage.records import Cage
 
@@ -81,13 +81,13 @@ def _build_once(inputs: InflationInputs, cfg: InflateConfig, simplify: float, sp
     pieces = _supported_pieces(inputs, cfg, margin, split_depth)
     support = [piece.points for piece in pieces]
     solids: dict[int, CachedSolid] = {}  # the pieces' solids, reused by the welds while a piece is unchanged
-    welded = weld(pieces, simplify, robust, solids)
+    welded = unite_pieces(pieces, simplify, robust, solids)
     weld_simplify = simplify
     if simplify > 0 and len(cage_self_crossings(welded.vertices, welded.faces)):
         # manifold3d's simplification made the union cross itself: these pieces (inflated
         # with the simplification's margin too) are welded without it from here on
         weld_simplify = 0.0
-        welded = weld(pieces, 0.0, robust, solids)
+        welded = unite_pieces(pieces, 0.0, robust, solids)
     history: list[RepairRound] = []
     rounds = 0
     for rounds in range(1, cfg.repair_budget + 1):
@@ -104,7 +104,7 @@ def _build_once(inputs: InflationInputs, cfg: InflateConfig, simplify: float, sp
             touched.append(k)
         if not touched:
             break
-        welded = weld(pieces, weld_simplify, robust, solids)
+        welded = unite_pieces(pieces, weld_simplify, robust, solids)
     facts = PartsFacts(tuple(history), len(pieces), weld_simplify if weld_simplify != simplify else None)
     cage = Cage(vertices=welded.vertices, faces=welded.faces, face_part=welded.face_part)
     return BuiltCage(tidy_cage(cage, cfg.clean.tidy_tolerance * inputs.diag), rounds, facts)
