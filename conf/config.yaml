@@ -12,6 +12,7 @@ defaults:
   - inflate: default
   - verify: default
   - output: default
+  - deform: mvc
   - _self_
 
 seed: 0

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import enum
 import glob
+import math
 import os
 from dataclasses import dataclass, field
 from typing import Any, Optional, Sequence
@@ -97,6 +98,15 @@ class PiecePlanes(str, enum.Enum):
     coarse = "coarse"
     #: the hull of the mesh points the piece must hold
     points = "points"
+
+
+class DeformMethod(str, enum.Enum):
+    """Coordinates that bind a mesh to its cage (:func:`o3dcage.deform.bind`)."""
+
+    #: mean value coordinates (Ju et al. 2005): affine-exact, defined everywhere
+    mvc = "mvc"
+    #: Green coordinates (Lipman et al. 2008): conformal, shape-preserving; points inside the cage only
+    green = "green"
 
 
 class MeshFormat(str, enum.Enum):
@@ -557,6 +567,13 @@ class OutputConfig:
 
 
 @dataclass
+class DeformConfig:
+    """How a mesh follows its cage (``o3dcage-deform``, ``o3dcage-bend``)."""
+
+    method: DeformMethod = DeformMethod.mvc
+
+
+@dataclass
 class Config:
     seed: int = 0
     #: measure CD-Con / HD-Con of the skeleton (cage=mat) for report.json
@@ -572,6 +589,7 @@ class Config:
     inflate: InflateConfig = field(default_factory=InflateConfig)
     verify: VerifyConfig = field(default_factory=VerifyConfig)
     output: OutputConfig = field(default_factory=OutputConfig)
+    deform: DeformConfig = field(default_factory=DeformConfig)
 
 
 @dataclass
@@ -586,6 +604,41 @@ class VerifyAppConfig:
     output: OutputConfig = field(default_factory=OutputConfig)
 
 
+@dataclass
+class DeformAppConfig:
+    """Config of ``o3dcage-deform mesh=PATH cage=PATH deformed_cage=PATH``."""
+
+    #: the mesh to deform (the CLI also takes ``input=PATH``); its vertex order is kept
+    mesh: Optional[str] = None
+    #: the rest cage (the CLI takes ``cage=PATH``)
+    cage_path: Optional[str] = None
+    #: the same cage (same faces) in its new pose
+    deformed_cage: Optional[str] = None
+    #: a ``binding.npz`` of this mesh and rest cage to reuse; null = bind anew
+    binding: Optional[str] = None
+    deform: DeformConfig = field(default_factory=DeformConfig)
+    output: OutputConfig = field(default_factory=OutputConfig)
+
+
+@dataclass
+class BendAppConfig(Config):
+    """Config of ``o3dcage-bend input=PATH joint=K angle=DEG``: the pipeline's config plus the bend."""
+
+    #: a cage to reuse instead of building one (the CLI takes ``cage=PATH``; ``cage=mat|hull|obb``
+    #: still selects the cage method)
+    cage_path: Optional[str] = None
+    #: the joint to bend: its index in the joints found, or [x, y, z] (input coordinates) for the nearest
+    joint: Any = None
+    #: bend angle, degrees (the sign follows the right hand about ``axis``)
+    angle: float = 45.0
+    #: rotation axis hint [x, y, z], made perpendicular to the bone; null = the flexion axis of a bent
+    #: joint, else the perpendicular nearest to +z (the front view's line of sight)
+    axis: Optional[list[float]] = None
+
+    def __post_init__(self) -> None:
+        _require(math.isfinite(self.angle) and abs(self.angle) <= 180.0, "angle", self.angle, "in [-180, 180]")
+
+
 def register_configs() -> None:
     """Store the schemas in Hydra's ConfigStore (idempotent; call before composing)."""
     from hydra.core.config_store import ConfigStore
@@ -593,6 +646,8 @@ def register_configs() -> None:
     cs = ConfigStore.instance()
     cs.store(name="base_config", node=Config)
     cs.store(name="base_verify_app", node=VerifyAppConfig)
+    cs.store(name="base_deform_app", node=DeformAppConfig)
+    cs.store(name="base_bend_app", node=BendAppConfig)
 
 
 def _expand_glob(value: str) -> str:
@@ -648,12 +703,12 @@ def compose(overrides: Sequence[str] = (), config_name: str = "config") -> Any:
 
 
 def to_object(cfg: Any) -> Any:
-    """DictConfig -> the typed dataclass tree (``Config`` or ``VerifyAppConfig``).
+    """DictConfig -> the typed dataclass tree (``Config``, ``VerifyAppConfig``, ...).
 
     ``OmegaConf.to_object`` builds every dataclass through its constructor, so the
     range checks of their ``__post_init__`` run here and raise ConfigError."""
     from omegaconf import OmegaConf
 
-    if isinstance(cfg, (Config, VerifyAppConfig)):
+    if isinstance(cfg, (Config, VerifyAppConfig, DeformAppConfig)):
         return cfg
     return OmegaConf.to_object(cfg)

@@ -167,6 +167,79 @@ def plane_to_input(plane: np.ndarray, norm: Normalization) -> np.ndarray:
 
 
 @dataclass(frozen=True)
+class SkeletonStages:
+    """Unit-space products of stages 2-5 (sampling, medial axis, skeleton, joints).
+
+    worker: the joint regressor's helper process (closed) or None; skipped: why none was started.
+    """
+
+    samples: Any
+    medial: MedialAxis
+    skeleton: Skeleton
+    joints: Joints
+    worker: Any
+    skipped: str | None
+
+
+def _skeleton_stages(shape: Shape, config: Config, timer: StageTimer) -> SkeletonStages:
+    """Surface samples, medial axis, curve skeleton and joints of ``shape``, in unit space."""
+    from o3dcage.joints import predict_joints
+    from o3dcage.joints.worker import start_model_worker
+    from o3dcage.medial.shrinking_ball import compute_medial_axis
+    from o3dcage.mesh.sampling import sample_surface
+    from o3dcage.skeleton.reeb import build_skeleton
+
+    seed = config.seed
+    worker, skipped = start_model_worker(config.joints)
+    try:
+        with timer.stage("sampling"):
+            samples = sample_surface(shape, config.sampling, seed)
+        with timer.stage("medial"):
+            medial = compute_medial_axis(shape, samples, config.medial)
+        with timer.stage("skeleton"):
+            skeleton = build_skeleton(medial, shape, config.skeleton, seed)
+        with timer.stage("joints"):
+            joints, skeleton = predict_joints(shape, skeleton, medial, config.joints, seed, worker)
+    finally:
+        if worker is not None:
+            worker.close()
+    return SkeletonStages(samples=samples, medial=medial, skeleton=skeleton, joints=joints, worker=worker,
+                          skipped=skipped)
+
+
+@dataclass(frozen=True, eq=False)
+class SkeletonResult:
+    """The curve skeleton and joints of a mesh without a cage, in the input's own coordinates.
+
+    shape: the validated input (unit space, with its normalisation); timings: seconds per stage.
+    """
+
+    shape: Shape
+    skeleton: Skeleton
+    joints: Joints
+    timings: dict[str, float]
+
+
+def skeleton_and_joints(source: Source = None, cfg: Any = None, overrides: Sequence[str] = ()) -> SkeletonResult:
+    """Stages 1-5 of ``generate_cage`` (load, sampling, medial axis, skeleton, joints) and no cage.
+
+    ``source``, ``cfg`` and ``overrides`` as in :func:`generate_cage`.
+    """
+    config = resolve_config(cfg, overrides)
+    timer = StageTimer()
+    with timer.stage("kernels"):
+        load_kernels()
+    with timer.stage("load"):
+        shape = load_source(source, config)
+    stages = _skeleton_stages(shape, config, timer)
+    norm = shape.normalization
+    joints = Joints(centers=norm.from_unit(stages.joints.centers), radii=stages.joints.radii * norm.scale,
+                    source=stages.joints.source)
+    return SkeletonResult(shape=shape, skeleton=skeleton_to_input(stages.skeleton, norm), joints=joints,
+                          timings=dict(timer.timings))
+
+
+@dataclass(frozen=True)
 class MatOutputs:
     """Unit-space products of the medial-axis pipeline."""
 
@@ -194,27 +267,12 @@ def _mat_cage(shape: Shape, config: Config, timer: StageTimer) -> MatOutputs:
         )
     from o3dcage.coarse.plan import sections_and_coarse
     from o3dcage.inflate.driver import inflate_cage
-    from o3dcage.joints import predict_joints
-    from o3dcage.joints.worker import start_model_worker
-    from o3dcage.medial.shrinking_ball import compute_medial_axis
-    from o3dcage.mesh.sampling import sample_surface
-    from o3dcage.skeleton.reeb import build_skeleton
     from o3dcage.verify.rings import check_rings
 
     seed = config.seed
-    worker, skipped = start_model_worker(config.joints)
-    try:
-        with timer.stage("sampling"):
-            samples = sample_surface(shape, config.sampling, seed)
-        with timer.stage("medial"):
-            medial = compute_medial_axis(shape, samples, config.medial)
-        with timer.stage("skeleton"):
-            skeleton = build_skeleton(medial, shape, config.skeleton, seed)
-        with timer.stage("joints"):
-            joints, skeleton = predict_joints(shape, skeleton, medial, config.joints, seed, worker)
-    finally:
-        if worker is not None:
-            worker.close()
+    stages = _skeleton_stages(shape, config, timer)
+    samples, medial, skeleton, joints, worker, skipped = (
+        stages.samples, stages.medial, stages.skeleton, stages.joints, stages.worker, stages.skipped)
     plan = sections_and_coarse(
         shape, skeleton, joints, config.sections, config.symmetry, config.cage, seed, timer
     )

@@ -16,9 +16,11 @@ from omegaconf import OmegaConf
 
 import o3dcage
 from o3dcage.config import (
+    BendAppConfig,
     CageMethod,
     Config,
     DecimateConfig,
+    DeformAppConfig,
     InflateConfig,
     SplitConfig,
     VerifyAppConfig,
@@ -87,6 +89,7 @@ DELIBERATE: dict[str, set[str]] = {
     "joints/radius.yaml": {"method"},
     "symmetry/off.yaml": {"mode"},
     "symmetry/plane.yaml": {"mode", "plane"},
+    "deform/green.yaml": {"method"},
     "output/debug.yaml": {"debug"},
     "synth.yaml": {"sampling.points"},  # the training set needs far fewer samples than a cage run
 }
@@ -99,7 +102,8 @@ def _app_schemas() -> dict[str, type]:
     from o3dcage.joints.train.training import TrainJointsConfig
 
     return {"config.yaml": Config, "verify_app.yaml": VerifyAppConfig, "bench.yaml": BenchConfig,
-            "synth.yaml": SynthConfig, "train_joints.yaml": TrainJointsConfig}
+            "synth.yaml": SynthConfig, "train_joints.yaml": TrainJointsConfig,
+            "deform_app.yaml": DeformAppConfig, "bend_app.yaml": BendAppConfig}
 
 
 def _schema_of(name: str) -> type:

@@ -258,15 +258,27 @@ def render_cage_views(
     mesh_vertices: (n, 3); mesh_faces: (m, 3); cage_vertices: (c, 3) | None;
     cage_faces: (f, 3) | None — all in the same coordinates.
     """
+    fig = _new_figure(panel_inches * len(views), panel_inches + (0.35 if title else 0.0), dpi)
+    _cage_row(fig, 0, 1, mesh_vertices, mesh_faces, cage_vertices, cage_faces, views)
+    if title:
+        fig.suptitle(title, fontsize=11)
+    fig.subplots_adjust(left=0.01, right=0.99, bottom=0.01, top=0.86 if title else 0.92, wspace=0.04)
+    return _png(fig)
+
+
+def _cage_row(fig: Any, row: int, rows: int, mesh_vertices: np.ndarray, mesh_faces: np.ndarray,
+              cage_vertices: np.ndarray | None, cage_faces: np.ndarray | None, views: Sequence[View],
+              label: str = "") -> None:
+    """Row ``row`` of ``rows`` in ``fig``: one panel per view of the mesh with its cage (None: none)."""
     mv, mf = display_mesh(mesh_vertices, mesh_faces)
     has_cage = cage_vertices is not None and cage_faces is not None and len(cage_faces) > 0
     if has_cage:
         cv, cf = display_mesh(cage_vertices, cage_faces, max_faces=4 * DISPLAY_FACES)
-    fig = _new_figure(panel_inches * len(views), panel_inches + (0.35 if title else 0.0), dpi)
+        cage_normals = face_normals(cv, cf, zero_degenerate=True)[0]
     diag = float(np.linalg.norm(mv.max(axis=0) - mv.min(axis=0)))
     mesh_normals = face_normals(mv, mf, zero_degenerate=True)[0]
     for i, view in enumerate(views):
-        ax = fig.add_subplot(1, len(views), i + 1)
+        ax = fig.add_subplot(rows, len(views), row * len(views) + i + 1)
         basis = view.basis()
         mxy, md = _project(mv, basis)
         _draw_mesh(ax, mxy, md, mf, mesh_normals @ basis.T, MESH_RGB)
@@ -275,13 +287,31 @@ def render_cage_views(
             cxy, cd = _project(cv, basis)
             span = float(np.max(mxy.max(axis=0) - mxy.min(axis=0)) or 1.0)
             dmap = DepthMap(mxy, md, mf, mxy.min(axis=0), span / DEPTH_CELLS)
-            cage_normals = face_normals(cv, cf, zero_degenerate=True)[0]
             _draw_cage(ax, cxy, cd, cf, cage_normals @ basis.T, dmap, tolerance=0.004 * diag)
             extent.append(cxy)
-        _frame(ax, np.concatenate(extent), view.name)
+        _frame(ax, np.concatenate(extent), f"{label}{view.name}")
+
+
+def render_before_after(
+    rest_vertices: np.ndarray,
+    deformed_vertices: np.ndarray,
+    mesh_faces: np.ndarray,
+    rest_cage_vertices: np.ndarray,
+    deformed_cage_vertices: np.ndarray,
+    cage_faces: np.ndarray,
+    views: Sequence[View] = VIEWS,
+    panel_inches: float = 3.6,
+    dpi: int = 100,
+    title: str | None = None,
+) -> bytes:
+    """PNG of a cage deformation: the rest mesh (n, 3) in its cage (c, 3) above, the deformed
+    mesh (n, 3) in the deformed cage (c, 3) below, one panel per view; faces (m, 3) / (f, 3)."""
+    fig = _new_figure(panel_inches * len(views), 2 * panel_inches + (0.35 if title else 0.0), dpi)
+    _cage_row(fig, 0, 2, rest_vertices, mesh_faces, rest_cage_vertices, cage_faces, views, "before: ")
+    _cage_row(fig, 1, 2, deformed_vertices, mesh_faces, deformed_cage_vertices, cage_faces, views, "after: ")
     if title:
         fig.suptitle(title, fontsize=11)
-    fig.subplots_adjust(left=0.01, right=0.99, bottom=0.01, top=0.86 if title else 0.92, wspace=0.04)
+    fig.subplots_adjust(left=0.01, right=0.99, bottom=0.01, top=0.92 if title else 0.96, wspace=0.04, hspace=0.08)
     return _png(fig)
 
 

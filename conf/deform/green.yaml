@@ -1,0 +1,2 @@
+# Green coordinates (o3dcage/deform/green.py): conformal and shape-preserving; the mesh must lie inside the cage
+method: green
