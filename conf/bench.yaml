@@ -34,6 +34,15 @@ synthetic:
   families: [humanoid, hand, quadruped, octopus, chair, table, airplane]
   seeds: 1
   character: true
+# the bend test of cage-based deformation (bend.json, bend.md): `bend.enabled=true`
+bend:
+  enabled: false
+  families: [humanoid, hand, quadruped, octopus, chair, table, airplane]
+  seeds: 10
+  seed_start: 0
+  methods: [mat, hull, obb]
+  angle: 45.0
+  overrides: []
 
 hydra:
   run:

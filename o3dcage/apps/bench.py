@@ -32,6 +32,7 @@ from typing import Any, Optional, Sequence
 
 import numpy as np
 
+from o3dcage.apps.bench_bend import BendBenchConfig, bend_markdown, run_bend_test
 from o3dcage.apps.bench_docs import (
     DOCS_IN_CHECKOUT, HISTORY_IN_CHECKOUT, history_name, resolve_target, write_benchmarks_page,
 )
@@ -107,6 +108,8 @@ class BenchConfig:
     #: show a tqdm progress bar on stderr
     progress: bool = True
     synthetic: SyntheticSetConfig = field(default_factory=SyntheticSetConfig)
+    #: the bend test of cage-based deformation over data_synth shapes (bend.json, bend.md)
+    bend: BendBenchConfig = field(default_factory=BendBenchConfig)
 
 
 def register_bench_config() -> None:
@@ -427,6 +430,8 @@ def results_markdown(results: dict[str, Any]) -> str:
         lines += ["", "## Failures", ""]
         lines += [f"- {r['mesh']} / {r['method']}: {r['status']}: {r['error']['type']}: {r['error']['message']}"
                   for r in failures]
+    if results.get("bend"):
+        lines += ["", "## Bend test", "", bend_markdown(results["bend"])]
     lines += ["", "## Summary", "", "| method | ok / runs | mean c/v | mean f | mean total s | c/v ÷ hull | c/v ÷ obb |",
               "|---|---|---|---|---|---|---|"]
     for method, s in results["summary"].items():
@@ -648,9 +653,27 @@ def run_bench(cfg: BenchConfig) -> dict[str, Any]:
         "stamp": stamp,
         "records": targets.to_dict(),
     }
+    if cfg.bend.enabled:
+        results["bend"] = bend_section(cfg.bend, out, cfg.progress)
     write_results(out, results, {(row["mesh"], row["method"]): png for row, png in outcomes if png is not None})
     write_records(targets, results)
     return results
+
+
+def bend_section(cfg: BendBenchConfig, out: Path, progress: bool) -> dict[str, Any]:
+    """Run the bend test, write ``bend.json`` (every row) and ``bend.md`` into ``out``; returns the section
+    without its rows (results.json keeps the summary; bend.json has the rest)."""
+    from tqdm import tqdm
+
+    bar = tqdm(total=len(cfg.families) * cfg.seeds, desc="bend test", unit="shape", disable=not progress,
+               file=sys.stderr, dynamic_ncols=True)
+    try:
+        section = run_bend_test(cfg, on_shape=lambda family, seed: bar.update(1))
+    finally:
+        bar.close()
+    write_json(out / "bend.json", section)
+    write_text(out / "bend.md", bend_markdown(section))
+    return {key: value for key, value in section.items() if key != "rows"}
 
 
 #: ``meshes=`` and ``out=`` are the old ``input=`` and ``output.dir=``
