@@ -20,9 +20,14 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet -e ".[dev]"
 	@touch $(STAMP)
 
+#: the built-in character's left elbow (x points to the character's left); the joint nearest to it is bent
+LEFT_ELBOW := [0.474,1.469,0]
+
 demo: $(STAMP)
 	$(VENV)/bin/o3dcage output.dir=$(DEMO_DIR)
-	@echo "cage and report written to $(DEMO_DIR)/"
+	$(VENV)/bin/o3dcage-bend cage=$(DEMO_DIR)/cage.obj 'joint=$(LEFT_ELBOW)' angle=60 output.dir=$(DEMO_DIR)/bend_left_elbow
+	$(PY) scripts/check_demo_bend.py $(DEMO_DIR)/bend_left_elbow --angle 60
+	@echo "cage and report written to $(DEMO_DIR)/, the character with its left elbow bent by 60° to $(DEMO_DIR)/bend_left_elbow/"
 
 test: $(STAMP)
 	$(PY) -m pytest -q

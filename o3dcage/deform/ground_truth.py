@@ -119,3 +119,36 @@ def part_edges(faces: np.ndarray, face_part: np.ndarray, part: int) -> np.ndarra
     f = np.asarray(faces, dtype=np.int64)[np.asarray(face_part) == part]
     e = np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
     return np.unique(e, axis=0)
+
+
+@dataclass(frozen=True, eq=False, slots=True)
+class TruthBend:
+    """A labelled shape's joint as bent on a deformed copy of the mesh.
+
+    fitted_angle_deg: rotation angle of the best rigid fit of the joint's distal part;
+    rigidity: RMS residual of that fit / the part's bbox diagonal; part_edge_change:
+    median |l' / l - 1| over the edges of the faces of the named part.
+    """
+
+    fitted_angle_deg: float
+    rigidity: float
+    part_edge_change: float
+    part_edges: int
+
+
+def measure_truth_bend(shape: Any, deformed: np.ndarray, joint_name: str, part_name: str) -> TruthBend:
+    """How the ground-truth joint ``joint_name`` of a SynthShape bent on ``deformed`` (n, 3), the
+    shape's vertices moved, and how much the part ``part_name`` stretched."""
+    from o3dcage.deform.rigid import rigid_fit
+
+    if joint_name not in shape.joint_names or part_name not in shape.part_names:
+        raise KeyError(f"{shape.name} has no joint {joint_name!r} or no part {part_name!r}")
+    sides = truth_sides(shape, shape.joint_names.index(joint_name), face_segments(shape))
+    rest, moved = np.asarray(shape.vertices), np.asarray(deformed, dtype=np.float64)
+    fit = rigid_fit(rest[sides.distal], moved[sides.distal])
+    part = rest[sides.distal]
+    edges = part_edges(shape.faces, shape.face_part, shape.part_names.index(part_name))
+    before = np.linalg.norm(rest[edges[:, 0]] - rest[edges[:, 1]], axis=1)
+    after = np.linalg.norm(moved[edges[:, 0]] - moved[edges[:, 1]], axis=1)
+    return TruthBend(fitted_angle_deg=fit.angle_deg, rigidity=fit.rms / float(np.linalg.norm(np.ptp(part, axis=0))),
+                     part_edge_change=float(np.median(np.abs(after / before - 1.0))), part_edges=len(edges))
