@@ -7,7 +7,7 @@ import pytest
 import o3dcage
 from o3dcage.coarse.build import build_coarse_cage
 from o3dcage.config import SectionsConfig
-from o3dcage.deform import bind, green_weights, load, mvc_weights, unit_normals
+from o3dcage.deform import Binding, bind, green_weights, load, mvc_weights, unit_normals
 from o3dcage.deform.cage_check import cage_hash
 from o3dcage.errors import ConfigError, InvalidMeshError
 from o3dcage.sections.cut import cut_sections
@@ -256,3 +256,5 @@ def test_bad_points_and_methods_are_refused(stars):
     with pytest.raises(InvalidMeshError, match=f"deformed cage has 3 vertices, the binding's cage {len(v)}"):
         binding.deform(v[:3])
     assert bind(v, f, np.zeros((0, 3))).deform(v).shape == (0, 3)
+    with pytest.raises(InvalidMeshError, match=r"coordinates of shape \(2, 3\) / None do not fit a cage"):
+        Binding("mvc", np.zeros((2, 3)), v, f, cage_hash(v, f))

@@ -8,7 +8,7 @@ any other cage.
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -31,6 +31,19 @@ def _read_only(array: np.ndarray) -> np.ndarray:
     return out
 
 
+def _columns(weights: np.ndarray, normal_weights: np.ndarray | None) -> np.ndarray:
+    """(c [+ f], n) float64 C-contiguous, read-only: the coordinates of each point in a column.
+
+    A deformation is then one product (3, k) @ (k, n), which BLAS runs several
+    times faster than (n, k) @ (k, 3) with its three-column result."""
+    blocks = [np.asarray(weights, dtype=np.float64).T]
+    if normal_weights is not None:
+        blocks.append(np.asarray(normal_weights, dtype=np.float64).T)
+    out = np.ascontiguousarray(np.vstack(blocks) if len(blocks) > 1 else blocks[0])
+    out.setflags(write=False)
+    return out
+
+
 @dataclass(frozen=True, eq=False)
 class Binding:
     """Coordinates of n points w.r.t. a rest cage.
@@ -39,6 +52,8 @@ class Binding:
     normal_weights: (n, f) float64 face-normal coordinates (green) or None (mvc);
     cage_vertices: (c, 3) float64 and cage_faces: (f, 3) int64, the rest cage;
     cage_hash: :func:`~o3dcage.deform.cage_check.cage_hash` of the rest cage.
+    The coordinates are kept once, point per column (``weights`` and
+    ``normal_weights`` become read-only views of that block).
     """
 
     method: str
@@ -47,16 +62,29 @@ class Binding:
     cage_faces: np.ndarray
     cage_hash: str
     normal_weights: np.ndarray | None = None
+    columns: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        n, c = np.shape(self.weights)
+        if c != len(self.cage_vertices) or (self.normal_weights is not None and np.shape(self.normal_weights) != (
+                n, len(self.cage_faces))):
+            raise InvalidMeshError(f"coordinates of shape {np.shape(self.weights)} / "
+                                   f"{None if self.normal_weights is None else np.shape(self.normal_weights)} do not "
+                                   f"fit a cage of {len(self.cage_vertices)} vertices and {len(self.cage_faces)} faces")
+        columns = _columns(self.weights, self.normal_weights)
+        object.__setattr__(self, "columns", columns)
+        object.__setattr__(self, "weights", columns[:c].T)
+        if self.normal_weights is not None:
+            object.__setattr__(self, "normal_weights", columns[c:].T)
 
     def deform(self, new_cage_vertices: np.ndarray) -> np.ndarray:
         """(n, 3) float64 positions of the bound points under the deformed cage (c, 3)."""
         v = check_points(new_cage_vertices, "deformed cage vertices")
         if v.shape != self.cage_vertices.shape:
             raise InvalidMeshError(f"deformed cage has {len(v)} vertices, the binding's cage {len(self.cage_vertices)}")
-        out = self.weights @ v
         if self.normal_weights is not None:
-            out += self.normal_weights @ _scaled_normals(self.cage_vertices, v, self.cage_faces)
-        return out
+            v = np.vstack([v, _scaled_normals(self.cage_vertices, v, self.cage_faces)])
+        return np.ascontiguousarray((v.T @ self.columns).T)
 
     def save(self, path: str | os.PathLike[str]) -> Path:
         """Write ``binding.npz`` (weights, normal_weights for green, method, cage_hash) atomically;
@@ -100,7 +128,7 @@ def bind(cage_vertices: np.ndarray, cage_faces: np.ndarray, points: np.ndarray, 
     faces.setflags(write=False)
     rest = _read_only(cage.vertices)
     if method == "mvc":
-        return Binding("mvc", _read_only(mvc_weights(cage.vertices, cage.faces, p)), rest, faces, digest)
+        return Binding("mvc", mvc_weights(cage.vertices, cage.faces, p), rest, faces, digest)
     phi, psi = green_weights(cage.vertices, cage.faces, p)
     off = np.abs(phi.sum(axis=1) - 1.0) if len(p) else np.zeros(0)
     outside = int((off > INSIDE_TOLERANCE).sum())
@@ -108,7 +136,7 @@ def bind(cage_vertices: np.ndarray, cage_faces: np.ndarray, points: np.ndarray, 
         raise InvalidMeshError(
             f"{outside} of {len(p)} points are not inside the cage (Green vertex coordinates sum to "
             f"{phi.sum(axis=1)[np.argmax(off)]:.6g}, not 1)", outside=outside)
-    return Binding("green", _read_only(phi), rest, faces, digest, _read_only(psi))
+    return Binding("green", phi, rest, faces, digest, psi)
 
 
 def _npz_arrays(path: Path) -> dict[str, np.ndarray]:
@@ -145,5 +173,4 @@ def load(path: str | os.PathLike[str], cage_vertices: np.ndarray, cage_faces: np
                           f"{len(cage.vertices)} vertices and {len(cage.faces)} faces")
     faces = cage.faces.copy()
     faces.setflags(write=False)
-    return Binding(method, _read_only(weights), _read_only(cage.vertices), faces, digest,
-                   None if normal is None else _read_only(normal))
+    return Binding(method, weights, _read_only(cage.vertices), faces, digest, normal)

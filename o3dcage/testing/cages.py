@@ -30,10 +30,13 @@ def surface_radius(vertices: np.ndarray, faces: np.ndarray, directions: np.ndarr
     coordinates in that face's corner basis."""
     corners = np.asarray(vertices, dtype=np.float64)[np.asarray(faces)]  # (f, 3, 3) rows = corners
     inverse = np.linalg.inv(np.transpose(corners, (0, 2, 1)))  # corner basis -> (f, 3, 3)
-    coords = np.einsum("fij,kj->kfi", inverse, np.asarray(directions, dtype=np.float64))  # (k, f, 3)
-    inside = coords.min(axis=2)
-    face = np.argmax(inside, axis=1)
-    return 1.0 / coords[np.arange(len(face)), face].sum(axis=1)
+    d = np.asarray(directions, dtype=np.float64)
+    out = np.empty(len(d))
+    for s in range(0, len(d), 2048):
+        coords = np.einsum("fij,kj->kfi", inverse, d[s:s + 2048])  # (k, f, 3)
+        face = np.argmax(coords.min(axis=2), axis=1)
+        out[s:s + 2048] = 1.0 / coords[np.arange(len(face)), face].sum(axis=1)
+    return out
 
 
 def star_cage_points(vertices: np.ndarray, faces: np.ndarray, count: int, rng: np.random.Generator,
