@@ -8,8 +8,9 @@ far-side vertices) that the distal branch's points fall nearest to. A far-side
 vertex of another limb that merely lies beyond the plane is in another
 component and stays; when the rest of the skeleton is given, far-side
 vertices nearer to it than to the distal branch are dropped before the
-components are formed (fingers whose cages meet beyond a knuckle's plane). The picked vertices rotate by the bend's angle about an
-axis through the joint perpendicular to the bone.
+components are formed (fingers whose cages meet beyond a knuckle's plane).
+The picked vertices rotate by the bend's angle about an axis through the
+joint perpendicular to the bone.
 
 The measures of a bent mesh (rest -> deformed vertices):
 
