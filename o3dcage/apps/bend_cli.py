@@ -28,7 +28,7 @@ from typing import Any, Sequence
 import hydra
 import numpy as np
 
-from o3dcage.apps.cli import EXIT_FAILED, EXIT_INVALID, EXIT_OK, _error_line, _output_dir, _release_stderr, _run_app
+from o3dcage.apps.cli import EXIT_FAILED, EXIT_INVALID, EXIT_OK, error_line, run_output_dir, release_stderr, run_app
 from o3dcage.apps.deform_outputs import Deformation, displacement_facts, write_deformation
 from o3dcage.apps.overrides import CommandLine, prepare_argv
 from o3dcage.config import CONFIG_PATH, BendAppConfig, CageMethod, register_configs, rewrite_overrides, to_object
@@ -152,14 +152,14 @@ def run_bend(cfg: Any) -> int:
         d = bend_deformation(config)
         protect = tuple(Path(p) for p in (config.input.path, config.cage_path) if p)
         name = Path(config.input.path).name if config.input.path else "T-pose character"
-        files = write_deformation(_output_dir(config.output.dir), d, config.output.format.value,
+        files = write_deformation(run_output_dir(config.output.dir), d, config.output.format.value,
                                   title=f"{name}: joint {d.report['joint']['index']} bent by {config.angle:g}°",
                                   png=config.output.html, protect=protect)
     except O3dcageError as error:
-        _error_line(PROG, error)
+        error_line(PROG, error)
         return EXIT_INVALID
     except Exception as error:  # a bug: one line, the exit code says so
-        _error_line(PROG, RuntimeError(f"internal error {type(error).__name__}: {error}"))
+        error_line(PROG, RuntimeError(f"internal error {type(error).__name__}: {error}"))
         return EXIT_FAILED
     m = d.report["measures"]
     shown = (f"fitted {m['fitted_angle_deg']:.2f}°, rigidity {m['rigidity']:.4f}, leak {m['leak']:.4g}, "
@@ -184,7 +184,7 @@ def rewrite_bend_overrides(overrides: Sequence[str]) -> list[str]:
 
 @hydra.main(config_path=CONFIG_PATH, config_name="bend_app", version_base=None)
 def _bend_app(cfg: Any) -> int:
-    _release_stderr()
+    release_stderr()
     code = run_bend(cfg)
     if code != EXIT_OK:
         sys.exit(code)
@@ -198,7 +198,7 @@ def main() -> None:
     """Console script ``o3dcage-bend``."""
     register_configs()
     prepare_argv(BEND_COMMAND_LINE)
-    _run_app(PROG, _bend_app)
+    run_app(PROG, _bend_app)
 
 
 if __name__ == "__main__":

@@ -33,7 +33,7 @@ from o3dcage.report.summary import build_report, report_markdown
 EXIT_OK, EXIT_FAILED, EXIT_INVALID = 0, 1, 2
 
 
-def _output_dir(cfg_dir: str | None) -> Path:
+def run_output_dir(cfg_dir: str | None) -> Path:
     if cfg_dir:
         return Path(cfg_dir)
     try:
@@ -49,7 +49,7 @@ def _is_multirun() -> bool:
         return False
 
 
-def _error_line(prog: str, error: BaseException) -> None:
+def error_line(prog: str, error: BaseException) -> None:
     print(f"{prog}: error: {error}", file=sys.stderr)
 
 
@@ -71,18 +71,18 @@ def run_generate(cfg: Any) -> int:
     try:
         config = to_object(cfg)
         input_path = config.input.path
-        out_dir = _output_dir(config.output.dir)
+        out_dir = run_output_dir(config.output.dir)
         result = generate_cage(None, cfg=config)
     except O3dcageError as error:
         report = build_report(error=error, cfg=config or cfg, input_path=input_path)
         write_outputs(out_dir, report, html=False, render=None)
-        _error_line("o3dcage", error)
+        error_line("o3dcage", error)
         return EXIT_INVALID if error.status == "invalid_input" else EXIT_FAILED
     except Exception as error:  # a bug: still one line and a report with the traceback
         report = build_report(error=error, cfg=config or cfg, input_path=input_path)
         report["error"]["traceback"] = traceback.format_exc()
         write_outputs(out_dir, report, html=False, render=None)
-        _error_line("o3dcage", RuntimeError(f"internal error {type(error).__name__}: {error} (see report.json)"))
+        error_line("o3dcage", RuntimeError(f"internal error {type(error).__name__}: {error} (see report.json)"))
         return EXIT_FAILED
 
     fmt = config.output.format.value
@@ -99,7 +99,7 @@ def run_generate(cfg: Any) -> int:
         f"(faces {v.faces}, c/v {v.volume_ratio:.3f}, {result.timings.get('total', 0.0):.2f} s)"
     )
     if not ok:
-        _error_line("o3dcage", ValueError(report["error"]["message"]))
+        error_line("o3dcage", ValueError(report["error"]["message"]))
         return EXIT_FAILED
     return EXIT_OK
 
@@ -144,7 +144,7 @@ def _write_debug(out_dir: Path, result: Any, config: Any) -> None:
 class _CommandLineErrors(io.StringIO):
     """Stands in for stderr while Hydra parses the command line and composes the
     config.  Hydra reports a bad override (``sampling.points=abc``, an unknown
-    option of a group) in several lines and exits 1; :func:`_run_app` turns that
+    option of a group) in several lines and exits 1; :func:`run_app` turns that
     into one line and exit 2.  The app's body calls :meth:`release` first, so
     everything from then on (and anything Hydra printed before) reaches the real
     stderr."""
@@ -183,12 +183,12 @@ class _CommandLineErrors(io.StringIO):
 _HYDRA_DETAIL = ("full_key:", "reference_type=", "object_type=", "provider=")
 
 
-def _release_stderr() -> None:
+def release_stderr() -> None:
     if isinstance(sys.stderr, _CommandLineErrors):
         sys.stderr.release()
 
 
-def _run_app(prog: str, app: Callable[[], Any]) -> None:
+def run_app(prog: str, app: Callable[[], Any]) -> None:
     """Run a Hydra app; a command-line error before its body starts becomes
     ``<prog>: error: <Hydra's message on one line>`` and exit 2.  A multirun is
     left to Hydra: its launcher may run the bodies in other processes, so this
@@ -204,7 +204,7 @@ def _run_app(prog: str, app: Callable[[], Any]) -> None:
         if not held.released and exc.code not in (0, None):
             held.released = True  # its text is replaced by the one line
             sys.stderr = held.real
-            _error_line(prog, ConfigError(held.one_line()))
+            error_line(prog, ConfigError(held.one_line()))
             sys.exit(EXIT_INVALID)
         raise
     finally:
@@ -213,7 +213,7 @@ def _run_app(prog: str, app: Callable[[], Any]) -> None:
 
 @hydra.main(config_path=CONFIG_PATH, config_name="config", version_base=None)
 def _generate_app(cfg: Any) -> int:
-    _release_stderr()
+    release_stderr()
     code = run_generate(cfg)
     if not _is_multirun() and code != EXIT_OK:
         sys.exit(code)
@@ -229,7 +229,7 @@ def run_verify(cfg: Any) -> int:
     try:
         config = to_object(cfg)
         mesh_path, cage_path = config.input.path or config.mesh, config.cage_path
-        out_dir = _output_dir(config.output.dir)
+        out_dir = run_output_dir(config.output.dir)
         if not mesh_path or not cage_path:
             raise ConfigError("o3dcage-verify needs input=MESH and cage=CAGE")
         start = time.perf_counter()
@@ -241,7 +241,7 @@ def run_verify(cfg: Any) -> int:
         report = build_report(error=error, cfg=cfg, input_path=mesh_path)
         report["cage"] = {"path": cage_path}
         write_outputs(out_dir, report, html=False, render=None)
-        _error_line("o3dcage-verify", error)
+        error_line("o3dcage-verify", error)
         return EXIT_INVALID
     report = api.verification_report(shape, mesh_path, cage_path, verification, config)
     report["timings"] = timings
@@ -257,7 +257,7 @@ def run_verify(cfg: Any) -> int:
 
 @hydra.main(config_path=CONFIG_PATH, config_name="verify_app", version_base=None)
 def _verify_app(cfg: Any) -> int:
-    _release_stderr()
+    release_stderr()
     code = run_verify(cfg)
     if code != EXIT_OK:
         sys.exit(code)
@@ -280,14 +280,14 @@ def main() -> None:
     """Console script ``o3dcage``."""
     register_configs()
     prepare_argv(GENERATE_COMMAND_LINE)
-    _run_app("o3dcage", _generate_app)
+    run_app("o3dcage", _generate_app)
 
 
 def verify_main() -> None:
     """Console script ``o3dcage-verify``."""
     register_configs()
     prepare_argv(VERIFY_COMMAND_LINE)
-    _run_app("o3dcage-verify", _verify_app)
+    run_app("o3dcage-verify", _verify_app)
 
 
 if __name__ == "__main__":

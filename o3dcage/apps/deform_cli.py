@@ -20,7 +20,7 @@ from typing import Any
 import hydra
 import numpy as np
 
-from o3dcage.apps.cli import EXIT_FAILED, EXIT_INVALID, EXIT_OK, _error_line, _output_dir, _release_stderr, _run_app
+from o3dcage.apps.cli import EXIT_FAILED, EXIT_INVALID, EXIT_OK, error_line, run_output_dir, release_stderr, run_app
 from o3dcage.apps.deform_outputs import Deformation, displacement_facts, write_deformation
 from o3dcage.apps.overrides import CommandLine, KeyAlias, prepare_argv
 from o3dcage.config import CONFIG_PATH, DeformAppConfig, register_configs, to_object
@@ -81,14 +81,14 @@ def run_deform(cfg: Any) -> int:
         config: DeformAppConfig = to_object(cfg)
         d = deformation(config)
         protect = tuple(Path(p) for p in (config.mesh, config.cage_path, config.deformed_cage))
-        files = write_deformation(_output_dir(config.output.dir), d, config.output.format.value,
+        files = write_deformation(run_output_dir(config.output.dir), d, config.output.format.value,
                                   title=f"{Path(config.mesh).name} deformed by its cage ({d.binding.method})",
                                   png=config.output.html, protect=protect)
     except O3dcageError as error:
-        _error_line(PROG, error)
+        error_line(PROG, error)
         return EXIT_INVALID
     except Exception as error:  # a bug: one line, the exit code says so
-        _error_line(PROG, RuntimeError(f"internal error {type(error).__name__}: {error}"))
+        error_line(PROG, RuntimeError(f"internal error {type(error).__name__}: {error}"))
         return EXIT_FAILED
     facts = d.report["deformation"]
     print(f"{PROG}: ok: {files['deformed']} ({d.binding.method}, {len(d.rest)} vertices, "
@@ -98,7 +98,7 @@ def run_deform(cfg: Any) -> int:
 
 @hydra.main(config_path=CONFIG_PATH, config_name="deform_app", version_base=None)
 def _deform_app(cfg: Any) -> int:
-    _release_stderr()
+    release_stderr()
     code = run_deform(cfg)
     if code != EXIT_OK:
         sys.exit(code)
@@ -114,7 +114,7 @@ def main() -> None:
     """Console script ``o3dcage-deform``."""
     register_configs()
     prepare_argv(DEFORM_COMMAND_LINE)
-    _run_app(PROG, _deform_app)
+    run_app(PROG, _deform_app)
 
 
 if __name__ == "__main__":
