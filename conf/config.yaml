@@ -17,6 +17,10 @@ defaults:
 
 seed: 0
 
+run:
+  timeout_s: 1800.0     # a stage still running this long after the start stops with an error (null: none)
+  max_memory_gb: null   # refuse runs estimated above this (null: 80 % of the machine's memory)
+
 hydra:
   run:
     dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}

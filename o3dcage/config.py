@@ -565,6 +565,11 @@ class OutputConfig:
     debug: bool = False
     #: write report.html / report.md with renders
     html: bool = True
+    #: the CLI refuses an output folder whose disk has less free space (MB) before it starts
+    min_free_mb: float = 32.0
+
+    def __post_init__(self) -> None:
+        _require(self.min_free_mb >= 0, "output.min_free_mb", self.min_free_mb, ">= 0")
 
 
 @dataclass
@@ -572,6 +577,22 @@ class DeformConfig:
     """How a mesh follows its cage (``o3dcage-deform``, ``o3dcage-bend``)."""
 
     method: DeformMethod = DeformMethod.mvc
+
+
+@dataclass
+class RunConfig:
+    """Limits of one run: a stage still running ``timeout_s`` seconds after the run started
+    stops with :class:`o3dcage.errors.RunTimeoutError` (null: no limit; enforced where the run
+    owns the main thread); a run whose estimated peak memory exceeds ``max_memory_gb`` (null: 80 %
+    of the machine's memory) is refused before the heavy stages."""
+
+    timeout_s: Optional[float] = 1800.0
+    max_memory_gb: Optional[float] = None
+
+    def __post_init__(self) -> None:
+        _require(self.timeout_s is None or self.timeout_s > 0, "run.timeout_s", self.timeout_s, "> 0 or null")
+        _require(self.max_memory_gb is None or self.max_memory_gb > 0, "run.max_memory_gb", self.max_memory_gb,
+                 "> 0 or null")
 
 
 @dataclass
@@ -591,6 +612,7 @@ class Config:
     verify: VerifyConfig = field(default_factory=VerifyConfig)
     output: OutputConfig = field(default_factory=OutputConfig)
     deform: DeformConfig = field(default_factory=DeformConfig)
+    run: RunConfig = field(default_factory=RunConfig)
 
 
 @dataclass

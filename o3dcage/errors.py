@@ -55,3 +55,21 @@ class StageError(O3dcageError):
     def __init__(self, stage: str, message: str, **facts: Any) -> None:
         super().__init__(f"{stage}: {message}", stage=stage, **facts)
         self.stage = stage
+
+
+class ResourceError(O3dcageError):
+    """The run would exceed a resource limit (memory, disk) or cannot write its outputs;
+    raised before the heavy stages start."""
+
+    status = "invalid_input"
+
+
+class RunTimeoutError(O3dcageError):
+    """A stage ran past ``run.timeout_s``."""
+
+    status = "failed"
+
+    def __init__(self, stage: str, timeout_s: float, **facts: Any) -> None:
+        super().__init__(f"{stage}: stopped after run.timeout_s={timeout_s:g} s", stage=stage,
+                         timeout_s=timeout_s, **facts)
+        self.stage = stage

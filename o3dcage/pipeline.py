@@ -28,6 +28,7 @@ from o3dcage.records import (
     Skeleton,
 )
 from o3dcage.kernels import load_kernels
+from o3dcage.limits import check_memory, deadline
 from o3dcage.mesh.shape import load_shape, make_shape
 from o3dcage.verify.checks import verify_arrays
 
@@ -43,13 +44,24 @@ class StageTimer:
     def __init__(self, clock: Callable[[], float] = time.perf_counter) -> None:
         self.timings: dict[str, float] = {}
         self.clock = clock
+        #: the stage running now (None between stages) and the last one entered
+        self.current: str | None = None
+        self.last: str | None = None
+
+    def where(self) -> str:
+        """The running stage, else where between the stages the run is."""
+        if self.current is not None:
+            return self.current
+        return "start" if self.last is None else f"after {self.last}"
 
     @contextmanager
     def stage(self, name: str) -> Iterator[None]:
         start = self.clock()
+        outer, self.current, self.last = self.current, name, name
         try:
             yield
         finally:
+            self.current = outer
             self.timings[name] = self.timings.get(name, 0.0) + self.clock() - start
 
 
@@ -80,6 +92,30 @@ def load_source(source: Source, cfg: Config) -> Shape:
     raise ConfigError(f"cannot make a mesh from a {type(source).__name__}")
 
 
+def _build_cage(source: Source, config: Config, timer: StageTimer) -> tuple[Shape, Cage, MatOutputs | None]:
+    """Load the source and build its cage in unit space by ``config.cage.method``; the mesh is
+    checked against ``run.max_memory_gb`` before the heavy stages."""
+    with timer.stage("kernels"):  # numba's cache load (a compile on an install's first run)
+        load_kernels()
+    with timer.stage("load"):
+        shape = load_source(source, config)
+    method = CageMethod(config.cage.method)
+    samples = config.sampling.points if method == CageMethod.mat else 0
+    check_memory(len(shape.faces), samples, config.run)
+    if method == CageMethod.hull:
+        from o3dcage.baselines import hull_cage
+
+        with timer.stage("cage"):
+            return shape, hull_cage(shape, config.cage.offset * shape.bbox_diagonal), None
+    if method == CageMethod.obb:
+        from o3dcage.baselines import obb_cage
+
+        with timer.stage("cage"):
+            return shape, obb_cage(shape, config.cage.offset * shape.bbox_diagonal), None
+    mat = _mat_cage(shape, config, timer)
+    return shape, mat.cage, mat
+
+
 def generate_cage(source: Source = None, cfg: Any = None, overrides: Sequence[str] = ()) -> CageResult:
     """Build and verify a cage around ``source``.
 
@@ -91,34 +127,21 @@ def generate_cage(source: Source = None, cfg: Any = None, overrides: Sequence[st
     config = resolve_config(cfg, overrides)
     timer = StageTimer()
     total_start = time.perf_counter()
-    with timer.stage("kernels"):  # numba's cache load (a compile on an install's first run)
-        load_kernels()
-    with timer.stage("load"):
-        shape = load_source(source, config)
+    # extension modules whose import an alarm must not cut short: a half-initialised
+    # module cannot be imported again in this process
+    import manifold3d  # noqa: F401
+    import open3d  # noqa: F401
 
-    method = CageMethod(config.cage.method)
-    mat: MatOutputs | None = None
-    if method == CageMethod.hull:
-        from o3dcage.baselines import hull_cage
-
-        with timer.stage("cage"):
-            unit_cage = hull_cage(shape, config.cage.offset * shape.bbox_diagonal)
-    elif method == CageMethod.obb:
-        from o3dcage.baselines import obb_cage
-
-        with timer.stage("cage"):
-            unit_cage = obb_cage(shape, config.cage.offset * shape.bbox_diagonal)
-    else:
-        mat = _mat_cage(shape, config, timer)
-        unit_cage = mat.cage
-
-    norm = shape.normalization
-    cage = unit_cage.transformed(norm)
-    with timer.stage("verify"):
-        verification = verify_arrays(
-            shape.input_vertices(), shape.faces, cage.vertices, cage.faces, config.verify
-        )
+    with deadline(config.run.timeout_s, timer.where):
+        shape, unit_cage, mat = _build_cage(source, config, timer)
+        norm = shape.normalization
+        cage = unit_cage.transformed(norm)
+        with timer.stage("verify"):
+            verification = verify_arrays(
+                shape.input_vertices(), shape.faces, cage.vertices, cage.faces, config.verify
+            )
     timer.timings["total"] = time.perf_counter() - total_start
+    method = CageMethod(config.cage.method)
     if mat is None:
         return CageResult(
             cage=cage, verification=verification, shape=shape, method=method.value, timings=dict(timer.timings)

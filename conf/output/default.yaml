@@ -3,3 +3,4 @@ dir: null
 format: obj
 debug: false
 html: true
+min_free_mb: 32.0  # refuse an output folder with less free disk space before the run starts

@@ -25,6 +25,7 @@ from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
 
 from o3dcage.apps.overrides import CommandLine, KeyAlias, prepare_argv
+from o3dcage.apps.process import check_output_dir, refuse_input_as_output, signals_held, terminated_by_signals
 from o3dcage.config import CONFIG_PATH, register_configs, rewrite_overrides, to_object
 from o3dcage.errors import ConfigError, O3dcageError
 from o3dcage.mesh.io import write_json, write_mesh, write_text
@@ -61,6 +62,15 @@ def write_outputs(out_dir: Path, report: dict[str, Any], html: bool, render: Cal
         render()
 
 
+def write_error_report(out_dir: Path, report: dict[str, Any]) -> None:
+    """report.json + report.md of a run that failed; nothing when the folder takes no file (the
+    error line on stderr then says why)."""
+    try:
+        write_outputs(out_dir, report, html=False, render=None)
+    except OSError:
+        pass
+
+
 def run_generate(cfg: Any) -> int:
     """The body of ``o3dcage``: returns the exit code (never raises O3dcageError)."""
     from o3dcage.pipeline import generate_cage
@@ -72,36 +82,49 @@ def run_generate(cfg: Any) -> int:
         config = to_object(cfg)
         input_path = config.input.path
         out_dir = run_output_dir(config.output.dir)
+        check_output_dir(out_dir, config.output.min_free_mb)
+        refuse_input_as_output(input_path, out_dir, _output_names(config.output.format.value))
         result = generate_cage(None, cfg=config)
     except O3dcageError as error:
         report = build_report(error=error, cfg=config or cfg, input_path=input_path)
-        write_outputs(out_dir, report, html=False, render=None)
+        write_error_report(out_dir, report)
         error_line("o3dcage", error)
         return EXIT_INVALID if error.status == "invalid_input" else EXIT_FAILED
     except Exception as error:  # a bug: still one line and a report with the traceback
         report = build_report(error=error, cfg=config or cfg, input_path=input_path)
         report["error"]["traceback"] = traceback.format_exc()
-        write_outputs(out_dir, report, html=False, render=None)
+        write_error_report(out_dir, report)
         error_line("o3dcage", RuntimeError(f"internal error {type(error).__name__}: {error} (see report.json)"))
         return EXIT_FAILED
 
-    fmt = config.output.format.value
-    ok = result.verification.ok
-    cage_name = f"cage.{fmt}" if ok else f"cage.failed.{fmt}"
-    protect = (Path(input_path),) if input_path else ()
-    cage_path = write_mesh(out_dir / cage_name, result.cage.vertices, result.cage.faces, protect=protect)
-    report = build_report(result=result, cfg=config, input_path=input_path, cage_path=str(cage_path))
-    _write_debug(out_dir, result, config)
-    write_outputs(out_dir, report, html=config.output.html, render=_html_renderer(out_dir, report, result))
+    with signals_held():  # all of the outputs or, when interrupted before this, none
+        report, cage_path = _write_run_outputs(out_dir, result, config, input_path)
     v = result.verification
     print(
         f"o3dcage: {report['status']}: {result.shape.name}: {cage_path} "
         f"(faces {v.faces}, c/v {v.volume_ratio:.3f}, {result.timings.get('total', 0.0):.2f} s)"
     )
-    if not ok:
+    if not result.verification.ok:
         error_line("o3dcage", ValueError(report["error"]["message"]))
         return EXIT_FAILED
     return EXIT_OK
+
+
+def _output_names(fmt: str) -> tuple[str, ...]:
+    """The files a run of ``o3dcage`` may write into its output folder."""
+    return (f"cage.{fmt}", f"cage.failed.{fmt}", "report.json", "report.md", "report.html")
+
+
+def _write_run_outputs(out_dir: Path, result: Any, config: Any, input_path: str | None) -> tuple[dict[str, Any], Path]:
+    """The cage, the debug files and the reports of a finished run; (report, cage path)."""
+    fmt = config.output.format.value
+    cage_name = f"cage.{fmt}" if result.verification.ok else f"cage.failed.{fmt}"
+    protect = (Path(input_path),) if input_path else ()
+    cage_path = write_mesh(out_dir / cage_name, result.cage.vertices, result.cage.faces, protect=protect)
+    report = build_report(result=result, cfg=config, input_path=input_path, cage_path=str(cage_path))
+    _write_debug(out_dir, result, config)
+    write_outputs(out_dir, report, html=config.output.html, render=_html_renderer(out_dir, report, result))
+    return report, cage_path
 
 
 def _html_renderer(out_dir: Path, report: dict[str, Any], result: Any) -> Callable[[], Any] | None:
@@ -194,12 +217,14 @@ def run_app(prog: str, app: Callable[[], Any]) -> None:
     left to Hydra: its launcher may run the bodies in other processes, so this
     one would hold stderr to the end."""
     if any(a in ("-m", "--multirun") for a in sys.argv[1:]):
-        app()
+        with terminated_by_signals(prog):
+            app()
         return
     held = _CommandLineErrors(sys.stderr)
     sys.stderr = held
     try:
-        app()
+        with terminated_by_signals(prog):
+            app()
     except SystemExit as exc:
         if not held.released and exc.code not in (0, None):
             held.released = True  # its text is replaced by the one line
@@ -232,6 +257,7 @@ def run_verify(cfg: Any) -> int:
         out_dir = run_output_dir(config.output.dir)
         if not mesh_path or not cage_path:
             raise ConfigError("o3dcage-verify needs input=MESH and cage=CAGE")
+        check_output_dir(out_dir, config.output.min_free_mb)
         start = time.perf_counter()
         shape = api.load_mesh(mesh_path, cfg=config.input)
         loaded = time.perf_counter()
@@ -240,7 +266,7 @@ def run_verify(cfg: Any) -> int:
     except O3dcageError as error:
         report = build_report(error=error, cfg=cfg, input_path=mesh_path)
         report["cage"] = {"path": cage_path}
-        write_outputs(out_dir, report, html=False, render=None)
+        write_error_report(out_dir, report)
         error_line("o3dcage-verify", error)
         return EXIT_INVALID
     report = api.verification_report(shape, mesh_path, cage_path, verification, config)
