@@ -58,7 +58,7 @@ def check_memory(faces: int, samples: int, cfg: RunConfig) -> float:
     if estimate > limit:
         raise ResourceError(
             f"a mesh of {faces} faces with {samples} samples needs about {estimate:.1f} GB, "
-            f"above run.max_memory_gb={limit:.1f} GB",
+            f"above run.max_memory_gb={limit:.3g} GB",
             faces=faces, samples=samples, estimate_gb=estimate, limit_gb=limit,
         )
     return estimate
