@@ -115,6 +115,8 @@ def read_mesh(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray]:
     """
     p = Path(path)
     if not p.exists():
+        if p.is_symlink():
+            raise InvalidMeshError(f"{p}: symbolic link to a missing file or in a loop of links", path=str(p))
         raise InvalidMeshError(f"{p}: file not found", path=str(p))
     if p.is_dir():
         raise InvalidMeshError(f"{p}: is a directory, not a mesh file", path=str(p))

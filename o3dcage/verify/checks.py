@@ -169,6 +169,14 @@ def _min_distance(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray, s
 
 
 def _nonadjacent_crossings(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """(p, 2) pairs of cage faces that cross (touching and shared edges excluded)."""
+    """(p, 2) pairs of cage faces that cross (touching and shared edges excluded).
+
+    The crossing test has absolute thresholds made for shapes of about unit size, so the cage is
+    first scaled by the power of two nearest to its diagonal (exact in floating point): a cage a
+    billionth or a billion units across is judged as the same cage of unit size."""
     scale = float(np.linalg.norm(vertices.max(axis=0) - vertices.min(axis=0)))
-    return self_intersecting_pairs(vertices, faces, eps=1e-9 * max(scale, 1e-12))
+    if not scale > 0:
+        return np.zeros((0, 2), dtype=np.int64)
+    power = 2.0 ** -np.round(np.log2(scale))
+    unit = np.asarray(vertices, dtype=np.float64) * power
+    return self_intersecting_pairs(unit, faces, eps=1e-9 * scale * power)
