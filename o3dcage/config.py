@@ -11,6 +11,7 @@ import enum
 import glob
 import math
 import os
+import re
 from dataclasses import dataclass, field
 from typing import Any, Optional, Sequence
 
@@ -687,6 +688,18 @@ def _expand_glob(value: str) -> str:
     return ",".join(parts)
 
 
+#: characters Hydra's override grammar takes in an unquoted value
+_PLAIN_VALUE = re.compile(r"[A-Za-z0-9_./\-+:~@%]*")
+
+
+def _hydra_quoted(path: str) -> str:
+    """``path`` as a Hydra override value: as it is when plain, else single-quoted (spaces,
+    non-ASCII letters, brackets...), with its quotes and backslashes escaped."""
+    if _PLAIN_VALUE.fullmatch(path) or (len(path) > 1 and path[0] == path[-1] and path[0] in "'\""):
+        return path
+    return "'" + path.replace("\\", "\\\\").replace("'", "\\'") + "'"
+
+
 def rewrite_overrides(overrides: Sequence[str]) -> list[str]:
     """Accept ``input=PATH`` (and ``input=a,b`` / ``input='dir/*.obj'``) as ``input.path=...``.
 
@@ -696,7 +709,7 @@ def rewrite_overrides(overrides: Sequence[str]) -> list[str]:
     for item in overrides:
         if item.startswith("input=") or item.startswith("+input="):
             value = item.split("=", 1)[1]
-            out.append("input.path=" + _expand_glob(value))
+            out.append("input.path=" + ",".join(_hydra_quoted(part) for part in _expand_glob(value).split(",")))
         else:
             out.append(item)
     return out

@@ -196,3 +196,14 @@ def test_wheel_ships_the_config_tree(tmp_path):
     names = set(zipfile.ZipFile(wheel).namelist())
     assert "o3dcage/conf/config.yaml" in names and "o3dcage/conf/cage/hull.yaml" in names
     assert "o3dcage/conf/verify_app.yaml" in names and "data_synth/__init__.py" in names
+
+
+def test_input_paths_with_spaces_and_other_letters_are_quoted_for_hydra(tmp_path):
+    odd = tmp_path / "it's a ÆØÅ 模型.obj"
+    odd.write_text("x")
+    plain = tmp_path / "plain.obj"
+    (out,) = rewrite_overrides([f"input={odd}"])
+    assert out == "input.path='" + str(odd).replace("'", "\\'") + "'"
+    assert rewrite_overrides([f"input={plain}"]) == [f"input.path={plain}"]
+    cfg = to_object(compose([out]))
+    assert cfg.input.path == str(odd)

@@ -34,5 +34,5 @@ def test_the_script_runs_the_console_script_on_a_refused_and_a_cage_case(cases, 
     refused = check_inputs.run_case(by_name["symlink loop"], "obb", tmp_path / "a", timeout=300)
     assert refused.passed and refused.code == 2 and "loop of links" in refused.line
     built = check_inputs.run_case(by_name["OBJ with n-gons"], "obb", tmp_path / "b", timeout=300)
-    assert built.passed and built.code == 0 and "faces 12" in built.line
+    assert built.passed and built.code == 0 and built.line.startswith("verified cage: 12 faces")
     assert "| reader | OBJ with n-gons | cage | 0 |" in check_inputs.table([refused, built])

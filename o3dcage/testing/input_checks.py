@@ -2,6 +2,7 @@
 (exit 0) or exit 2 with one line on stderr and no traceback, as the case expects."""
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 from dataclasses import dataclass
@@ -33,12 +34,19 @@ def run_case(case: InputCase, cage: str, out: Path, timeout: float) -> Outcome:
     errors = r.stderr.strip().splitlines()
     clean = "Traceback" not in r.stderr
     if r.returncode == 0:
-        line = (r.stdout.strip().splitlines() or [""])[-1]
+        line = _cage_line(out / "report.json")
         passed = clean and case.expect in ("cage", "either")
     else:
         line = errors[-1] if errors else ""
         passed = clean and r.returncode == 2 and len(errors) == 1 and case.expect in ("refuse", "either")
     return Outcome(case, r.returncode, line.replace(str(case.path.parent) + "/", ""), passed)
+
+
+def _cage_line(report_path: Path) -> str:
+    """``verified cage: <f> faces, c/v <x>`` from a run's report.json."""
+    facts = json.loads(report_path.read_text())["verification"]
+    state = "verified cage" if facts["watertight"] and facts["enclosing"] and not facts["self_intersecting"] else "cage"
+    return f"{state}: {facts['faces']} faces, c/v {facts['volume_ratio']:.3f}"
 
 
 def table(outcomes: list[Outcome]) -> str:
