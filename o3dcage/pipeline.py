@@ -180,8 +180,20 @@ class MatOutputs:
     stats: dict[str, Any]
 
 
-def _mat_cage(shape: Shape, config: Config, timer: StageTimer) -> MatOutputs:
-    """The medial-axis pipeline, stages 2-7, in unit space."""
+@dataclass(frozen=True, eq=False)
+class MatPlan:
+    """Unit-space products of the medial-axis stages up to the coarse cage
+    (stages 2-6): surface samples, medial axis, the cage plan (skeleton,
+    joints, sections, symmetry plane, coarse cage) and the joint helper's facts."""
+
+    samples: Any
+    medial: MedialAxis
+    plan: Any
+    joint_facts: dict[str, Any]
+
+
+def plan_mat(shape: Shape, config: Config, timer: StageTimer) -> MatPlan:
+    """The medial-axis pipeline up to the coarse cage, in unit space."""
     import importlib.util
 
     needed = ("mesh.sampling", "medial", "skeleton", "joints", "sections", "symmetry", "coarse", "inflate")
@@ -193,13 +205,11 @@ def _mat_cage(shape: Shape, config: Config, timer: StageTimer) -> MatOutputs:
             "use cage=hull or cage=obb",
         )
     from o3dcage.coarse.plan import sections_and_coarse
-    from o3dcage.inflate.driver import inflate_cage
     from o3dcage.joints import predict_joints
     from o3dcage.joints.worker import start_model_worker
     from o3dcage.medial.shrinking_ball import compute_medial_axis
     from o3dcage.mesh.sampling import sample_surface
     from o3dcage.skeleton.reeb import build_skeleton
-    from o3dcage.verify.rings import check_rings
 
     seed = config.seed
     worker, skipped = start_model_worker(config.joints)
@@ -215,9 +225,25 @@ def _mat_cage(shape: Shape, config: Config, timer: StageTimer) -> MatOutputs:
     finally:
         if worker is not None:
             worker.close()
+    joint_facts: dict[str, Any] = {}
+    if worker is not None:
+        joint_facts = {"helper": worker.failure is None,
+                       **({"helper_failure": worker.failure} if worker.failure else {})}
+    elif skipped is not None:
+        joint_facts = {"helper": False, "helper_skipped": skipped}
     plan = sections_and_coarse(
         shape, skeleton, joints, config.sections, config.symmetry, config.cage, seed, timer
     )
+    return MatPlan(samples=samples, medial=medial, plan=plan, joint_facts=joint_facts)
+
+
+def _mat_cage(shape: Shape, config: Config, timer: StageTimer) -> MatOutputs:
+    """The medial-axis pipeline, stages 2-7, in unit space."""
+    from o3dcage.inflate.driver import inflate_cage
+    from o3dcage.verify.rings import check_rings
+
+    mat = plan_mat(shape, config, timer)
+    plan, samples, medial = mat.plan, mat.samples, mat.medial
     skeleton, joints, sections, plane, coarse = plan.skeleton, plan.joints, plan.sections, plan.plane, plan.coarse
     with timer.stage("inflate"):
         inflation = inflate_cage(shape, coarse, config.inflate, config.verify)
@@ -241,16 +267,13 @@ def _mat_cage(shape: Shape, config: Config, timer: StageTimer) -> MatOutputs:
         },
         "medial": {"samples": int(len(samples.points)), "balls": int(len(medial.centers))},
     }
-    if worker is not None:
-        stats["joints"] = {"helper": worker.failure is None,
-                           **({"helper_failure": worker.failure} if worker.failure else {})}
-    elif skipped is not None:
-        stats["joints"] = {"helper": False, "helper_skipped": skipped}
+    if mat.joint_facts:
+        stats["joints"] = mat.joint_facts
     if config.skeleton_metrics:
         from o3dcage.skeleton.metrics import skeleton_quality
 
         with timer.stage("skeleton_metrics"):
-            stats["skeleton"] = skeleton_quality(shape, skeleton, seed=seed)
+            stats["skeleton"] = skeleton_quality(shape, skeleton, seed=config.seed)
     return MatOutputs(
         cage=inflation.cage, medial=medial, skeleton=skeleton, joints=joints, sections=tuple(sections),
         coarse=coarse, plane=plane, stats=stats,

@@ -103,7 +103,7 @@ class InflationResult:
         return out
 
 
-def _prepare(shape: Shape, coarse: CoarseCage, cfg: InflateConfig) -> tuple[InflationInputs, bool]:
+def prepare_inputs(shape: Shape, coarse: CoarseCage, cfg: InflateConfig) -> tuple[InflationInputs, bool]:
     """The inputs every method shares, and whether close coarse vertices were welded."""
     mv = np.asarray(shape.vertices, dtype=np.float64)
     mf = np.asarray(shape.faces, dtype=np.int64)
@@ -167,7 +167,7 @@ def inflate_cage(
     t0 = time.perf_counter()
     c0 = time.process_time()
     coarse_faces_in = int(len(coarse.cage.faces))
-    inputs, welded = _prepare(shape, coarse, cfg)
+    inputs, welded = prepare_inputs(shape, coarse, cfg)
     check = ExactCheck(inputs.probe.vertices, inputs.probe.faces, verify_cfg, inputs.probe.scene)
     setup = SetupFacts(coarse_faces_in, int(len(inputs.coarse.cage.faces)), welded, int(len(inputs.points)),
                        time.perf_counter() - t0)
