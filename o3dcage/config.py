@@ -487,6 +487,22 @@ class ShrinkConfig:
 
 
 @dataclass
+class RingsConfig:
+    """The rings the inflation keeps at the sections (``inflate.rings``,
+    :mod:`o3dcage.inflate.ring_guard`, :mod:`o3dcage.inflate.ring_budget`)."""
+
+    #: cut every built cage along the section planes and keep the rings through the
+    #: decimation and the shrink (false: the cage is decimated as a generic enclosing mesh)
+    keep: bool = True
+    #: the vertices one ring is expected to cost: the guarded sections are thinned to
+    #: what max_faces has room for before the decimation, then one by one while it stalls
+    vertices_per_ring: float = 4.0
+
+    def __post_init__(self) -> None:
+        _require(self.vertices_per_ring > 0, "inflate.rings.vertices_per_ring", self.vertices_per_ring, "> 0")
+
+
+@dataclass
 class InflateConfig:
     """Cage inflation (:mod:`o3dcage.inflate.driver`): Eq. 3-5, repair rounds, fallbacks,
     then decimation and shrink.  The settings of one method or step are in its section."""
@@ -520,6 +536,7 @@ class InflateConfig:
     decimate: DecimateConfig = field(default_factory=DecimateConfig)
     mesh_collapse: MeshCollapseConfig = field(default_factory=MeshCollapseConfig)
     shrink: ShrinkConfig = field(default_factory=ShrinkConfig)
+    rings: RingsConfig = field(default_factory=RingsConfig)
 
     def __post_init__(self) -> None:
         _require(self.delta >= 0, "inflate.delta", self.delta, ">= 0")

@@ -19,9 +19,9 @@ def load_kernels() -> float:
     """Compile or load every compiled kernel of the package; returns the seconds it took."""
     from o3dcage.coarse import collapse
     from o3dcage.geometry import box_pairs, cell_grid, intersect, slicing, tridist
-    from o3dcage.inflate import decimate
+    from o3dcage.inflate import decimate, ring_guard
 
     start = time.perf_counter()
-    for module in (intersect, tridist, box_pairs, cell_grid, slicing, decimate, collapse):
+    for module in (intersect, tridist, box_pairs, cell_grid, slicing, decimate, collapse, ring_guard):
         module.warm_up()
     return time.perf_counter() - start

@@ -246,10 +246,15 @@ def _mat_cage(shape: Shape, config: Config, timer: StageTimer) -> MatOutputs:
     plan, samples, medial = mat.plan, mat.samples, mat.medial
     skeleton, joints, sections, plane, coarse = plan.skeleton, plan.joints, plan.sections, plan.plane, plan.coarse
     with timer.stage("inflate"):
-        inflation = inflate_cage(shape, coarse, config.inflate, config.verify)
+        inflation = inflate_cage(shape, coarse, config.inflate, config.verify, sections=sections)
+    planned = len(sections)
+    gone = {d.index for d in inflation.dropped}
+    sections = tuple(sec for k, sec in enumerate(sections) if k not in gone)  # dropped for the face budget
     stats: dict[str, Any] = {
         "sections": {
             "count": len(sections),
+            "planned": planned,
+            "dropped": [d.to_dict() for d in inflation.dropped],
             "symmetry_plane": None if plane is None else plane_to_input(plane, shape.normalization).tolist(),
             "exact_mirror": plan.facts["exact_mirror"],
             **check_rings(inflation.cage.vertices, sections).to_dict(),

@@ -80,21 +80,45 @@ def stages_of(path: Path, config, cache: Path | None) -> dict[str, Any]:
     from o3dcage.inflate.driver import inflate_cage, prepare_inputs
     from o3dcage.inflate.methods import BUILDERS
     from o3dcage.inflate.refine import decimation_ladder
+    from o3dcage.inflate.section_cuts import cut_at_sections
 
     shape, plan = load_plan(path, config, cache)
     rec = Recorder(plan.sections)
     rec.add("coarse", plan.coarse.cage.vertices, plan.coarse.cage.faces)
-    inputs, _ = prepare_inputs(shape, plan.coarse, config.inflate)
+    inputs, _ = prepare_inputs(shape, plan.coarse, config.inflate, plan.sections)
     rec.add("coarse_clean", inputs.coarse.cage.vertices, inputs.coarse.cage.faces)
-    result = inflate_cage(shape, plan.coarse, config.inflate, config.verify)
+    result = inflate_cage(shape, plan.coarse, config.inflate, config.verify, sections=plan.sections)
     method = result.method
     built = BUILDERS[method](inputs, config.inflate).cage
     rec.add(f"built_{method.value}", built.vertices, built.faces)
+    if len(inputs.guard):
+        built = cut_at_sections(built, inputs.guard)
+        rec.add("cut", built.vertices, built.faces)
     decimation_ladder(built, shape, inputs.probe, config.inflate, recording_check(shape.volume, rec),
-                      recording_shrink(rec))
+                      recording_shrink(rec), inputs.guard)
     rec.add("final", result.cage.vertices, result.cage.faces)
     return {"name": path.stem, "method": method.value, "sections": len(plan.sections),
             "volume_ratio": result.verification.volume_ratio, "stages": rec.rows}
+
+
+def final_of(path: Path, config, cache: Path | None) -> dict[str, Any]:
+    """Only the cage the inflation returns: rings over the sections it keeps, c/v, faces, seconds."""
+    import time
+
+    from o3dcage.inflate.driver import inflate_cage
+
+    shape, plan = load_plan(path, config, cache)
+    t = time.perf_counter()
+    result = inflate_cage(shape, plan.coarse, config.inflate, config.verify, sections=plan.sections)
+    seconds = time.perf_counter() - t
+    gone = {d.index for d in result.dropped}
+    kept = [sec for k, sec in enumerate(plan.sections) if k not in gone]
+    check = check_rings(result.cage.vertices, kept)
+    ver = result.verification
+    return {"name": path.stem, "method": result.method.value, "planned": len(plan.sections), "kept": len(kept),
+            "ringed": check.ringed_count, "fraction": round(check.fraction, 3), "ok": ver.ok,
+            "volume_ratio": round(ver.volume_ratio, 4), "faces": ver.faces, "inflate_seconds": round(seconds, 2),
+            "stages": []}
 
 
 def main() -> None:
@@ -104,6 +128,7 @@ def main() -> None:
     parser.add_argument("--meshes", type=Path, required=True)
     parser.add_argument("--only", default="")
     parser.add_argument("--cache", type=Path)
+    parser.add_argument("--final", action="store_true", help="only the returned cage (no stage by stage)")
     parser.add_argument("overrides", nargs="*")
     args = parser.parse_args()
     config = to_object(compose(list(args.overrides)))
@@ -114,11 +139,14 @@ def main() -> None:
     for path in sorted(args.meshes.iterdir()):
         if path.suffix.lower() not in (".obj", ".off", ".ply", ".stl") or (only and path.stem not in only):
             continue
-        row = stages_of(path, config, args.cache)
+        row = (final_of if args.final else stages_of)(path, config, args.cache)
         print(json.dumps(row), flush=True)
         for stage in row["stages"]:
             kind = "built" if stage["stage"].startswith("built") else stage["stage"]
             by_kind.setdefault(kind, []).append(stage["fraction"])
+        if args.final:
+            for key in ("fraction", "volume_ratio", "inflate_seconds", "kept"):
+                by_kind.setdefault(key, []).append(row[key])
     print(json.dumps({k: round(float(np.mean(x)), 3) for k, x in by_kind.items()}))
 
 

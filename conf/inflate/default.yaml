@@ -48,3 +48,6 @@ shrink:
   rounds: 1             # decimate-then-shrink rounds per cap level
   sweeps: 4             # shrink sweeps after every decimation (0 = off)
   sweeps_between: 1     # ... only this many while the cage is still above max_faces
+rings:                  # rings of cage vertices at the sections (o3dcage/inflate/ring_guard.py)
+  keep: true            # cut the built cage at the section planes; decimation and shrink keep the rings
+  vertices_per_ring: 4.0  # what one ring costs: the guarded sections are thinned to what max_faces holds

@@ -22,7 +22,9 @@ from o3dcage.config import InflateConfig, InflateMethod
 from o3dcage.errors import StageError
 from o3dcage.inflate.built import Builder, BuiltCage, InflationInputs
 from o3dcage.inflate.refine import ExactCheck, Refined, refine_cage
+from o3dcage.inflate.section_cuts import cut_at_sections
 from o3dcage.records import Cage, Verification, mesh_volume
+from o3dcage.verify.rings import RingRule
 
 
 @dataclass(frozen=True, eq=False, slots=True)
@@ -38,7 +40,8 @@ class Attempt:
     its exact verification (None when the attempt stopped before it: ``error``
     or ``skipped`` says why); time_verify: seconds of that last verification;
     convex_hull_ratio: the mesh's convex hull c/v (the hull competitor's bound);
-    first_try: the failed try this one repeated with robust hulls.
+    first_try: the failed try this one repeated with robust hulls; ringed: the
+    sections its cage rings (:func:`o3dcage.verify.rings.check_rings`'s rule).
     """
 
     method: InflateMethod
@@ -54,6 +57,7 @@ class Attempt:
     skipped: str | None = None
     convex_hull_ratio: float | None = None
     first_try: "Attempt | None" = None
+    ringed: int = 0
 
     @property
     def ok(self) -> bool:
@@ -74,11 +78,12 @@ class Attempt:
             return self.first_try
         return None
 
-    def score(self) -> tuple[float, int]:
-        """The tighter cage first, then fewer faces (a cage stays above max_faces only
-        where every further collapse would add more than the growing cap allows)."""
+    def score(self) -> tuple[int, float, int]:
+        """The cage that rings more sections first, then the tighter one, then fewer faces (a
+        cage stays above max_faces only where every further collapse would add more than
+        the growing cap allows)."""
         assert self.verification is not None
-        return self.verification.volume_ratio, self.verification.faces
+        return -self.ringed, self.verification.volume_ratio, self.verification.faces
 
     def to_dict(self) -> dict[str, Any]:
         """The attempt's facts as JSON (``InflationResult.stats[method]``)."""
@@ -105,7 +110,8 @@ class Attempt:
             out["decimate"] = {**self.refined.to_dict(), "ok": self.refined.verification is not None,
                                "time": self.refine_time}
         ver = self.verification
-        out.update(time_verify=self.time_verify, ok=ver.ok, volume_ratio=ver.volume_ratio, faces=ver.faces)
+        out.update(time_verify=self.time_verify, ok=ver.ok, volume_ratio=ver.volume_ratio, faces=ver.faces,
+                   ringed=self.ringed)
         return out
 
 
@@ -145,6 +151,9 @@ def try_method(
         return Attempt(method, time.perf_counter() - t1, error=exc.message)
     t2 = time.perf_counter()
     cage = built.cage
+    if len(inputs.guard):
+        # vertices on every section plane (the surface is unchanged), kept by the refinement
+        cage = cut_at_sections(cage, inputs.guard)
     built_ratio = mesh_volume(cage.vertices, cage.faces) / abs(shape.volume)
     if built_ratio >= beat:
         return Attempt(method, t2 - t1, built, built_ratio,
@@ -159,15 +168,16 @@ def try_method(
         verification = None
         # decimate / shrink first and verify the result; the cage as built is verified
         # only when that fails (it is then the fallback)
-        refined = refine_cage(cage, shape, inputs.probe, cfg, check)
+        refined = refine_cage(cage, shape, inputs.probe, cfg, check, guard=inputs.guard)
         if refined.verification is not None:
             cage, verification = refined.cage, refined.verification
         refine_time = time.perf_counter() - t2
     t3 = time.perf_counter()
     if verification is None:
         verification = check(cage.vertices, cage.faces)
+    ringed = int(np.count_nonzero(replace(inputs.guard, rule=RingRule()).ringed(cage.vertices)))
     return Attempt(method, t2 - t1, built, built_ratio, refined, refine_time, cage, verification,
-                   time.perf_counter() - t3)
+                   time.perf_counter() - t3, ringed=ringed)
 
 
 def _needs_robust_hulls(attempt: Attempt, cfg: InflateConfig) -> bool:

@@ -7,13 +7,14 @@ before any decimation or verification, with the facts of its own steps.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Callable, Union
 
 import numpy as np
 
 from o3dcage.config import InflateConfig
 from o3dcage.inflate.probe import MeshProbe, Offenders
+from o3dcage.inflate.ring_guard import RingGuard
 from o3dcage.records import Cage, CoarseCage, Shape
 
 
@@ -26,7 +27,8 @@ class InflationInputs:
     coarse face (unknown parts resolved); points: (k, 3) float64 the mesh's
     surface points (its vertices first), labels: (k,) their parts; probe: the
     mesh side of the repair checks; delta: Δd (absolute); diag: the mesh's
-    bounding-box diagonal.
+    bounding-box diagonal; guard: the sections whose rings the cage keeps
+    (:mod:`o3dcage.inflate.ring_guard`; none by default).
     """
 
     shape: Shape
@@ -37,6 +39,7 @@ class InflationInputs:
     probe: MeshProbe
     delta: float
     diag: float
+    guard: RingGuard = field(default_factory=RingGuard.empty)
 
 
 @dataclass(frozen=True, eq=False, slots=True)

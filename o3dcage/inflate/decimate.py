@@ -34,6 +34,7 @@ from o3dcage.geometry.normals import face_normals
 from o3dcage.mesh.topology import undirected_edges
 from o3dcage.geometry.octahedron import octahedron
 from o3dcage.geometry.vec3 import cross
+from o3dcage.inflate.ring_guard import RingGuard
 
 
 class FaceTerms:
@@ -268,6 +269,7 @@ def decimate_enclosing(
     max_cost: float = np.inf,
     lp_planes: int = 16,
     lp_faces_factor: float = np.inf,
+    guard: RingGuard | None = None,
 ) -> DecimationResult:
     """Collapse edges of a closed, self-intersection-free cage down to about
     ``target_faces`` while it keeps containing itself (see module doc).
@@ -277,7 +279,8 @@ def decimate_enclosing(
     collapse may add more volume than this (so the target may not be met);
     ``lp_planes``: the cheapest candidates of each round whose star has at most
     this many planes get the exact (LP) position (0 = heuristic only), once the
-    cage has at most ``lp_faces_factor`` × ``target_faces`` faces.
+    cage has at most ``lp_faces_factor`` × ``target_faces`` faces.  ``guard``: the
+    sections whose rings every collapse must keep (:mod:`o3dcage.inflate.ring_guard`).
     """
     v = np.array(vertices, dtype=np.float64, copy=True)
     f = np.array(faces, dtype=np.int64, copy=True)
@@ -302,13 +305,16 @@ def decimate_enclosing(
             cost = np.where(np.isin(key, fkey), np.inf, cost)
         order = np.argsort(cost, kind="stable")
         order = order[np.isfinite(cost[order]) & (cost[order] <= max_cost)]
-        chosen = independent_collapses(order, edges, f, table, _want(batch_fraction, len(f), target_faces))
+        chosen = _guarded_choice(order, edges, f, table, _want(batch_fraction, len(f), target_faces), v, pos,
+                                 guard, failed)
         if not chosen:
             break
         f_new, v_new, changed = apply_collapses(f, v, edges[chosen], pos[chosen], table)
         bad = bad_collapses(v_new, f_new, changed, normals, eps)
         if np.any(bad):
             keep = [c for c, b in zip(chosen, bad) if not b]
+            if guard is not None:
+                keep = guard.admissible_collapses(v, edges, pos, keep)
             undone += int(np.sum(bad))
             failed.update((int(edges[c, 0]), int(edges[c, 1])) for c, b in zip(chosen, bad) if b)
             if not keep:
@@ -324,6 +330,27 @@ def decimate_enclosing(
         f, v = f_new, v_new
     v_out, f_out = _compact(v, f)
     return DecimationResult(v_out, f_out, DecimationFacts(rounds=rounds, collapses=collapses, undone=undone))
+
+
+def _guarded_choice(
+    order: np.ndarray, edges: np.ndarray, f: np.ndarray, table: np.ndarray, want: int, v: np.ndarray,
+    pos: np.ndarray, guard: RingGuard | None, failed: set[tuple[int, int]], tries: int = 4,
+) -> list[int]:
+    """:func:`independent_collapses` of ``order`` that the ring guard admits (all of them
+    without a guard): the ones it refuses join ``failed`` and the choice is made again
+    without them (at most ``tries`` times) while it refuses every one."""
+    chosen = independent_collapses(order, edges, f, table, want)
+    if guard is None or not len(guard):
+        return chosen
+    for _ in range(tries):
+        kept = guard.admissible_collapses(v, edges, pos, chosen)
+        refused = set(chosen) - set(kept)
+        failed.update((int(edges[c, 0]), int(edges[c, 1])) for c in refused)
+        if kept or not refused:
+            return kept
+        order = order[~np.isin(order, list(refused))]
+        chosen = independent_collapses(order, edges, f, table, want)
+    return []
 
 
 def independent_collapses(

@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Any, Callable, Mapping
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -52,7 +52,10 @@ from o3dcage.inflate.probe import MeshProbe
 from o3dcage.inflate.refine import ExactCheck
 from o3dcage.inflate.solve import face_frames
 from o3dcage.mesh.surface_points import surface_points
-from o3dcage.records import Cage, CoarseCage, Shape, Verification
+from o3dcage.inflate.ring_budget import DroppedSection, dropped_sections, release_order
+from o3dcage.inflate.ring_guard import RingGuard
+from o3dcage.records import Cage, CoarseCage, Section, Shape, Verification
+from o3dcage.verify.rings import check_rings, section_frame
 
 
 @dataclass(frozen=True, eq=False, slots=True)
@@ -80,7 +83,9 @@ class InflationResult:
     iterations: Eq. 5 least-squares passes per solve; repair_rounds: repair
     rounds of the returned method; method: the method of the returned cage;
     setup: the shared inputs' facts; attempts: every method tried, in order;
-    time_total / cpu_total: wall and CPU seconds of the whole inflation.
+    time_total / cpu_total: wall and CPU seconds of the whole inflation;
+    dropped: the sections whose rings were given up for the face budget and that
+    the cage does not ring (:mod:`o3dcage.inflate.ring_budget`).
     """
 
     cage: Cage
@@ -92,6 +97,7 @@ class InflationResult:
     attempts: tuple[Attempt, ...]
     time_total: float
     cpu_total: float
+    dropped: tuple[DroppedSection, ...] = ()
 
     @property
     def stats(self) -> dict[str, Any]:
@@ -103,8 +109,11 @@ class InflationResult:
         return out
 
 
-def prepare_inputs(shape: Shape, coarse: CoarseCage, cfg: InflateConfig) -> tuple[InflationInputs, bool]:
-    """The inputs every method shares, and whether close coarse vertices were welded."""
+def prepare_inputs(
+    shape: Shape, coarse: CoarseCage, cfg: InflateConfig, sections: Sequence[Section] = ()
+) -> tuple[InflationInputs, bool]:
+    """The inputs every method shares, and whether close coarse vertices were welded;
+    ``sections`` (unit space): those whose rings the cage keeps."""
     mv = np.asarray(shape.vertices, dtype=np.float64)
     mf = np.asarray(shape.faces, dtype=np.int64)
     diag = float(np.linalg.norm(mv.max(axis=0) - mv.min(axis=0)))
@@ -122,8 +131,12 @@ def prepare_inputs(shape: Shape, coarse: CoarseCage, cfg: InflateConfig) -> tupl
         coarse.cage.face_part, centroids, mv, vpart, [np.zeros((c, 3)) for c in counts]
     )
     probe = MeshProbe(mv, mf, points, interior=coarse.cage.vertices)
+    guard = RingGuard.empty()
+    if cfg.rings.keep and len(sections):
+        order = [release.index for release in release_order(sections)]
+        guard = RingGuard.of([section_frame(sec) for sec in sections], order)
     inputs = InflationInputs(shape=shape, coarse=coarse, face_part=face_part, points=points, labels=labels,
-                             probe=probe, delta=cfg.delta * diag, diag=diag)
+                             probe=probe, delta=cfg.delta * diag, diag=diag, guard=guard)
     return inputs, welded is not None
 
 
@@ -157,9 +170,10 @@ def _pick(
 
 def inflate_cage(
     shape: Shape, coarse: CoarseCage, cfg: InflateConfig, verify_cfg: VerifyConfig,
-    builders: Mapping[InflateMethod, Builder] = BUILDERS,
+    builders: Mapping[InflateMethod, Builder] = BUILDERS, sections: Sequence[Section] = (),
 ) -> InflationResult:
     """Inflate ``coarse`` around ``shape`` (both in unit space); see module doc.
+    ``sections`` (unit space): the sections whose rings the cage keeps (none: no rings kept).
 
     ``builders``: the builder of each method (default
     :data:`o3dcage.inflate.methods.BUILDERS`); a caller may swap one, e.g. to
@@ -167,7 +181,7 @@ def inflate_cage(
     t0 = time.perf_counter()
     c0 = time.process_time()
     coarse_faces_in = int(len(coarse.cage.faces))
-    inputs, welded = prepare_inputs(shape, coarse, cfg)
+    inputs, welded = prepare_inputs(shape, coarse, cfg, sections)
     check = ExactCheck(inputs.probe.vertices, inputs.probe.faces, verify_cfg, inputs.probe.scene)
     setup = SetupFacts(coarse_faces_in, int(len(inputs.coarse.cage.faces)), welded, int(len(inputs.points)),
                        time.perf_counter() - t0)
@@ -187,4 +201,14 @@ def inflate_cage(
         cage=result.cage, verification=result.verification, iterations=cfg.eq5.iterations,
         repair_rounds=result.repair_rounds, method=result.method, setup=setup, attempts=tuple(attempts.values()),
         time_total=time.perf_counter() - t0, cpu_total=time.process_time() - c0,
+        dropped=_dropped(sections, result),
     )
+
+
+def _dropped(sections: Sequence[Section], result: Attempt) -> tuple[DroppedSection, ...]:
+    """The sections the returned attempt released for the face budget and its cage does not ring."""
+    refined = result.refined
+    if not sections or refined is None or refined.verification is None or result.cage is not refined.cage:
+        return ()
+    ringed = check_rings(result.cage.vertices, sections).ringed
+    return dropped_sections(sections, release_order(sections), refined.facts.released, ringed)

@@ -48,6 +48,7 @@ from o3dcage.inflate.decimate import (
     volume_gradient,
 )
 from o3dcage.geometry.normals import face_normals, vertex_normals
+from o3dcage.inflate.ring_guard import RingGuard
 from o3dcage.inflate.shrink import MeshSide
 from o3dcage.mesh.topology import undirected_edges
 from o3dcage.inflate.probe import faces_with_edge_hits, segment_first_hits
@@ -213,6 +214,7 @@ def collapse_against_mesh(
     max_rounds: int = 40,
     batch_fraction: float = 0.25,
     patience: int = 3,
+    guard: RingGuard | None = None,
 ) -> MeshCollapseResult:
     """Collapse edges of an enclosing cage towards ``target_faces`` while the
     mesh stays inside (module doc).
@@ -222,7 +224,8 @@ def collapse_against_mesh(
     ``clearance``: new faces keep about half of it from every mesh point (module doc);
     ``max_cost``: no collapse may add more volume than this (one that removes
     volume is always welcome); it stops after ``patience`` rounds in a row
-    without a collapse.  Deterministic.
+    without a collapse; ``guard``: the sections whose rings every collapse must keep
+    (:mod:`o3dcage.inflate.ring_guard`).  Deterministic.
     """
     v = np.array(cage_vertices, dtype=np.float64, copy=True)
     f = np.array(cage_faces, dtype=np.int64, copy=True)
@@ -251,6 +254,13 @@ def collapse_against_mesh(
         order = order[np.isfinite(cost[order]) & (cost[order] <= max_cost)]
         want = max(1, min(int(batch_fraction * len(f) / 2), (len(f) - target_faces + 1) // 2))
         chosen = independent_collapses(order, edges, f, geometry.table, want)
+        if guard is not None and len(guard) and chosen:
+            kept = guard.admissible_collapses(v, edges, geometry.cands[np.arange(len(edges)), pick], chosen)
+            refused.update((int(edges[c, 0]), int(edges[c, 1]), int(pick[c])) for c in set(chosen) - set(kept))
+            if not kept:
+                idle += 1
+                continue
+            chosen = kept
         if not chosen:
             break
         chosen, accepted = _tested_collapses(mesh, v, f, geometry, pick, chosen, clearance, eps, refused, tally)

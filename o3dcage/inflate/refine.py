@@ -34,6 +34,8 @@ from o3dcage.config import InflateConfig, VerifyConfig
 from o3dcage.inflate.decimate import DecimationFacts, decimate_enclosing
 from o3dcage.inflate.mesh_collapse import MeshCollapseFacts, collapse_against_mesh
 from o3dcage.inflate.probe import MeshProbe
+from o3dcage.inflate.ring_budget import ring_capacity
+from o3dcage.inflate.ring_guard import RingGuard
 from o3dcage.inflate.shrink import MeshSide, ShrinkFacts, ShrinkResult, revert_near, shrink_cage
 from o3dcage.records import Cage, Shape, Verification, mesh_volume
 from o3dcage.verify.checks import outside_points, verify_arrays
@@ -185,12 +187,14 @@ LadderRound = Union[DecimateRound, CheckedRound]
 @dataclass(frozen=True, eq=False, slots=True)
 class LadderFacts:
     """What one run of the ladder did, in order: its rounds (decimations and the
-    checked cages after them), the shrinks, the mesh collapses, the final shrink."""
+    checked cages after them), the shrinks, the mesh collapses, the final shrink,
+    and the guarded sections it released for the face budget (their ids, in order)."""
 
     rounds: tuple[LadderRound, ...]
     shrinks: tuple[ShrinkRun, ...]
     mesh_collapses: tuple[MeshCollapseRun, ...]
     final_shrink: FinalShrink | None
+    released: tuple[int, ...] = ()
 
     @property
     def checks(self) -> tuple[CheckedRound, ...]:
@@ -203,6 +207,8 @@ class LadderFacts:
             out["mesh_collapse"] = [m.to_dict() for m in self.mesh_collapses]
         if self.final_shrink is not None:
             out["final_shrink"] = self.final_shrink.to_dict()
+        if self.released:
+            out["released"] = list(self.released)
         return out
 
 
@@ -249,8 +255,10 @@ class _Step:
 class _Ladder:
     """One run of :func:`decimation_ladder`; collects its facts as it goes."""
 
-    def __init__(self, shape: Shape, probe: MeshProbe, cfg: InflateConfig, check: Check, shrink: Shrink) -> None:
-        self.cfg, self.check, self.shrink = cfg, check, shrink
+    def __init__(
+        self, shape: Shape, probe: MeshProbe, cfg: InflateConfig, check: Check, shrink: Shrink, guard: RingGuard
+    ) -> None:
+        self.cfg, self.check, self.shrink, self.guard = cfg, check, shrink, guard
         self.mv = np.asarray(shape.vertices, dtype=np.float64)
         self.mf = np.asarray(shape.faces, dtype=np.int64)
         diag = shape.bbox_diagonal
@@ -263,9 +271,11 @@ class _Ladder:
         self.shrinks: list[ShrinkRun] = []
         self.mesh_collapses: list[MeshCollapseRun] = []
         self.final_shrink: FinalShrink | None = None
+        self.released: list[int] = []  # the guarded sections released for the face budget, in order
 
     def facts(self) -> LadderFacts:
-        return LadderFacts(tuple(self.rounds), tuple(self.shrinks), tuple(self.mesh_collapses), self.final_shrink)
+        return LadderFacts(tuple(self.rounds), tuple(self.shrinks), tuple(self.mesh_collapses), self.final_shrink,
+                           tuple(self.released))
 
     def level_cap(self, level: int) -> float:
         """The most volume one collapse may add at cap level ``level``."""
@@ -283,7 +293,7 @@ class _Ladder:
         if cfg.shrink.sweeps <= 0 or sweeps <= 0:
             return v2, self.check(v2, f2), False
         shrunk = self.shrink(v2, f2, self.mv, self.mf, self.points, self.clearance, sweeps=sweeps,
-                             mesh_side=self.side)
+                             mesh_side=self.side, guard=self.guard)
         v3 = shrunk.vertices
         ver = self.check(v3, f2)
         repairs = 0
@@ -306,7 +316,7 @@ class _Ladder:
         """Collapses tested against the mesh (this level's cap), shrink, check: the
         cage when it verifies with fewer faces, else None."""
         collapsed = collapse_against_mesh(v0, f0, self.side, self.cfg.max_faces, self.clearance,
-                                          max_cost=self.level_cap(level))
+                                          max_cost=self.level_cap(level), guard=self.guard)
         v2, f2 = collapsed.vertices, collapsed.faces
         if len(f2) >= len(f0):
             self.mesh_collapses.append(MeshCollapseRun(level, collapsed.facts))
@@ -325,7 +335,7 @@ class _Ladder:
                 dec = decimate_enclosing(
                     v, f, cfg.max_faces, clearance=self.tidy, max_cost=self.level_cap(level),
                     lp_planes=cfg.decimate.lp_planes, lp_faces_factor=cfg.decimate.lp_faces,
-                    max_rounds=cfg.decimate.rounds,
+                    max_rounds=cfg.decimate.rounds, guard=self.guard,
                 )
                 self.rounds.append(DecimateRound(level, dec.facts))
                 v2, f2 = dec.vertices, dec.faces
@@ -344,11 +354,29 @@ class _Ladder:
                 break
         return best, False
 
+    def release(self, count: int) -> bool:
+        """Release the ``count`` first guarded sections of the release order; whether any was."""
+        if count <= 0 or not len(self.guard):
+            return False
+        self.guard, ids = self.guard.released(count)
+        self.released.extend(int(i) for i in ids)
+        return len(ids) > 0
+
+    def fit_rings(self, v: np.ndarray, f: np.ndarray) -> None:
+        """Release the guarded sections beyond what ``cfg.max_faces`` has room for
+        (:func:`o3dcage.inflate.ring_budget.ring_capacity`, the genus of the cage (v, f))."""
+        used = len(np.unique(f))
+        genus = max(int(round((2 - used + len(f) / 2) / 2)), 0)  # V - E + F = 2 - 2g, E = 3F / 2
+        room = ring_capacity(self.cfg.max_faces, genus, self.cfg.rings.vertices_per_ring)
+        self.release(len(self.guard) - room)
+
     def run(self, cage: Cage) -> LadderRun:
         cfg = self.cfg
         best: _Step | None = None
         v, f = np.asarray(cage.vertices, dtype=np.float64), np.asarray(cage.faces, dtype=np.int64)
-        for level in range(cfg.decimate.cap_levels + 1):  # the cap grows by decimate.cap_growth per level
+        self.fit_rings(v, f)
+        level = 0
+        while True:  # the cap grows by decimate.cap_growth per level
             best, done = self.level_rounds(v, f, level, best)
             if done:
                 break
@@ -363,6 +391,13 @@ class _Ladder:
                     v, f = got.vertices, got.faces
                     if len(f) <= cfg.max_faces:
                         break
+            if level < cfg.decimate.cap_levels:
+                level += 1
+                continue
+            # stuck at the top level: the rings that cost the faces above the target go
+            excess = (len(f) - cfg.max_faces) / (2.0 * cfg.rings.vertices_per_ring)
+            if not self.release(max(int(np.ceil(excess)), 1)):
+                break
         if best is None:
             return LadderRun(cage, None, self.facts())
         v, f, ver = best.vertices, best.faces, best.verification
@@ -384,7 +419,8 @@ def _relabelled(cage: Cage, v: np.ndarray, f: np.ndarray) -> Cage:
 
 
 def decimation_ladder(
-    cage: Cage, shape: Shape, probe: MeshProbe, cfg: InflateConfig, check: Check, shrink: Shrink = shrink_cage
+    cage: Cage, shape: Shape, probe: MeshProbe, cfg: InflateConfig, check: Check, shrink: Shrink = shrink_cage,
+    guard: RingGuard | None = None,
 ) -> LadderRun:
     """Enclosing decimation of a verified cage down to ``cfg.max_faces``,
     interleaved with shrinking back onto the mesh (module doc).
@@ -400,12 +436,15 @@ def decimation_ladder(
     returned with its verification; a round whose cage fails stops the
     refinement.  Face parts follow the nearest face of the input cage.
     ``check``: an :class:`ExactCheck` or a :class:`PresumedCheck`; ``shrink``: the
-    shrink to run (:func:`o3dcage.inflate.shrink.shrink_cage`)."""
-    return _Ladder(shape, probe, cfg, check, shrink).run(cage)
+    shrink to run (:func:`o3dcage.inflate.shrink.shrink_cage`); ``guard``: the sections
+    whose rings every step keeps (:mod:`o3dcage.inflate.ring_guard`; None: no rings kept)."""
+    guard = RingGuard.empty() if guard is None else guard.holding(cage.vertices)
+    return _Ladder(shape, probe, cfg, check, shrink, guard).run(cage)
 
 
 def refine_cage(
-    cage: Cage, shape: Shape, probe: MeshProbe, cfg: InflateConfig, check: ExactCheck, shrink: Shrink = shrink_cage
+    cage: Cage, shape: Shape, probe: MeshProbe, cfg: InflateConfig, check: ExactCheck, shrink: Shrink = shrink_cage,
+    guard: RingGuard | None = None,
 ) -> Refined:
     """The decimation ladder with its intermediate cages presumed verified and
     the last one verified exactly; when that one fails, the ladder runs again
@@ -417,12 +456,12 @@ def refine_cage(
     ladder's cage whenever no intermediate cage would fail (one that would is
     not repaired on the presumed run: when the cages after it still end
     verified, those are kept)."""
-    first = decimation_ladder(cage, shape, probe, cfg, PresumedCheck(shape.volume), shrink)
+    first = decimation_ladder(cage, shape, probe, cfg, PresumedCheck(shape.volume), shrink, guard)
     failed = None
     if first.verification is not None:
         exact = check(first.cage.vertices, first.cage.faces)
         if exact.ok:
             return Refined(first.cage, exact, first.facts, "last", None)
         failed = exact
-    again = decimation_ladder(cage, shape, probe, cfg, check, shrink)
+    again = decimation_ladder(cage, shape, probe, cfg, check, shrink, guard)
     return Refined(again.cage, again.verification, again.facts, "every", failed)

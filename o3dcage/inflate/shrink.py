@@ -52,6 +52,7 @@ from o3dcage.inflate.decimate import box_pairs
 from o3dcage.geometry.intersect import triangle_pairs_intersect
 from o3dcage.mesh.topology import undirected_edges
 from o3dcage.inflate.probe import faces_with_edge_hits, segment_first_hits
+from o3dcage.inflate.ring_guard import RingGuard
 from o3dcage.geometry.normals import face_normals, vertex_normals
 
 _MAX_ASSIGNED = 256  # outside points given to their nearest moved face per test
@@ -287,11 +288,12 @@ def _first_steps(
 
 def _settle(
     mesh: MeshSide, v: np.ndarray, f: np.ndarray, nv: np.ndarray, s: np.ndarray, normals_old: np.ndarray,
-    d_pts: np.ndarray, d_edges: np.ndarray, limits: _Limits,
+    d_pts: np.ndarray, d_edges: np.ndarray, limits: _Limits, guard: RingGuard | None = None,
 ) -> _Settled:
     """Test the proposal ``v - s nv`` and back the culprits' steps off until one passes
     every test of the module doc (or every step is zero).  ``d_pts`` / ``d_edges``:
-    lower bounds of the mesh points' / edges' distances to the cage ``v``."""
+    lower bounds of the mesh points' / edges' distances to the cage ``v``; ``guard``:
+    the sections the proposal must keep ringed (the vertices of a ring it breaks back off)."""
     clearance, eps, scale = limits.clearance, limits.eps, limits.scale
     tests = own_failures = 0
     own_at = swept_at = None  # the steps at the last own / swept test of this proposal
@@ -302,6 +304,11 @@ def _settle(
         # the cheap own tests first (faces whose corners changed since they last passed them);
         # the swept-region tests only on a proposal whose faces all pass theirs
         own = moved if own_at is None else moved & (s[f] != own_at[f]).any(axis=1)
+        lost = _ring_culprits(guard, v, new, f, s)
+        if len(lost):  # a ring first: the other tests run on a proposal that keeps them all
+            s[lost] *= limits.backoff
+            s[s < limits.min_move] = 0.0
+            continue
         bad = _own_bad(mesh, new, test, f, np.flatnonzero(own), normals_old, limits.cos_turn, eps)
         own_at = s.copy()
         if np.any(bad):
@@ -327,6 +334,17 @@ def _settle(
     return _Settled(False, s, tests, own_failures)
 
 
+def _ring_culprits(guard: RingGuard | None, v: np.ndarray, new: np.ndarray, f: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """The moving vertices (indices) in the ring zone of a guarded section the move from
+    ``v`` to ``new`` (n, 3) leaves unringed (none without a guard)."""
+    if guard is None or not len(guard):
+        return np.zeros(0, dtype=np.int64)
+    used = np.zeros(len(v), dtype=bool)
+    used[f.ravel()] = True
+    lost = guard.lost_vertices(v, new, used)
+    return lost[s[lost] > 0]
+
+
 def shrink_cage(
     cage_vertices: np.ndarray,
     cage_faces: np.ndarray,
@@ -340,6 +358,7 @@ def shrink_cage(
     max_turn_deg: float = 60.0,
     mesh_scene=None,
     mesh_side: MeshSide | None = None,
+    guard: RingGuard | None = None,
 ) -> ShrinkResult:
     """Move the vertices of an enclosing cage inward while the tests of the
     module doc pass.
@@ -350,7 +369,8 @@ def shrink_cage(
     distance kept from the mesh (unit space); sweeps: rounds of moves; step:
     fraction of the ray distance to the mesh tried first; mesh_scene / mesh_side:
     the mesh's RaycastingScene / its whole :class:`MeshSide` (for the same mesh
-    and points) when the caller has them.  Deterministic.
+    and points) when the caller has them; ``guard``: the sections whose rings no move
+    may break (:mod:`o3dcage.inflate.ring_guard`).  Deterministic.
     """
     v = np.array(cage_vertices, dtype=np.float64, copy=True)
     f = np.asarray(cage_faces, dtype=np.int64)
@@ -375,7 +395,8 @@ def shrink_cage(
         # to the first cage, less the displacements since
         if d_pts is None:
             d_pts, d_edges = mesh.distance_bounds(distance_scene(v, f))
-        settled = _settle(mesh, v, f, nv, s, normals_old, d_pts, d_edges, limits)
+        settled = _settle(mesh, v, f, nv, s, normals_old, d_pts, d_edges, limits,
+                          None if guard is None else guard.holding(v, used))
         tests += settled.tests
         own_failures += settled.own_failures
         s = settled.steps

@@ -83,7 +83,7 @@ def section_frame(section: Section) -> SectionFrame:
     return SectionFrame(center=center, normal=normal, radius=radius)
 
 
-def _plane_basis(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def plane_basis(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Two unit vectors (3,) spanning the plane orthogonal to ``normal``."""
     helper = np.eye(3)[int(np.argmin(np.abs(normal)))]
     u = np.cross(normal, helper)
@@ -100,7 +100,7 @@ def largest_angular_gap(radial: np.ndarray, normal: np.ndarray) -> float:
     radial = radial[length > 1e-12 * max(float(length.max(initial=0.0)), 1e-300)]
     if len(radial) == 0:
         return 2.0 * np.pi
-    u, v = _plane_basis(normal)
+    u, v = plane_basis(normal)
     angles = np.sort(np.arctan2(radial @ v, radial @ u))
     gaps = np.diff(angles, append=angles[0] + 2.0 * np.pi)
     return float(gaps.max())
