@@ -442,6 +442,9 @@ class DecimateConfig:
     #: at most this many rounds of collapses per decimation call (then the next cap level, or
     #: the mesh collapses, go on)
     rounds: int = 60
+    #: a cage still above max_faces after the last cap level (and with no ring left to give
+    #: up) gets one more level without a cap: max_faces is a budget, not a wish
+    uncapped_last: bool = True
 
     def __post_init__(self) -> None:
         _require(self.max_cost >= 0, "inflate.decimate.max_cost", self.max_cost, ">= 0")
@@ -497,9 +500,27 @@ class RingsConfig:
     #: the vertices one ring is expected to cost: the guarded sections are thinned to
     #: what max_faces has room for before the decimation, then one by one while it stalls
     vertices_per_ring: float = 4.0
+    #: the ring the refinement keeps (stricter than the reported test: 0.35 r, 2.5 r, 3, 180°):
+    #: at least this many vertices within ``slab`` x r of the plane and ``reach`` x r of the
+    #: centre, no angular gap of ``max_gap_deg`` or more around the axis
+    min_vertices: int = 3
+    slab: float = 0.3
+    reach: float = 2.3
+    max_gap_deg: float = 170.0
+    #: from this cap level on, a ladder stalled above max_faces gives up rings (the next ones
+    #: of the release order) before it raises the cap (inflate.decimate.cap_levels: only at the top)
+    release_level: int = 3
+    #: ... that many rings at a time: this share of the rings the faces above max_faces
+    #: would hold (at least one; the other faces may go by dearer collapses)
+    release_share: float = 1.0
 
     def __post_init__(self) -> None:
+        _require(self.release_level >= 0, "inflate.rings.release_level", self.release_level, ">= 0")
+        _require(0 < self.release_share <= 1, "inflate.rings.release_share", self.release_share, "in (0, 1]")
         _require(self.vertices_per_ring > 0, "inflate.rings.vertices_per_ring", self.vertices_per_ring, "> 0")
+        _require(self.min_vertices >= 1, "inflate.rings.min_vertices", self.min_vertices, ">= 1")
+        _require(self.slab > 0 and self.reach > 0, "inflate.rings.slab / reach", (self.slab, self.reach), "> 0")
+        _require(0 < self.max_gap_deg <= 360, "inflate.rings.max_gap_deg", self.max_gap_deg, "in (0, 360]")
 
 
 @dataclass

@@ -40,6 +40,7 @@ decimate:
   lp_planes: 16         # cheapest collapses with stars of at most this many planes get the exact LP position
   lp_faces: 4.0         # ... once the cage has at most this multiple of max_faces faces
   rounds: 60            # at most this many rounds of collapses per decimation (a stalled one moves on)
+  uncapped_last: true   # still above max_faces after the last level (no ring left to give up): no cap
 mesh_collapse:
   enabled: true         # a cage left above max_faces gets collapses tested against the mesh
   level: 1              # ... from this cap level on, before the cap is raised
@@ -51,3 +52,9 @@ shrink:
 rings:                  # rings of cage vertices at the sections (o3dcage/inflate/ring_guard.py)
   keep: true            # cut the built cage at the section planes; decimation and shrink keep the rings
   vertices_per_ring: 4.0  # what one ring costs: the guarded sections are thinned to what max_faces holds
+  min_vertices: 3       # the ring kept: at least this many vertices ...
+  slab: 0.3             # ... within this multiple of the section radius of its plane,
+  reach: 2.3            # ... and this multiple of it from its centre (in the plane),
+  max_gap_deg: 170.0    # ... leaving no angular gap this wide around the axis
+  release_level: 3      # from this cap level on, a stalled ladder gives up rings before raising the cap
+  release_share: 1.0    # ... this share of the rings the faces above max_faces would hold, at a time

@@ -314,7 +314,7 @@ def decimate_enclosing(
         if np.any(bad):
             keep = [c for c, b in zip(chosen, bad) if not b]
             if guard is not None:
-                keep = guard.admissible_collapses(v, edges, pos, keep)
+                keep = guard.admissible_collapses(v, edges, pos, keep, f)
             undone += int(np.sum(bad))
             failed.update((int(edges[c, 0]), int(edges[c, 1])) for c, b in zip(chosen, bad) if b)
             if not keep:
@@ -343,7 +343,7 @@ def _guarded_choice(
     if guard is None or not len(guard):
         return chosen
     for _ in range(tries):
-        kept = guard.admissible_collapses(v, edges, pos, chosen)
+        kept = guard.admissible_collapses(v, edges, pos, chosen, f)
         refused = set(chosen) - set(kept)
         failed.update((int(edges[c, 0]), int(edges[c, 1])) for c in refused)
         if kept or not refused:

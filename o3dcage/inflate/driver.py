@@ -55,7 +55,7 @@ from o3dcage.mesh.surface_points import surface_points
 from o3dcage.inflate.ring_budget import DroppedSection, dropped_sections, release_order
 from o3dcage.inflate.ring_guard import RingGuard
 from o3dcage.records import Cage, CoarseCage, Section, Shape, Verification
-from o3dcage.verify.rings import check_rings, section_frame
+from o3dcage.verify.rings import RingRule, check_rings, section_frame
 
 
 @dataclass(frozen=True, eq=False, slots=True)
@@ -134,7 +134,9 @@ def prepare_inputs(
     guard = RingGuard.empty()
     if cfg.rings.keep and len(sections):
         order = [release.index for release in release_order(sections)]
-        guard = RingGuard.of([section_frame(sec) for sec in sections], order)
+        rule = RingRule(slab=cfg.rings.slab, reach=cfg.rings.reach, min_vertices=cfg.rings.min_vertices,
+                        max_gap_deg=cfg.rings.max_gap_deg)
+        guard = RingGuard.of([section_frame(sec) for sec in sections], order, rule)
     inputs = InflationInputs(shape=shape, coarse=coarse, face_part=face_part, points=points, labels=labels,
                              probe=probe, delta=cfg.delta * diag, diag=diag, guard=guard)
     return inputs, welded is not None

@@ -255,7 +255,7 @@ def collapse_against_mesh(
         want = max(1, min(int(batch_fraction * len(f) / 2), (len(f) - target_faces + 1) // 2))
         chosen = independent_collapses(order, edges, f, geometry.table, want)
         if guard is not None and len(guard) and chosen:
-            kept = guard.admissible_collapses(v, edges, geometry.cands[np.arange(len(edges)), pick], chosen)
+            kept = guard.admissible_collapses(v, edges, geometry.cands[np.arange(len(edges)), pick], chosen, f)
             refused.update((int(edges[c, 0]), int(edges[c, 1]), int(pick[c])) for c in set(chosen) - set(kept))
             if not kept:
                 idle += 1

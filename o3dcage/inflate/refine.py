@@ -277,8 +277,15 @@ class _Ladder:
         return LadderFacts(tuple(self.rounds), tuple(self.shrinks), tuple(self.mesh_collapses), self.final_shrink,
                            tuple(self.released))
 
+    @property
+    def top_level(self) -> int:
+        """The last cap level: decimate.cap_levels, one more (uncapped) with decimate.uncapped_last."""
+        return self.cfg.decimate.cap_levels + int(self.cfg.decimate.uncapped_last)
+
     def level_cap(self, level: int) -> float:
-        """The most volume one collapse may add at cap level ``level``."""
+        """The most volume one collapse may add at cap level ``level`` (none above decimate.cap_levels)."""
+        if level > self.cfg.decimate.cap_levels:
+            return np.inf
         return self.cap * self.cfg.decimate.cap_growth**level
 
     def shrink_and_check(
@@ -391,13 +398,14 @@ class _Ladder:
                     v, f = got.vertices, got.faces
                     if len(f) <= cfg.max_faces:
                         break
-            if level < cfg.decimate.cap_levels:
-                level += 1
+            # stuck: from rings.release_level on, the rings that cost the faces above the target
+            # go before the cap grows; the last level without a cap (decimate.uncapped_last)
+            excess = cfg.rings.release_share * (len(f) - cfg.max_faces) / (2.0 * cfg.rings.vertices_per_ring)
+            if level >= cfg.rings.release_level and self.release(max(int(np.ceil(excess)), 1)):
                 continue
-            # stuck at the top level: the rings that cost the faces above the target go
-            excess = (len(f) - cfg.max_faces) / (2.0 * cfg.rings.vertices_per_ring)
-            if not self.release(max(int(np.ceil(excess)), 1)):
+            if level >= self.top_level:
                 break
+            level += 1
         if best is None:
             return LadderRun(cage, None, self.facts())
         v, f, ver = best.vertices, best.faces, best.verification

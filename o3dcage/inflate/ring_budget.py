@@ -5,10 +5,15 @@ of V vertices has 2V + 4g - 4 faces, so ``max_faces`` leaves room for a limited
 number of rings.  When the guarded sections do not fit, the least important
 ones are released from the guard, in the order :func:`release_order` gives:
 
-1. leaf tips, the thinnest first (a tip needs no ring: nothing bends beyond it);
-2. then, repeatedly, one section of the closest pair left (centre distance over
-   the sum of their radii): the less important kind of the two (bend, branch,
-   junction arm, joint — the joint is kept longest), else the thinner one.
+1. one section of each pair that overlaps (centre distance below ``overlap`` × the
+   sum of their radii: their rings would compete for the same vertices), the
+   closest pair first;
+2. leaf tips, the thinnest first (a tip needs no ring: nothing bends beyond it);
+3. then, repeatedly, one section of the closest pair left (centre distance over
+   the sum of their radii).
+
+Of a pair, the less important kind goes (bend, branch, junction arm, joint — the
+joint is kept longest), else the thinner one.
 
 A released section whose ring the final cage still has is kept; one whose ring
 is gone is dropped from the cage's sections and reported with its reason
@@ -69,17 +74,27 @@ def _closest_pair_victim(centers: np.ndarray, radii: np.ndarray, ranks: np.ndarr
     return victim, partner, float(gap[i, j])
 
 
-def release_order(sections: Sequence[Section]) -> tuple[Release, ...]:
-    """Every section in the order it gives up its ring (module doc), with its reason."""
+def release_order(sections: Sequence[Section], overlap: float = 1.0) -> tuple[Release, ...]:
+    """Every section in the order it gives up its ring (module doc), with its reason;
+    ``overlap``: pairs closer than this (centre distance over the sum of the radii) go first."""
     frames = [section_frame(sec) for sec in sections]
     if not frames:
         return ()
     centers = np.array([fr.center for fr in frames])
     radii = np.array([fr.radius for fr in frames])
     ranks = np.array([_KIND_RANK.get(sec.kind, 1) for sec in sections])
-    leaves = sorted((k for k, sec in enumerate(sections) if sec.kind is NodeKind.LEAF), key=lambda k: (radii[k], k))
-    order = [Release(k, "leaf tip: no room for its ring within inflate.max_faces") for k in leaves]
-    alive = [k for k in range(len(sections)) if sections[k].kind is not NodeKind.LEAF]
+    order: list[Release] = []
+    alive = list(range(len(sections)))
+    while len(alive) > 1:  # sections closer than their radii first: their rings would share the vertices
+        victim, partner, gap = _closest_pair_victim(centers, radii, ranks, alive)
+        if gap >= overlap:
+            break
+        order.append(Release(victim, f"overlaps section {partner} (centre distance {gap:.2f} x their radii): "
+                                     "no room for both rings within inflate.max_faces"))
+        alive.remove(victim)
+    leaves = sorted((k for k in alive if sections[k].kind is NodeKind.LEAF), key=lambda k: (radii[k], k))
+    order += [Release(k, "leaf tip: no room for its ring within inflate.max_faces") for k in leaves]
+    alive = [k for k in alive if sections[k].kind is not NodeKind.LEAF]
     while len(alive) > 1:
         victim, partner, gap = _closest_pair_victim(centers, radii, ranks, alive)
         order.append(Release(victim, f"closest pair with section {partner} (centre distance {gap:.2f} x their "

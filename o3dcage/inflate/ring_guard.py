@@ -84,24 +84,8 @@ class RingGuard:
 
     def zones(self, points: np.ndarray) -> np.ndarray:
         """(k, s) bool: point k lies in section s's ring zone (the slab and the reach)."""
-        offsets = np.asarray(points, dtype=np.float64).reshape(-1, 1, 3) - self.centers[None]
-        height = np.einsum("ksd,sd->ks", offsets, self.normals)
-        radial = offsets - height[..., None] * self.normals[None]
-        in_plane = np.linalg.norm(radial, axis=2)
-        return (np.abs(height) <= self.rule.slab * self.radii) & (in_plane <= self.rule.reach * self.radii)
-
-    def ringed_one(self, s: int, points: np.ndarray) -> bool:
-        """The ring test of section ``s`` on the points (k, 3) already known to lie in its zone."""
-        if len(points) < self.rule.min_vertices:
-            return False
-        offsets = points - self.centers[s]
-        x, y = offsets @ self.basis_u[s], offsets @ self.basis_w[s]
-        off_axis = x * x + y * y > 1e-24 * self.radii[s] ** 2  # a vertex on the axis has no direction
-        if not np.any(off_axis):
-            return False
-        angles = np.sort(np.arctan2(y[off_axis], x[off_axis]))
-        gaps = np.diff(angles, append=angles[0] + 2.0 * np.pi)
-        return bool(gaps.max() < np.deg2rad(self.rule.max_gap_deg))
+        pts = np.array(points, dtype=np.float64, order="C").reshape(-1, 3)  # a writable copy: one kernel type
+        return _zones_kernel(pts, self.centers, self.normals, self.radii, float(self.rule.slab), float(self.rule.reach))
 
     def ringed(self, vertices: np.ndarray, used: np.ndarray | None = None) -> np.ndarray:
         """(s,) bool: the guarded sections the cage vertices (n, 3) ring (only ``used`` (n,) bool ones count)."""
@@ -114,43 +98,37 @@ class RingGuard:
         """(s,) bool: the ring test of every section on the vertices v (n, 3) where ``zone`` (n, s)."""
         if not len(self) or not len(v):
             return np.zeros(len(self), dtype=bool)
-        offsets = v[:, None, :] - self.centers[None]
-        x = np.einsum("nsd,sd->ns", offsets, self.basis_u)
-        y = np.einsum("nsd,sd->ns", offsets, self.basis_w)
-        valid = zone & (x * x + y * y > 1e-24 * self.radii[None] ** 2)
-        angles = np.sort(np.where(valid, np.arctan2(y, x), 10.0), axis=0)  # 10 > pi: after the valid ones
-        count = valid.sum(axis=0)
-        inner = np.where(np.arange(1, len(v))[:, None] < count[None], np.diff(angles, axis=0), 0.0)
-        last = angles[np.clip(count - 1, 0, None), np.arange(len(self))]
-        wrap = angles[0] + 2.0 * np.pi - last
-        gap = np.maximum(inner.max(axis=0, initial=0.0), wrap)
-        enough = zone.sum(axis=0) >= self.rule.min_vertices
-        return enough & (count > 0) & (gap < np.deg2rad(self.rule.max_gap_deg))
+        return _ringed_kernel(np.array(v, dtype=np.float64, order="C"), np.array(zone, order="C"), self.centers,
+                              self.basis_u, self.basis_w, self.radii, float(np.deg2rad(self.rule.max_gap_deg)),
+                              int(self.rule.min_vertices))
 
     def holding(self, vertices: np.ndarray, used: np.ndarray | None = None) -> "RingGuard":
         """The guard restricted to the sections the cage rings now."""
         return self.subset(self.ringed(vertices, used)) if len(self) else self
 
     def admissible_collapses(
-        self, vertices: np.ndarray, edges: np.ndarray, positions: np.ndarray, chosen: list[int]
+        self, vertices: np.ndarray, edges: np.ndarray, positions: np.ndarray, chosen: list[int],
+        faces: np.ndarray | None = None,
     ) -> list[int]:
         """The collapses of ``chosen`` (indices into edges (e, 2) / positions (e, 3)) that keep
         every ringed guarded section ringed, in order, each judged with the ones kept before
-        it applied (b removed, a moved to its position).  ``vertices`` (n, 3): every vertex of
-        ``edges`` is in use (retired vertices must not be passed in the zones)."""
+        it applied (b removed, a moved to its position).  ``vertices`` (n, 3): the cage's
+        vertices, those of ``faces`` (m, 3) in use (all of them when None)."""
         if not len(self) or not chosen:
             return list(chosen)
         v = np.array(vertices, dtype=np.float64, copy=True)
-        used = np.zeros(len(v), dtype=bool)
-        used[np.unique(edges)] = True
+        used = np.ones(len(v), dtype=bool)
+        if faces is not None:
+            used[:] = False
+            used[np.asarray(faces).ravel()] = True
         zone = self.zones(v) & used[:, None]
         before = self.ringed_zones(v, zone)
         picked = np.asarray(chosen, dtype=np.int64)
         keep = _admissible_kernel(
-            v, np.ascontiguousarray(zone), before, self.centers, self.basis_u, self.basis_w, self.radii,
+            v, np.array(zone, order="C"), before, self.centers, self.basis_u, self.basis_w, self.radii,
             float(np.deg2rad(self.rule.max_gap_deg)), int(self.rule.min_vertices),
-            np.ascontiguousarray(edges[picked, 0]), np.ascontiguousarray(edges[picked, 1]),
-            np.ascontiguousarray(positions[picked], dtype=np.float64), np.ascontiguousarray(self.zones(positions[picked])),
+            np.array(edges[picked, 0], dtype=np.int64), np.array(edges[picked, 1], dtype=np.int64),
+            np.array(positions[picked], dtype=np.float64, order="C"), self.zones(positions[picked]),
         )
         return [c for c, k in zip(chosen, keep) if k]
 
@@ -168,22 +146,25 @@ class RingGuard:
 
 
 @numba.njit(cache=True)
-def _ring_holds(
-    v: np.ndarray, zone: np.ndarray, s: int, center: np.ndarray, bu: np.ndarray, bw: np.ndarray, radius: float,
-    max_gap: float, min_vertices: int, angles: np.ndarray,
-) -> bool:
-    """The ring test of section ``s`` on the vertices where ``zone[:, s]``; ``angles``: work space (n,)."""
-    count = 0
-    total = 0
-    for i in range(len(v)):
-        if not zone[i, s]:
-            continue
-        total += 1
-        x = (v[i, 0] - center[0]) * bu[0] + (v[i, 1] - center[1]) * bu[1] + (v[i, 2] - center[2]) * bu[2]
-        y = (v[i, 0] - center[0]) * bw[0] + (v[i, 1] - center[1]) * bw[1] + (v[i, 2] - center[2]) * bw[2]
-        if x * x + y * y > 1e-24 * radius * radius:
-            angles[count] = np.arctan2(y, x)
-            count += 1
+def _zones_kernel(
+    points: np.ndarray, centers: np.ndarray, normals: np.ndarray, radii: np.ndarray, slab: float, reach: float
+) -> np.ndarray:
+    """(k, s) bool: point k within slab x r of section s's plane and reach x r of its centre in the plane."""
+    out = np.zeros((len(points), len(radii)), dtype=np.bool_)
+    for s in range(len(radii)):
+        lim_h, lim_r = slab * radii[s], (reach * radii[s]) ** 2
+        for i in range(len(points)):
+            d0, d1, d2 = points[i, 0] - centers[s, 0], points[i, 1] - centers[s, 1], points[i, 2] - centers[s, 2]
+            h = d0 * normals[s, 0] + d1 * normals[s, 1] + d2 * normals[s, 2]
+            if abs(h) <= lim_h and d0 * d0 + d1 * d1 + d2 * d2 - h * h <= lim_r:
+                out[i, s] = True
+    return out
+
+
+@numba.njit(cache=True)
+def _gap_holds(angles: np.ndarray, count: int, total: int, max_gap: float, min_vertices: int) -> bool:
+    """At least ``min_vertices`` vertices (``total``) and no gap of ``max_gap`` between the
+    ``count`` directions ``angles[:count]`` (none: not a ring)."""
     if total < min_vertices or count == 0:
         return False
     ordered = np.sort(angles[:count])
@@ -194,6 +175,99 @@ def _ring_holds(
 
 
 @numba.njit(cache=True)
+def _angle_into(v: np.ndarray, i: int, center: np.ndarray, bu: np.ndarray, bw: np.ndarray, radius: float,
+                angles: np.ndarray, count: int) -> int:
+    """Append the direction of vertex i around the axis to ``angles`` (not for one on the axis)."""
+    d0, d1, d2 = v[i, 0] - center[0], v[i, 1] - center[1], v[i, 2] - center[2]
+    x = d0 * bu[0] + d1 * bu[1] + d2 * bu[2]
+    y = d0 * bw[0] + d1 * bw[1] + d2 * bw[2]
+    if x * x + y * y > 1e-24 * radius * radius:
+        angles[count] = np.arctan2(y, x)
+        return count + 1
+    return count
+
+
+@numba.njit(cache=True)
+def _ringed_kernel(
+    v: np.ndarray, zone: np.ndarray, centers: np.ndarray, basis_u: np.ndarray, basis_w: np.ndarray,
+    radii: np.ndarray, max_gap: float, min_vertices: int,
+) -> np.ndarray:
+    """(s,) bool: the ring test of every section on the vertices where ``zone`` (n, s)."""
+    out = np.zeros(zone.shape[1], dtype=np.bool_)
+    angles = np.empty(len(v))
+    for s in range(zone.shape[1]):
+        count = total = 0
+        for i in range(len(v)):
+            if zone[i, s]:
+                total += 1
+                count = _angle_into(v, i, centers[s], basis_u[s], basis_w[s], radii[s], angles, count)
+        out[s] = _gap_holds(angles, count, total, max_gap, min_vertices)
+    return out
+
+
+@numba.njit(cache=True)
+def _ring_after(
+    v: np.ndarray, zone: np.ndarray, s: int, members: np.ndarray, start: int, stop: int, extra: np.ndarray,
+    extras: int, centers: np.ndarray, basis_u: np.ndarray, basis_w: np.ndarray, radii: np.ndarray,
+    max_gap: float, min_vertices: int, angles: np.ndarray,
+) -> bool:
+    """The ring test of section s on its zone members: ``members[start:stop]`` (the zone at the
+    start) and ``extra[:extras]`` (vertices moved in since), those still in the zone."""
+    count = total = 0
+    for k in range(start, stop):
+        i = members[k]
+        if zone[i, s]:
+            total += 1
+            count = _angle_into(v, i, centers[s], basis_u[s], basis_w[s], radii[s], angles, count)
+    for k in range(extras):
+        i = extra[k]
+        if zone[i, s]:
+            total += 1
+            count = _angle_into(v, i, centers[s], basis_u[s], basis_w[s], radii[s], angles, count)
+    return _gap_holds(angles, count, total, max_gap, min_vertices)
+
+
+#: angular bins of the quick ring test (5 degrees)
+_BINS = 72
+
+
+@numba.njit(cache=True)
+def _bin_of(v: np.ndarray, i: int, center: np.ndarray, bu: np.ndarray, bw: np.ndarray, radius: float) -> int:
+    """The angular bin of vertex i around the axis (-1 on the axis)."""
+    d0, d1, d2 = v[i, 0] - center[0], v[i, 1] - center[1], v[i, 2] - center[2]
+    x = d0 * bu[0] + d1 * bu[1] + d2 * bu[2]
+    y = d0 * bw[0] + d1 * bw[1] + d2 * bw[2]
+    if x * x + y * y <= 1e-24 * radius * radius:
+        return -1
+    return min(int((np.arctan2(y, x) + np.pi) / (2.0 * np.pi) * _BINS), _BINS - 1)
+
+
+@numba.njit(cache=True)
+def _surely_ringed(hist: np.ndarray, total: int, max_gap: float, min_vertices: int) -> bool:
+    """A sufficient test: enough vertices and no run of empty bins long enough to hide a gap
+    of ``max_gap`` (a gap spans at most its empty bins and the two bins at its ends)."""
+    if total < min_vertices:
+        return False
+    longest = run = 0
+    for k in range(2 * _BINS):  # twice round: a run may wrap
+        if hist[k % _BINS] == 0:
+            run += 1
+            longest = max(longest, run)
+        else:
+            run = 0
+    width = 2.0 * np.pi / _BINS
+    return longest < _BINS and (longest + 2) * width < max_gap
+
+
+@numba.njit(cache=True)
+def _count_into(hist: np.ndarray, v: np.ndarray, i: int, center: np.ndarray, bu: np.ndarray, bw: np.ndarray,
+                radius: float, step: int) -> None:
+    k = _bin_of(v, i, center, bu, bw, radius)
+    if k >= 0:
+        hist[k] += step
+
+
+@numba.njit(cache=True)
 def _admissible_kernel(
     v: np.ndarray, zone: np.ndarray, before: np.ndarray, centers: np.ndarray, basis_u: np.ndarray,
     basis_w: np.ndarray, radii: np.ndarray, max_gap: float, min_vertices: int, ends_a: np.ndarray,
@@ -201,39 +275,88 @@ def _admissible_kernel(
 ) -> np.ndarray:
     """(c,) bool: collapse j (b = ends_b[j] retired, a = ends_a[j] moved to positions[j], in
     section zones ``moved[j]``) keeps every section ringed ``before`` that it touches, with
-    the kept collapses before it applied (v (n, 3) and zone (n, s) are updated in place)."""
+    the kept collapses before it applied (v (n, 3) and zone (n, s) are updated in place).
+    Each section's zone members are counted in angular bins: a ring that surely holds
+    (:func:`_surely_ringed`) is not tested vertex by vertex."""
+    n, sections = zone.shape
+    start = np.zeros(sections + 1, dtype=np.int64)  # the zone members of every section, CSR
+    for s in range(sections):
+        start[s + 1] = start[s] + np.count_nonzero(zone[:, s])
+    members = np.empty(start[sections], dtype=np.int64)
+    fill = start[:-1].copy()
+    hist = np.zeros((sections, _BINS), dtype=np.int64)
+    total = np.zeros(sections, dtype=np.int64)
+    for i in range(n):
+        for s in range(sections):
+            if zone[i, s]:
+                members[fill[s]] = i
+                fill[s] += 1
+                total[s] += 1
+                _count_into(hist[s], v, i, centers[s], basis_u[s], basis_w[s], radii[s], 1)
+    extra = np.empty((sections, len(ends_a)), dtype=np.int64)  # vertices moved into a zone since
+    extras = np.zeros(sections, dtype=np.int64)
     keep = np.zeros(len(ends_a), dtype=np.bool_)
-    angles = np.empty(len(v))
-    row_a = np.empty(zone.shape[1], dtype=np.bool_)
-    row_b = np.empty(zone.shape[1], dtype=np.bool_)
+    angles = np.empty(n + len(ends_a))
+    row_a = np.empty(sections, dtype=np.bool_)
+    row_b = np.empty(sections, dtype=np.bool_)
+    touched = np.zeros(sections, dtype=np.bool_)
     old = np.empty(3)
     for j in range(len(ends_a)):
         a, b = ends_a[j], ends_b[j]
         row_a[:] = zone[a]
         row_b[:] = zone[b]
         old[:] = v[a]
+        for s in range(sections):
+            touched[s] = before[s] and (row_a[s] or row_b[s] or moved[j, s])
+            if touched[s]:  # the bins without a and b at their old places
+                for w, inside in ((a, row_a[s]), (b, row_b[s])):
+                    if inside:
+                        _count_into(hist[s], v, w, centers[s], basis_u[s], basis_w[s], radii[s], -1)
+                        total[s] -= 1
         zone[b, :] = False
         zone[a, :] = moved[j]
         v[a] = positions[j]
         ok = True
-        for s in range(zone.shape[1]):
-            if before[s] and (row_a[s] or row_b[s] or moved[j, s]):
-                if not _ring_holds(v, zone, s, centers[s], basis_u[s], basis_w[s], radii[s], max_gap,
-                                   min_vertices, angles):
-                    ok = False
-                    break
+        for s in range(sections):
+            if not touched[s]:
+                continue
+            if moved[j, s]:
+                _count_into(hist[s], v, a, centers[s], basis_u[s], basis_w[s], radii[s], 1)
+                total[s] += 1
+            if not row_a[s]:
+                extra[s, extras[s]] = a  # a may be new to the zone
+                extras[s] += 1
+            if ok and not _surely_ringed(hist[s], total[s], max_gap, min_vertices):
+                ok = _ring_after(v, zone, s, members, start[s], start[s + 1], extra[s], extras[s], centers,
+                                 basis_u, basis_w, radii, max_gap, min_vertices, angles)
         if ok:
             keep[j] = True
-        else:
-            zone[a] = row_a
-            zone[b] = row_b
-            v[a] = old
+            continue
+        for s in range(sections):  # undone: the bins, the extra lists and the vertex as they were
+            if not touched[s]:
+                continue
+            if moved[j, s]:
+                _count_into(hist[s], v, a, centers[s], basis_u[s], basis_w[s], radii[s], -1)
+                total[s] -= 1
+            if not row_a[s]:
+                extras[s] -= 1
+        zone[a] = row_a
+        zone[b] = row_b
+        v[a] = old
+        for s in range(sections):
+            if touched[s]:
+                for w, inside in ((a, row_a[s]), (b, row_b[s])):
+                    if inside:
+                        _count_into(hist[s], v, w, centers[s], basis_u[s], basis_w[s], radii[s], 1)
+                        total[s] += 1
     return keep
 
 
 def warm_up() -> None:
-    """Compile (or load from numba's cache) this module's kernel on a tiny input."""
+    """Compile (or load from numba's cache) this module's kernels on a tiny input."""
     frames = [SectionFrame(center=np.zeros(3), normal=np.array([0.0, 0.0, 1.0]), radius=1.0)]
     angles = 2.0 * np.pi * np.arange(5) / 5
     v = np.column_stack([np.cos(angles), np.sin(angles), np.zeros(5)])
-    RingGuard.of(frames).admissible_collapses(v, np.array([[0, 1], [2, 3]]), np.zeros((2, 3)), [0, 1])
+    guard = RingGuard.of(frames)
+    guard.ringed(v)
+    guard.admissible_collapses(v, np.array([[0, 1], [2, 3]]), np.zeros((2, 3)), [0, 1])

@@ -77,6 +77,18 @@ def capsule_case(length: float = 1.6, radius: float = 0.25) -> tuple[Shape, Skel
     return shape, skel, joints
 
 
+def chain_case(radius: float = 0.2) -> tuple[Shape, Skeleton, Joints]:
+    """A bent chain of three capsules (an arm: shoulder, elbow, wrist, fingertip) with a
+    joint at each of the two inner bends."""
+    points = [(0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (1.6, 0.8, 0.0), (1.6, 1.7, 0.3)]
+    solid = m3d.Manifold.batch_boolean(
+        [capsule_solid(points[k], points[k + 1], radius) for k in range(3)], m3d.OpType.Add)
+    shape, norm = manifold_shape(solid, "chain")
+    skel = _skeleton(shape, norm, points, [(0, 1), (1, 2), (2, 3)], subdivide=6)
+    jc = norm.to_unit(np.array(points[1:3]))
+    return shape, skel, Joints(centers=jc, radii=np.full(2, radius / norm.scale), source="manual")
+
+
 def star_case(arms: int = 3, length: float = 1.0, radius: float = 0.15) -> tuple[Shape, Skeleton, Joints]:
     """``arms`` capsules radiating in the xy-plane from a ball at the origin; one joint per arm."""
     ang = 2 * np.pi * np.arange(arms) / arms + 0.1
