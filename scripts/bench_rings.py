@@ -41,7 +41,7 @@ def row_of(name: str, result, seconds: float) -> dict[str, Any]:
         "ringed_fraction": float(sec.get("ringed_fraction", 0.0)),
         "coarse_ringed_fraction": float(sec.get("coarse", {}).get("ringed_fraction", 0.0)),
         "dropped": len(sec.get("dropped", [])), "method": stats.get("inflation", {}).get("method"),
-        "seconds": seconds,
+        "seconds": seconds, "inflate_seconds": float(result.timings.get("inflate", 0.0)),
     }
 
 
@@ -71,6 +71,8 @@ def summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
         "max_faces": max(r["faces"] for r in rows), "over_160": sum(r["faces"] > 160 for r in rows),
         "sections": sum(r["sections"] for r in rows), "dropped": sum(r["dropped"] for r in rows),
         "median_seconds": float(np.median(seconds)), "max_seconds": float(seconds.max()),
+        "median_inflate_seconds": float(np.median([r["inflate_seconds"] for r in rows])),
+        "max_inflate_seconds": float(np.max([r["inflate_seconds"] for r in rows])),
     }
 
 
@@ -87,6 +89,9 @@ def main() -> None:
     sources = synth_sources(args.synth) if args.synth else shared_sources(args.meshes)
     only = {s for s in args.only.split(",") if s}
     rows = []
+    from o3dcage.kernels import load_kernels
+
+    load_kernels()  # compiled once here (a fresh checkout compiles its kernels), not in the first shape's time
     before = loop_seconds()
     for name, source in sources:
         if only and name not in only:

@@ -78,12 +78,12 @@ class Attempt:
             return self.first_try
         return None
 
-    def score(self) -> tuple[int, float, int]:
-        """The cage that rings more sections first, then the tighter one, then fewer faces (a
-        cage stays above max_faces only where every further collapse would add more than
-        the growing cap allows)."""
+    def score(self, max_faces: int) -> tuple[bool, int, float, int]:
+        """A cage within ``max_faces`` first, then the one that rings more sections, then the
+        tighter one, then fewer faces."""
         assert self.verification is not None
-        return -self.ringed, self.verification.volume_ratio, self.verification.faces
+        ver = self.verification
+        return ver.faces > max_faces, -self.ringed, ver.volume_ratio, ver.faces
 
     def to_dict(self) -> dict[str, Any]:
         """The attempt's facts as JSON (``InflationResult.stats[method]``)."""

@@ -143,29 +143,38 @@ def prepare_inputs(
 
 
 def _pick(
-    methods: list[InflateMethod], compete: list[InflateMethod], run: Callable[[InflateMethod, float], Attempt]
+    methods: list[InflateMethod], compete: list[InflateMethod], run: Callable[[InflateMethod, float], Attempt],
+    max_faces: int,
 ) -> tuple[Attempt | None, dict[InflateMethod, Attempt]]:
-    """Run the methods in order until one verifies, then the competitors; the best
-    verified attempt (else the last one with a cage), and every attempt by method.
-    ``run(method, beat) -> Attempt``."""
+    """Run the methods in order until one verifies within ``max_faces``, then the
+    competitors; the best verified attempt (:meth:`Attempt.score`; else the last one
+    with a cage), and every attempt by method.  ``run(method, beat) -> Attempt``;
+    while the best cage is above the budget, no competitor is stopped early."""
     attempts: dict[InflateMethod, Attempt] = {}
     result = None
+
+    def better(got: Attempt) -> bool:
+        if result is None or not result.ok:
+            return True
+        return got.ok and got.score(max_faces) < result.score(max_faces)
+
     for method in methods:
         attempts[method] = run(method, np.inf)
         got = attempts[method].outcome
-        if got is None:
+        if got is None or not better(got):
             continue
         result = got
-        if got.ok:
+        if got.ok and got.verification.faces <= max_faces:
             break
     if result is not None and result.ok:
         # cheap competitors (cfg.compete) also run; the best verified cage wins
         for method in compete:
             if method in attempts:
                 continue
-            attempts[method] = run(method, result.verification.volume_ratio)
+            within = result.verification.faces <= max_faces
+            attempts[method] = run(method, result.verification.volume_ratio if within else np.inf)
             got = attempts[method].outcome
-            if got is not None and got.ok and got.score() < result.score():
+            if got is not None and got.ok and better(got):
                 result = got
     return result, attempts
 
@@ -193,7 +202,7 @@ def inflate_cage(
     def run(method: InflateMethod, beat: float) -> Attempt:
         return run_method(method, inputs, cfg, check, builders[method], beat)
 
-    result, attempts = _pick(methods, compete, run)
+    result, attempts = _pick(methods, compete, run, cfg.max_faces)
     if result is None:
         raise StageError(
             "inflate", "no inflation method produced a cage: "

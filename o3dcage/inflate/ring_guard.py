@@ -268,18 +268,14 @@ def _count_into(hist: np.ndarray, v: np.ndarray, i: int, center: np.ndarray, bu:
 
 
 @numba.njit(cache=True)
-def _admissible_kernel(
-    v: np.ndarray, zone: np.ndarray, before: np.ndarray, centers: np.ndarray, basis_u: np.ndarray,
-    basis_w: np.ndarray, radii: np.ndarray, max_gap: float, min_vertices: int, ends_a: np.ndarray,
-    ends_b: np.ndarray, positions: np.ndarray, moved: np.ndarray,
-) -> np.ndarray:
-    """(c,) bool: collapse j (b = ends_b[j] retired, a = ends_a[j] moved to positions[j], in
-    section zones ``moved[j]``) keeps every section ringed ``before`` that it touches, with
-    the kept collapses before it applied (v (n, 3) and zone (n, s) are updated in place).
-    Each section's zone members are counted in angular bins: a ring that surely holds
-    (:func:`_surely_ringed`) is not tested vertex by vertex."""
+def _zone_members(
+    v: np.ndarray, zone: np.ndarray, centers: np.ndarray, basis_u: np.ndarray, basis_w: np.ndarray,
+    radii: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The zone members of every section: (s + 1,) starts and (m,) vertex ids (CSR), (s, bins)
+    their counts per angular bin and (s,) their number."""
     n, sections = zone.shape
-    start = np.zeros(sections + 1, dtype=np.int64)  # the zone members of every section, CSR
+    start = np.zeros(sections + 1, dtype=np.int64)
     for s in range(sections):
         start[s + 1] = start[s] + np.count_nonzero(zone[:, s])
     members = np.empty(start[sections], dtype=np.int64)
@@ -293,6 +289,22 @@ def _admissible_kernel(
                 fill[s] += 1
                 total[s] += 1
                 _count_into(hist[s], v, i, centers[s], basis_u[s], basis_w[s], radii[s], 1)
+    return start, members, hist, total
+
+
+@numba.njit(cache=True)
+def _admissible_kernel(
+    v: np.ndarray, zone: np.ndarray, before: np.ndarray, centers: np.ndarray, basis_u: np.ndarray,
+    basis_w: np.ndarray, radii: np.ndarray, max_gap: float, min_vertices: int, ends_a: np.ndarray,
+    ends_b: np.ndarray, positions: np.ndarray, moved: np.ndarray,
+) -> np.ndarray:
+    """(c,) bool: collapse j (b = ends_b[j] retired, a = ends_a[j] moved to positions[j], in
+    section zones ``moved[j]``) keeps every section ringed ``before`` that it touches, with
+    the kept collapses before it applied (v (n, 3) and zone (n, s) are updated in place).
+    Each section's zone members are counted in angular bins: a ring that surely holds
+    (:func:`_surely_ringed`) is not tested vertex by vertex."""
+    n, sections = zone.shape
+    start, members, hist, total = _zone_members(v, zone, centers, basis_u, basis_w, radii)
     extra = np.empty((sections, len(ends_a)), dtype=np.int64)  # vertices moved into a zone since
     extras = np.zeros(sections, dtype=np.int64)
     keep = np.zeros(len(ends_a), dtype=np.bool_)
