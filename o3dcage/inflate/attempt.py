@@ -1,4 +1,4 @@
-"""One method's attempt: build the cage, refine it, verify it.
+"""One method's attempt: build the cage, cut it at the section planes, refine it, verify it.
 
 :func:`run_method` tries one method and returns a frozen :class:`Attempt`: the
 cage as built (:mod:`o3dcage.inflate.built`), refined by the decimation ladder

@@ -18,18 +18,26 @@ and, where it verifies, is looser than split):
 - **hull** (:func:`o3dcage.inflate.methods.build_hull`): the last resort, one
   coarse convex hull pushed out by Δd.
 
+Given the sections (``inflate_cage(..., sections=)``, with
+``cfg.rings.keep``), every method's cage as built is cut along the section
+planes and its refinement keeps the rings of the sections
+(:mod:`o3dcage.inflate.section_cuts`, :mod:`o3dcage.inflate.ring_guard`);
+the sections whose rings were given up for the face budget and that the
+returned cage does not ring are :attr:`InflationResult.dropped`.
+
 Each method's attempt (:mod:`o3dcage.inflate.attempt`) builds its cage,
 refines it by the decimation ladder down to ``cfg.max_faces``
 (:mod:`o3dcage.inflate.refine`: enclosing decimation, shrink, collapses tested
 against the mesh) and verifies it exactly
 (:func:`o3dcage.verify.checks.verify_arrays`); when no cage of the ladder
 verifies, the cage as built is verified instead.  The first method whose cage
-verifies is kept; the methods of ``cfg.compete`` (cheap ones: the decimated
-hull wins on blobby shapes) then run too — the hull not at all when the
-mesh's convex hull (which it holds) is already at least as loose as the
-best, any one whose cage as built is already that loose stops before its
-decimation — and the best verified cage (lowest c/v, then fewest faces) is
-returned.  When no method verifies, the last cage is returned with its
+verifies within ``cfg.max_faces`` is kept; the methods of ``cfg.compete``
+(cheap ones: the decimated hull wins on blobby shapes) then run too — the
+hull not at all when the mesh's convex hull (which it holds) is already at
+least as loose as the best, any one whose cage as built is already that
+loose stops before its decimation — and the best verified cage (within the
+face budget, then ringing the most sections, then lowest c/v, then fewest
+faces) is returned.  When no method verifies, the last cage is returned with its
 failing facts (``verification.ok`` False) — the pipeline reports it, never
 silently.
 """

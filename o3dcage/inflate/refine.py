@@ -14,6 +14,16 @@ into the old cage, so they cost far less volume) and a shrink of its own,
 before the cap is raised; a cage still above the target after the last level
 gets the full ``cfg.shrink.sweeps`` shrink too.
 
+With a ring guard (:mod:`o3dcage.inflate.ring_guard`) every collapse and every
+shrink move keeps the guarded sections ringed.  The guard first gives up the
+sections beyond what ``cfg.max_faces`` has room for
+(:func:`o3dcage.inflate.ring_budget.ring_capacity`), then, from cap level
+``cfg.rings.release_level`` on, a ladder stalled above the target gives up
+more (the next ones of the release order) before the cap grows; a cage still
+above the target after the last level gets one level without a cap
+(``cfg.decimate.uncapped_last``).  The sections given up are in the facts
+(``released``).
+
 :func:`refine_cage` first runs this ladder with its intermediate cages
 presumed verified (:class:`PresumedCheck`) and verifies the cage it ends with
 exactly (:class:`ExactCheck`); when that one fails, the ladder runs again with
@@ -463,7 +473,8 @@ def refine_cage(
     time.  The cage returned is always verified exactly; it is the eager
     ladder's cage whenever no intermediate cage would fail (one that would is
     not repaired on the presumed run: when the cages after it still end
-    verified, those are kept)."""
+    verified, those are kept).  ``guard``: the sections whose rings every step
+    keeps (None: none)."""
     first = decimation_ladder(cage, shape, probe, cfg, PresumedCheck(shape.volume), shrink, guard)
     failed = None
     if first.verification is not None:
