@@ -30,7 +30,7 @@ def loop_seconds() -> float:
     return time.perf_counter() - t
 
 
-def row_of(name: str, result, seconds: float) -> dict[str, Any]:
+def row_of(name: str, result, seconds: float, cpu_seconds: float) -> dict[str, Any]:
     """The figures of one cage as a JSON row."""
     stats = result.stats
     sec = stats.get("sections", {})
@@ -41,7 +41,7 @@ def row_of(name: str, result, seconds: float) -> dict[str, Any]:
         "ringed_fraction": float(sec.get("ringed_fraction", 0.0)),
         "coarse_ringed_fraction": float(sec.get("coarse", {}).get("ringed_fraction", 0.0)),
         "dropped": len(sec.get("dropped", [])), "method": stats.get("inflation", {}).get("method"),
-        "seconds": seconds, "inflate_seconds": float(result.timings.get("inflate", 0.0)),
+        "seconds": seconds, "cpu_seconds": cpu_seconds, "inflate_seconds": float(result.timings.get("inflate", 0.0)),
     }
 
 
@@ -96,9 +96,9 @@ def main() -> None:
     for name, source in sources:
         if only and name not in only:
             continue
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         result = generate_cage(source, overrides=list(args.overrides))
-        rows.append(row_of(name, result, time.perf_counter() - t))
+        rows.append(row_of(name, result, time.perf_counter() - t, time.process_time() - c))
         print(json.dumps(rows[-1]), flush=True)
         if args.out:
             with args.out.open("a") as fh:

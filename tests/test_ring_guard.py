@@ -132,3 +132,19 @@ def test_the_face_budget_is_kept_and_what_it_drops_is_reported():
         assert not ringed[d.index] and d.reason and d.kind == sections[d.index].kind.value
     kept = [s for k, s in enumerate(sections) if k not in {d.index for d in result.dropped}]
     assert check_rings(result.cage.vertices, kept).ringed_count >= 0.75 * len(kept)
+
+
+@pytest.mark.slow
+def test_the_pipeline_reports_the_sections_it_dropped():
+    import o3dcage
+
+    result = o3dcage.generate_cage(None, overrides=["inflate.max_faces=80", "joints=radius"])
+    sections = result.stats["sections"]
+    assert result.verification.ok and result.verification.faces <= 80
+    assert sections["dropped"]  # 80 faces cannot hold a ring at every section of a character
+    assert sections["planned"] == sections["count"] + len(sections["dropped"]) == len(result.sections) + len(
+        sections["dropped"])
+    for dropped in sections["dropped"]:
+        assert dropped["reason"] and dropped["kind"] in {kind.value for kind in NodeKind}
+    # the ring figures are those of the sections kept
+    assert sections["ringed"] == check_rings(result.cage.vertices, result.sections).ringed_count

@@ -65,14 +65,15 @@ def cut_one_plane(
     mid = np.full(f.shape, -1, dtype=np.int64)
     mid[crossing] = len(v) + np.searchsorted(keys, key[crossing])
     vertices = np.concatenate([v, new_vertices])
-    rows = [list(map(tuple, f[~crossing.any(axis=1)]))]
-    owner = [np.flatnonzero(~crossing.any(axis=1))]
-    for i in np.flatnonzero(crossing.any(axis=1)).tolist():  # the faces along the loop: tens
-        tris = _split_face(f[i], mid[i].tolist(), vertices)
-        rows.append(tris)
-        owner.append(np.full(len(tris), i))
-    faces = np.array([t for group in rows for t in group], dtype=np.int64).reshape(-1, 3)
-    return vertices, faces, np.concatenate(owner)
+    split = crossing.any(axis=1)
+    tris: list[tuple[int, int, int]] = []
+    owner: list[int] = []
+    for i in np.flatnonzero(split).tolist():  # the faces along the loop: tens
+        pieces = _split_face(f[i], mid[i].tolist(), vertices)
+        tris += pieces
+        owner += [i] * len(pieces)
+    faces = np.concatenate([f[~split], np.array(tris, dtype=np.int64).reshape(-1, 3)])
+    return vertices, faces, np.concatenate([np.flatnonzero(~split), np.array(owner, dtype=np.int64)])
 
 
 def cut_at_sections(cage: Cage, guard: RingGuard, on_plane: float = 0.02) -> Cage:
