@@ -33,7 +33,8 @@ class RingGuard:
     """Guarded sections: centers (s, 3), unit normals (s, 3), radii (s,) float64,
     ``ids`` (s,) int64 the index of each in the caller's section list, ``rank`` (s,)
     int64 its place in the release order (:mod:`o3dcage.inflate.ring_budget`; the lowest
-    is released first), and the rule."""
+    is released first), ``basis_u`` / ``basis_w`` (s, 3) two unit vectors spanning each
+    section's plane (the angles around its axis), and the rule."""
 
     centers: np.ndarray
     normals: np.ndarray
