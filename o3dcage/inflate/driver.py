@@ -18,18 +18,26 @@ and, where it verifies, is looser than split):
 - **hull** (:func:`o3dcage.inflate.methods.build_hull`): the last resort, one
   coarse convex hull pushed out by Δd.
 
+Given the sections (``inflate_cage(..., sections=)``, with
+``cfg.rings.keep``), every method's cage as built is cut along the section
+planes and its refinement keeps the rings of the sections
+(:mod:`o3dcage.inflate.section_cuts`, :mod:`o3dcage.inflate.ring_guard`);
+the sections whose rings were given up for the face budget and that the
+returned cage does not ring are :attr:`InflationResult.dropped`.
+
 Each method's attempt (:mod:`o3dcage.inflate.attempt`) builds its cage,
 refines it by the decimation ladder down to ``cfg.max_faces``
 (:mod:`o3dcage.inflate.refine`: enclosing decimation, shrink, collapses tested
 against the mesh) and verifies it exactly
 (:func:`o3dcage.verify.checks.verify_arrays`); when no cage of the ladder
 verifies, the cage as built is verified instead.  The first method whose cage
-verifies is kept; the methods of ``cfg.compete`` (cheap ones: the decimated
-hull wins on blobby shapes) then run too — the hull not at all when the
-mesh's convex hull (which it holds) is already at least as loose as the
-best, any one whose cage as built is already that loose stops before its
-decimation — and the best verified cage (lowest c/v, then fewest faces) is
-returned.  When no method verifies, the last cage is returned with its
+verifies within ``cfg.max_faces`` is kept; the methods of ``cfg.compete``
+(cheap ones: the decimated hull wins on blobby shapes) then run too — the
+hull not at all when the mesh's convex hull (which it holds) is already at
+least as loose as the best, any one whose cage as built is already that
+loose stops before its decimation — and the best verified cage (within the
+face budget, then ringing the most sections, then lowest c/v, then fewest
+faces) is returned.  When no method verifies, the last cage is returned with its
 failing facts (``verification.ok`` False) — the pipeline reports it, never
 silently.
 """
@@ -37,7 +45,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Any, Callable, Mapping
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -52,7 +60,10 @@ from o3dcage.inflate.probe import MeshProbe
 from o3dcage.inflate.refine import ExactCheck
 from o3dcage.inflate.solve import face_frames
 from o3dcage.mesh.surface_points import surface_points
-from o3dcage.records import Cage, CoarseCage, Shape, Verification
+from o3dcage.inflate.ring_budget import DroppedSection, dropped_sections, release_order
+from o3dcage.inflate.ring_guard import RingGuard
+from o3dcage.records import Cage, CoarseCage, Section, Shape, Verification
+from o3dcage.verify.rings import RingRule, check_rings, section_frame
 
 
 @dataclass(frozen=True, eq=False, slots=True)
@@ -80,7 +91,9 @@ class InflationResult:
     iterations: Eq. 5 least-squares passes per solve; repair_rounds: repair
     rounds of the returned method; method: the method of the returned cage;
     setup: the shared inputs' facts; attempts: every method tried, in order;
-    time_total / cpu_total: wall and CPU seconds of the whole inflation.
+    time_total / cpu_total: wall and CPU seconds of the whole inflation;
+    dropped: the sections whose rings were given up for the face budget and that
+    the cage does not ring (:mod:`o3dcage.inflate.ring_budget`).
     """
 
     cage: Cage
@@ -92,6 +105,7 @@ class InflationResult:
     attempts: tuple[Attempt, ...]
     time_total: float
     cpu_total: float
+    dropped: tuple[DroppedSection, ...] = ()
 
     @property
     def stats(self) -> dict[str, Any]:
@@ -103,8 +117,11 @@ class InflationResult:
         return out
 
 
-def _prepare(shape: Shape, coarse: CoarseCage, cfg: InflateConfig) -> tuple[InflationInputs, bool]:
-    """The inputs every method shares, and whether close coarse vertices were welded."""
+def prepare_inputs(
+    shape: Shape, coarse: CoarseCage, cfg: InflateConfig, sections: Sequence[Section] = ()
+) -> tuple[InflationInputs, bool]:
+    """The inputs every method shares, and whether close coarse vertices were welded;
+    ``sections`` (unit space): those whose rings the cage keeps."""
     mv = np.asarray(shape.vertices, dtype=np.float64)
     mf = np.asarray(shape.faces, dtype=np.int64)
     diag = float(np.linalg.norm(mv.max(axis=0) - mv.min(axis=0)))
@@ -122,44 +139,60 @@ def _prepare(shape: Shape, coarse: CoarseCage, cfg: InflateConfig) -> tuple[Infl
         coarse.cage.face_part, centroids, mv, vpart, [np.zeros((c, 3)) for c in counts]
     )
     probe = MeshProbe(mv, mf, points, interior=coarse.cage.vertices)
+    guard = RingGuard.empty()
+    if cfg.rings.keep and len(sections):
+        order = [release.index for release in release_order(sections)]
+        rule = RingRule(slab=cfg.rings.slab, reach=cfg.rings.reach, min_vertices=cfg.rings.min_vertices,
+                        max_gap_deg=cfg.rings.max_gap_deg)
+        guard = RingGuard.of([section_frame(sec) for sec in sections], order, rule)
     inputs = InflationInputs(shape=shape, coarse=coarse, face_part=face_part, points=points, labels=labels,
-                             probe=probe, delta=cfg.delta * diag, diag=diag)
+                             probe=probe, delta=cfg.delta * diag, diag=diag, guard=guard)
     return inputs, welded is not None
 
 
 def _pick(
-    methods: list[InflateMethod], compete: list[InflateMethod], run: Callable[[InflateMethod, float], Attempt]
+    methods: list[InflateMethod], compete: list[InflateMethod], run: Callable[[InflateMethod, float], Attempt],
+    max_faces: int,
 ) -> tuple[Attempt | None, dict[InflateMethod, Attempt]]:
-    """Run the methods in order until one verifies, then the competitors; the best
-    verified attempt (else the last one with a cage), and every attempt by method.
-    ``run(method, beat) -> Attempt``."""
+    """Run the methods in order until one verifies within ``max_faces``, then the
+    competitors; the best verified attempt (:meth:`Attempt.score`; else the last one
+    with a cage), and every attempt by method.  ``run(method, beat) -> Attempt``;
+    while the best cage is above the budget, no competitor is stopped early."""
     attempts: dict[InflateMethod, Attempt] = {}
     result = None
+
+    def better(got: Attempt) -> bool:
+        if result is None or not result.ok:
+            return True
+        return got.ok and got.score(max_faces) < result.score(max_faces)
+
     for method in methods:
         attempts[method] = run(method, np.inf)
         got = attempts[method].outcome
-        if got is None:
+        if got is None or not better(got):
             continue
         result = got
-        if got.ok:
+        if got.ok and got.verification.faces <= max_faces:
             break
     if result is not None and result.ok:
         # cheap competitors (cfg.compete) also run; the best verified cage wins
         for method in compete:
             if method in attempts:
                 continue
-            attempts[method] = run(method, result.verification.volume_ratio)
+            within = result.verification.faces <= max_faces
+            attempts[method] = run(method, result.verification.volume_ratio if within else np.inf)
             got = attempts[method].outcome
-            if got is not None and got.ok and got.score() < result.score():
+            if got is not None and got.ok and better(got):
                 result = got
     return result, attempts
 
 
 def inflate_cage(
     shape: Shape, coarse: CoarseCage, cfg: InflateConfig, verify_cfg: VerifyConfig,
-    builders: Mapping[InflateMethod, Builder] = BUILDERS,
+    builders: Mapping[InflateMethod, Builder] = BUILDERS, sections: Sequence[Section] = (),
 ) -> InflationResult:
     """Inflate ``coarse`` around ``shape`` (both in unit space); see module doc.
+    ``sections`` (unit space): the sections whose rings the cage keeps (none: no rings kept).
 
     ``builders``: the builder of each method (default
     :data:`o3dcage.inflate.methods.BUILDERS`); a caller may swap one, e.g. to
@@ -167,7 +200,7 @@ def inflate_cage(
     t0 = time.perf_counter()
     c0 = time.process_time()
     coarse_faces_in = int(len(coarse.cage.faces))
-    inputs, welded = _prepare(shape, coarse, cfg)
+    inputs, welded = prepare_inputs(shape, coarse, cfg, sections)
     check = ExactCheck(inputs.probe.vertices, inputs.probe.faces, verify_cfg, inputs.probe.scene)
     setup = SetupFacts(coarse_faces_in, int(len(inputs.coarse.cage.faces)), welded, int(len(inputs.points)),
                        time.perf_counter() - t0)
@@ -177,7 +210,7 @@ def inflate_cage(
     def run(method: InflateMethod, beat: float) -> Attempt:
         return run_method(method, inputs, cfg, check, builders[method], beat)
 
-    result, attempts = _pick(methods, compete, run)
+    result, attempts = _pick(methods, compete, run, cfg.max_faces)
     if result is None:
         raise StageError(
             "inflate", "no inflation method produced a cage: "
@@ -187,4 +220,14 @@ def inflate_cage(
         cage=result.cage, verification=result.verification, iterations=cfg.eq5.iterations,
         repair_rounds=result.repair_rounds, method=result.method, setup=setup, attempts=tuple(attempts.values()),
         time_total=time.perf_counter() - t0, cpu_total=time.process_time() - c0,
+        dropped=_dropped(sections, result),
     )
+
+
+def _dropped(sections: Sequence[Section], result: Attempt) -> tuple[DroppedSection, ...]:
+    """The sections the returned attempt released for the face budget and its cage does not ring."""
+    refined = result.refined
+    if not sections or refined is None or refined.verification is None or result.cage is not refined.cage:
+        return ()
+    ringed = check_rings(result.cage.vertices, sections).ringed
+    return dropped_sections(sections, release_order(sections), refined.facts.released, ringed)
