@@ -565,6 +565,13 @@ class OutputConfig:
     debug: bool = False
     #: write report.html / report.md with renders
     html: bool = True
+    #: give report.html's 3D view a bend slider per joint (-60..+60 degrees; needs output.html)
+    bend: bool = False
+    #: sliders at most, the largest limbs first (each adds 12 poses to the page)
+    bend_joints: int = 12
+
+    def __post_init__(self) -> None:
+        _require(1 <= self.bend_joints <= 12, "output.bend_joints", self.bend_joints, "in 1..12")
 
 
 @dataclass

@@ -143,6 +143,26 @@ def test_green_coordinates_reproduce_rotations_and_uniform_scales(stars, coarse_
         assert np.abs(moved - 2.0 * p @ r.T).max() < TOL
 
 
+def test_many_poses_at_once_are_the_poses_one_by_one(stars):
+    """deform_many((p, c, 3)) is deform of each pose, for both methods; affine poses land exactly (mvc)."""
+    rng = np.random.default_rng(13)
+    v, f, p = stars[1]
+    maps = [(rng.normal(size=(3, 3)) + 2.0 * np.eye(3), rng.normal(size=3)) for _ in range(3)]
+    poses = np.stack([v @ a.T + t for a, t in maps] + [v + 0.05 * rng.normal(size=v.shape)])
+    for method in ("mvc", "green"):
+        binding = bind(v, f, p, method)
+        many = binding.deform_many(poses)
+        assert many.shape == (4, len(p), 3)
+        for pose, moved in zip(poses, many):
+            assert np.abs(moved - binding.deform(pose)).max() < TOL
+    mvc = bind(v, f, p, "mvc")
+    for (a, t), moved in zip(maps, mvc.deform_many(poses[:3])):
+        assert np.abs(moved - (p @ a.T + t)).max() < TOL
+    assert mvc.deform_many(np.zeros((0, len(v), 3))).shape == (0, len(p), 3)
+    with pytest.raises(InvalidMeshError, match="not \\(p, "):
+        mvc.deform_many(v)
+
+
 def test_green_coordinates_of_a_stretch_are_not_affine(stars):
     """A non-uniform stretch is not reproduced (Green coordinates are conformal, not affine):
     the test above could not pass by accident of a linear map."""

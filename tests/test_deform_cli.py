@@ -143,10 +143,14 @@ def test_bend_rotates_the_distal_arm_and_keeps_the_rest(l_shape, bent_l):
     out, r = bent_l
     assert r.returncode == 0, r.stderr
     assert sorted(p.name for p in out.iterdir()) == [
-        "before_after.png", "binding.npz", "cage.obj", "deformed.obj", "deformed_cage.obj", "report.json"]
+        "before_after.png", "binding.npz", "cage.obj", "deformed.obj", "deformed_cage.obj", "report.html",
+        "report.json"]
     dv, df = read_mesh(out / "deformed.obj")
     assert np.array_equal(df, f) and dv.shape == v.shape
     report = json.loads((out / "report.json").read_text())
+    page = (out / "report.html").read_text()
+    assert 'id="bend-note"' in page and '"name":"joint0+60"' in page and "sliders failed" not in page  # a slider for the joint
+    assert report["files"]["report_html"] == str(out / "report.html")
     bone = np.asarray(report["joint"]["bone"])
     arm = int(np.abs(bone).argmax())
     assert arm in (0, 1) and bone[arm] > 0.99  # along one of the two arms

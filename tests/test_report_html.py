@@ -232,6 +232,18 @@ def _finite_points(trace) -> np.ndarray:
     return xyz[np.isfinite(xyz).all(axis=1)]
 
 
+def _segment_key(a: np.ndarray, b: np.ndarray) -> tuple:
+    """A segment's two ends (3,), rounded, in a fixed order: the same key for a-b and b-a."""
+    return tuple(sorted([tuple(np.round(a, 5).tolist()), tuple(np.round(b, 5).tolist())]))
+
+
+def _segments(trace) -> list[tuple]:
+    """The :func:`_segment_key` of each line segment a line trace draws (consecutive points, not across a NaN gap)."""
+    xyz = np.stack([np.asarray(trace.x, dtype=np.float64), np.asarray(trace.y, dtype=np.float64),
+                    np.asarray(trace.z, dtype=np.float64)], axis=1)
+    return [_segment_key(a, b) for a, b in zip(xyz[:-1], xyz[1:]) if np.isfinite(a).all() and np.isfinite(b).all()]
+
+
 def _small_run(stats: dict) -> CageResult:
     """A ball in a box with a three-branch skeleton, one learned joint and two sections."""
     nodes = np.array([[0.0, -0.4, 0.0], [0.0, 0.0, 0.0], [0.0, 0.4, 0.0], [0.3, 0.0, 0.0]])
@@ -255,8 +267,11 @@ def test_view3d_draws_every_layer_and_colours_the_unringed_sections():
     mesh, shell, edges = data[view.moving.mesh], data[view.moving.cage_shell], data[view.moving.cage_edges]
     assert mesh.type == "mesh3d" and len(mesh.i) == len(result.shape.faces) and not view.mesh.simplified
     assert shell.type == "mesh3d" and len(shell.i) == 12 and shell.opacity < 0.5  # translucent box
-    assert len(_finite_points(edges)) == 2 * 18  # every box edge once, as a segment
-    assert np.allclose(np.abs(_finite_points(edges)), 0.6, atol=1e-6)  # on the box's corners
+    segments = _segments(edges)
+    box_v, box_f = box_arrays((1.2, 1.2, 1.2))
+    box_edges = {_segment_key(box_v[a], box_v[b]) for a, b in render.unique_edges(box_f).tolist()}
+    assert len(segments) == 18 and set(segments) == box_edges  # each of the box's edges once
+    assert len(np.asarray(edges.x)) < 2 * 18  # chained into strips: fewer points than two per edge
     (skeleton,) = _traces_named(view, "skeleton")
     assert len(_finite_points(skeleton)) == 2 * 3
     (joints,) = _traces_named(view, "joints: learned (PointNet++)")

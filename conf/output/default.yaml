@@ -3,3 +3,6 @@ dir: null
 format: obj
 debug: false
 html: true
+# a bend slider per joint in report.html (o3dcage-bend always has them)
+bend: false
+bend_joints: 12

@@ -15,13 +15,18 @@ is bent.
 Writes the files of :mod:`o3dcage.apps.deform_outputs` (``deformed.<fmt>``
 keeps the input's vertex order) and the bend's measures in ``report.json``
 (rigidity, leak, fitted angle of the distal part, median change of its edge
-lengths). Exit 0 when written, 2 on a bad input or configuration (one line, no
-file written), 1 on an internal error.
+lengths); with ``output.html`` (the default) also ``report.html``, the run's
+page with a bend slider per joint in its 3D view (:mod:`o3dcage.report.
+bend_frames`; a cage file is verified against the input for it). Exit 0 when
+written, 2 on a bad input or configuration (one line, no file written), 1 on
+an internal error.
 """
 from __future__ import annotations
 
+import dataclasses
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -37,7 +42,7 @@ from o3dcage.deform.joint_bend import bend_at_joint, measure_joint_bend
 from o3dcage.deform.joint_branch import joint_branch
 from o3dcage.errors import ConfigError, InvalidMeshError, O3dcageError
 from o3dcage.mesh.io import read_mesh
-from o3dcage.records import Joints, Skeleton
+from o3dcage.records import CageResult, Joints, Shape, Skeleton
 
 PROG = "o3dcage-bend"
 
@@ -81,35 +86,67 @@ def _mesh_arrays(config: BendAppConfig) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(character.vertices), np.asarray(character.faces, dtype=np.int64)
 
 
-def cage_and_skeleton(config: BendAppConfig, source: Any) -> tuple[np.ndarray, np.ndarray, Skeleton, Joints,
-                                                                    dict[str, Any]]:
-    """``(cage vertices, cage faces, skeleton, joints, facts)`` in input coordinates: the cage file
-    and the skeleton stages, or the pipeline (and the skeleton stages when its method brings none)."""
+@dataclass(frozen=True, eq=False, slots=True)
+class BendCage:
+    """The cage to bend and the skeleton it bends on, in input coordinates.
+
+    vertices: (c, 3) float64; faces: (f, 3) int64; facts: for report.json;
+    result: the run that built the cage (None for a cage file); shape: the validated input.
+    """
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    skeleton: Skeleton
+    joints: Joints
+    facts: dict[str, Any]
+    shape: Shape
+    result: CageResult | None
+
+
+def cage_and_skeleton(config: BendAppConfig, source: Any) -> BendCage:
+    """The cage file and the skeleton stages, or the pipeline (and the skeleton stages when its
+    method brings no skeleton)."""
     from o3dcage.pipeline import generate_cage, skeleton_and_joints
 
+    result, shape = None, None
     if config.cage_path:
         cage_v, cage_f = read_mesh(config.cage_path)
         facts: dict[str, Any] = {"path": config.cage_path, "built": False}
         skeleton = joints = None
     else:
         result = generate_cage(source, cfg=config)
-        cage_v, cage_f = result.cage.vertices, result.cage.faces
+        cage_v, cage_f, shape = result.cage.vertices, result.cage.faces, result.shape
         facts = {"built": True, "method": result.method, "verified": bool(result.verification.ok),
                  "volume_ratio": float(result.verification.volume_ratio), "seconds": result.timings.get("total")}
         skeleton, joints = result.skeleton, result.joints
     if skeleton is None or joints is None:
         found = skeleton_and_joints(source, cfg=config)
-        skeleton, joints = found.skeleton, found.joints
+        skeleton, joints, shape = found.skeleton, found.joints, found.shape
     facts.update(vertices=int(len(cage_v)), faces=int(len(cage_f)))
-    return np.asarray(cage_v), np.asarray(cage_f), skeleton, joints, facts
+    return BendCage(vertices=np.asarray(cage_v), faces=np.asarray(cage_f), skeleton=skeleton, joints=joints,
+                    facts=facts, shape=shape, result=result)
 
 
-def bend_deformation(config: BendAppConfig) -> Deformation:
-    """The pipeline (or the cage file), the joint, the bend and the deformed mesh."""
+def page_result(config: BendAppConfig, cage: BendCage) -> CageResult:
+    """The run report.html shows: the pipeline's with the skeleton the bend used, or for a cage
+    file that cage verified against the input (as ``o3dcage-verify`` does)."""
+    from o3dcage.report.html import verification_result
+    from o3dcage.verify.checks import verify_arrays
+
+    if cage.result is not None:
+        return dataclasses.replace(cage.result, skeleton=cage.skeleton, joints=cage.joints)
+    mesh_v = cage.shape.input_vertices()
+    verification = verify_arrays(mesh_v, cage.shape.faces, cage.vertices, cage.faces, config.verify)
+    external = verification_result(cage.shape, cage.vertices, cage.faces, verification, method="external")
+    return dataclasses.replace(external, skeleton=cage.skeleton, joints=cage.joints)
+
+
+def bend_deformation(config: BendAppConfig, cage: BendCage) -> Deformation:
+    """The joint, the bend and the deformed mesh for the cage and skeleton of :func:`cage_and_skeleton`."""
     source = config.input.path
     spec = joint_spec(config.joint)
     mesh_v, mesh_f = _mesh_arrays(config)
-    cage_v, cage_f, skeleton, joints, cage_facts = cage_and_skeleton(config, source)
+    cage_v, cage_f, skeleton, joints = cage.vertices, cage.faces, cage.skeleton, cage.joints
     k = pick_joint(joints, spec)
     branch = joint_branch(skeleton, joints.centers[k], float(joints.radii[k]))
     hint = None if config.axis is None else np.asarray(config.axis, dtype=np.float64)
@@ -124,7 +161,7 @@ def bend_deformation(config: BendAppConfig) -> Deformation:
     report = {
         "status": "ok", "input": {"path": source or "built-in T-pose character", "vertices": len(mesh_v),
                                   "faces": len(mesh_f)},
-        "cage": {**cage_facts, "hash": binding.cage_hash},
+        "cage": {**cage.facts, "hash": binding.cage_hash},
         "joint": {"index": k, "center": branch.center.tolist(), "radius": branch.radius, "found": len(joints.centers),
                   "bone": branch.bone.tolist(), "source": joints.source},
         "bend": {"angle_deg": config.angle, "axis": bend.axis.tolist(), "moved_cage_vertices": int(bend.distal.sum())},
@@ -138,6 +175,20 @@ def bend_deformation(config: BendAppConfig) -> Deformation:
     return d
 
 
+def bend_page(config: BendAppConfig, cage: BendCage, d: Deformation) -> str:
+    """report.html of the bend: the run's page with a bend slider per joint (the page says why
+    when there are none)."""
+    from o3dcage.apps.cli import bend_options
+    from o3dcage.report.html import report_html
+
+    start = time.perf_counter()
+    result = page_result(config, cage)
+    timings = dict(d.report["timings"])
+    if cage.result is None:  # the cage file was verified for the page
+        timings["verify"] = time.perf_counter() - start
+    return report_html({**d.report, "timings": timings}, result, bend_options(config))
+
+
 def _measures(d: Deformation, branch: Any, angle: float) -> dict[str, Any]:
     try:
         return measure_joint_bend(d.rest, d.deformed, d.faces, branch, angle).to_dict()
@@ -149,12 +200,15 @@ def run_bend(cfg: Any) -> int:
     """The body of ``o3dcage-bend``: the exit code (one line on stderr when not 0)."""
     try:
         config: BendAppConfig = to_object(cfg)
-        d = bend_deformation(config)
+        joint_spec(config.joint)
+        cage = cage_and_skeleton(config, config.input.path)
+        d = bend_deformation(config, cage)
+        page = bend_page(config, cage, d) if config.output.html else None
         protect = tuple(Path(p) for p in (config.input.path, config.cage_path) if p)
         name = Path(config.input.path).name if config.input.path else "T-pose character"
         files = write_deformation(_output_dir(config.output.dir), d, config.output.format.value,
                                   title=f"{name}: joint {d.report['joint']['index']} bent by {config.angle:g}°",
-                                  png=config.output.html, protect=protect)
+                                  png=config.output.html, protect=protect, page=page)
     except O3dcageError as error:
         _error_line(PROG, error)
         return EXIT_INVALID

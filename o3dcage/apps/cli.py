@@ -92,7 +92,8 @@ def run_generate(cfg: Any) -> int:
     cage_path = write_mesh(out_dir / cage_name, result.cage.vertices, result.cage.faces, protect=protect)
     report = build_report(result=result, cfg=config, input_path=input_path, cage_path=str(cage_path))
     _write_debug(out_dir, result, config)
-    write_outputs(out_dir, report, html=config.output.html, render=_html_renderer(out_dir, report, result))
+    write_outputs(out_dir, report, html=config.output.html,
+                  render=_html_renderer(out_dir, report, result, bend_options(config) if config.output.bend else None))
     v = result.verification
     print(
         f"o3dcage: {report['status']}: {result.shape.name}: {cage_path} "
@@ -104,12 +105,19 @@ def run_generate(cfg: Any) -> int:
     return EXIT_OK
 
 
-def _html_renderer(out_dir: Path, report: dict[str, Any], result: Any) -> Callable[[], Any] | None:
+def bend_options(config: Any) -> Any:
+    """The bend sliders of report.html from a config's ``output.bend_joints`` and ``deform.method``."""
+    from o3dcage.report.bend_poses import BendOptions
+
+    return BendOptions(joints=config.output.bend_joints, method=config.deform.method.value)
+
+
+def _html_renderer(out_dir: Path, report: dict[str, Any], result: Any, bend: Any = None) -> Callable[[], Any] | None:
     try:
         from o3dcage.report.html import write_report_html
     except ImportError:
         return None
-    return lambda: write_report_html(out_dir / "report.html", report, result)
+    return lambda: write_report_html(out_dir / "report.html", report, result, bend)
 
 
 def _verify_html_renderer(

@@ -3,8 +3,9 @@
 Into the output folder: ``deformed.<fmt>`` (the mesh in its input's vertex
 order and faces), ``deformed_cage.<fmt>``, ``binding.npz``,
 ``before_after.png`` and ``report.json``; ``o3dcage-bend`` adds the rest
-``cage.<fmt>`` it built. Everything is computed before the first file is
-written, and every file is written to a temporary name and renamed.
+``cage.<fmt>`` it built and ``report.html`` with bend sliders. Everything is
+computed before the first file is written, and every file is written to a
+temporary name and renamed.
 """
 from __future__ import annotations
 
@@ -15,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from o3dcage.deform.binding import Binding
-from o3dcage.mesh.io import write_bytes, write_json, write_mesh
+from o3dcage.mesh.io import write_bytes, write_json, write_mesh, write_text
 
 
 @dataclass(frozen=True, eq=False, slots=True)
@@ -47,9 +48,9 @@ def before_after_png(d: Deformation, title: str) -> bytes:
 
 
 def write_deformation(out_dir: Path, d: Deformation, fmt: str, title: str, png: bool = True,
-                      protect: tuple[Path, ...] = ()) -> dict[str, str]:
+                      protect: tuple[Path, ...] = (), page: str | None = None) -> dict[str, str]:
     """Write the files of ``d`` into ``out_dir``; returns {kind: path}. ``protect``: input files
-    never to overwrite."""
+    never to overwrite; ``page``: the text of a ``report.html`` to write too."""
     image = before_after_png(d, title) if png else None
     files = {"deformed": write_mesh(out_dir / f"deformed.{fmt}", d.deformed, d.faces, protect=protect),
              "deformed_cage": write_mesh(out_dir / f"deformed_cage.{fmt}", d.cage_deformed, d.cage_faces,
@@ -59,6 +60,8 @@ def write_deformation(out_dir: Path, d: Deformation, fmt: str, title: str, png: 
         files["cage"] = write_mesh(out_dir / f"cage.{fmt}", d.cage_rest, d.cage_faces, protect=protect)
     if image is not None:
         files["before_after"] = write_bytes(out_dir / "before_after.png", image)
+    if page is not None:
+        files["report_html"] = write_text(out_dir / "report.html", page)
     shown = {kind: str(path) for kind, path in files.items()}
     report = {**d.report, "files": {**shown, "report": str(out_dir / "report.json")}}
     write_json(out_dir / "report.json", report)

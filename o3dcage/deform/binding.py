@@ -86,6 +86,19 @@ class Binding:
             v = np.vstack([v, _scaled_normals(self.cage_vertices, v, self.cage_faces)])
         return np.ascontiguousarray((v.T @ self.columns).T)
 
+    def deform_many(self, new_cages: np.ndarray) -> np.ndarray:
+        """(p, n, 3) float64 positions of the bound points under each of p deformed cages (p, c, 3),
+        in one matrix product (many poses cost little more than one)."""
+        cages = np.asarray(new_cages, dtype=np.float64)
+        if cages.ndim != 3 or cages.shape[1:] != self.cage_vertices.shape:
+            raise InvalidMeshError(f"deformed cages of shape {cages.shape}, not (p, {len(self.cage_vertices)}, 3)")
+        blocks = [check_points(v, "deformed cage vertices") for v in cages]
+        if self.normal_weights is not None:
+            blocks = [np.vstack([v, _scaled_normals(self.cage_vertices, v, self.cage_faces)]) for v in blocks]
+        stacked = np.concatenate([v.T for v in blocks]) if blocks else np.zeros((0, len(self.columns)))
+        n = self.columns.shape[1]
+        return np.ascontiguousarray((stacked @ self.columns).reshape(len(blocks), 3, n).transpose(0, 2, 1))
+
     def save(self, path: str | os.PathLike[str]) -> Path:
         """Write ``binding.npz`` (weights, normal_weights for green, method, cage_hash) atomically;
         a directory ``path`` gets ``path/binding.npz``. Returns the file's path."""

@@ -12,12 +12,15 @@ import base64
 import html
 import json
 from pathlib import Path
-from typing import Any, Callable
+from typing import TYPE_CHECKING, Any, Callable
 
 import numpy as np
 
 from o3dcage.mesh.io import write_text
 from o3dcage.records import Cage, CageResult, Shape, Verification
+
+if TYPE_CHECKING:  # the bend sliders load o3dcage.deform (numba) only when a page has them
+    from o3dcage.report.bend_poses import BendOptions
 
 #: the verification facts shown first, with their labels
 FACTS: tuple[tuple[str, str], ...] = (
@@ -137,15 +140,30 @@ def _render_block(make: Callable[[], bytes], alt: str) -> str:
                f"{html.escape(str(error))}</p>"
 
 
-def _view3d_block(result: CageResult) -> str:
-    """The interactive 3D view with its note; a visible note naming the error when it cannot be built."""
-    try:
-        from o3dcage.report import view3d
+def _view3d_block(result: CageResult, bend: BendOptions | None) -> str:
+    """The interactive 3D view with its notes (and bend sliders when ``bend`` is given); a visible
+    note naming the error when it cannot be built (the static view stays when only the sliders fail)."""
+    from o3dcage.report import view3d
 
-        view = view3d.build_view3d(result)
-        return f'<p class="note">{html.escape(view3d.view3d_note(view))}</p>\n' + view3d.view3d_html(view)
+    def failed(what: str, error: Exception) -> str:
+        return f'<p class="error">{what} failed: {html.escape(type(error).__name__)}: {html.escape(str(error))}</p>'
+
+    notes, view = [], None
+    if bend is not None:
+        try:
+            from o3dcage.report.bend_frames import bend_note, build_bend_view
+
+            bent = build_bend_view(result, bend)
+            view = bent.view
+            notes.append(f'<p class="note" id="bend-note">{html.escape(bend_note(bent))}</p>')
+        except Exception as error:  # the view without sliders still stands
+            notes.append(failed("bend sliders", error))
+    try:
+        view = view or view3d.build_view3d(result)
+        return "\n".join([f'<p class="note">{html.escape(view3d.view3d_note(view))}</p>', *notes,
+                          view3d.view3d_html(view)])
     except Exception as error:  # the PNG views below still stand
-        return f'<p class="error">3D view failed: {html.escape(type(error).__name__)}: {html.escape(str(error))}</p>'
+        return failed("3D view", error)
 
 
 def _ring_note(sections: dict[str, Any]) -> str:
@@ -158,8 +176,9 @@ def _ring_note(sections: dict[str, Any]) -> str:
             f"{coarse_part}. Sections it does not ring are drawn dashed in magenta.</p>")
 
 
-def report_html(report: dict[str, Any], result: CageResult | None = None) -> str:
-    """The report.html text: facts from ``report`` (report.json content), renders from ``result``."""
+def report_html(report: dict[str, Any], result: CageResult | None = None, bend: BendOptions | None = None) -> str:
+    """The report.html text: facts from ``report`` (report.json content), renders from ``result``;
+    bend sliders in the 3D view when ``bend`` is given."""
     from o3dcage.report import render
 
     inp = report.get("input") or {}
@@ -181,7 +200,7 @@ def report_html(report: dict[str, Any], result: CageResult | None = None) -> str
         mesh_v, mesh_f = result.shape.input_vertices(), result.shape.faces
         parts += [
             "<h2>3D view</h2>",
-            _view3d_block(result),
+            _view3d_block(result, bend),
             "<h2>Mesh and cage</h2>",
             '<p class="note">Orthographic views; the cage is orange (translucent front faces, wireframe; '
             "edges hidden behind the mesh drawn faint).</p>",
@@ -211,6 +230,7 @@ def report_html(report: dict[str, Any], result: CageResult | None = None) -> str
     return "\n".join(parts)
 
 
-def write_report_html(path: Path, report: dict[str, Any], result: CageResult | None) -> Path:
+def write_report_html(path: Path, report: dict[str, Any], result: CageResult | None,
+                      bend: BendOptions | None = None) -> Path:
     """Write ``report.html`` (atomically) and return its path."""
-    return write_text(Path(path), report_html(report, result))
+    return write_text(Path(path), report_html(report, result, bend))

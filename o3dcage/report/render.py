@@ -57,13 +57,20 @@ VIEWS: tuple[View, ...] = (
 
 
 # --------------------------------------------------------------------------- geometry helpers
+#: vertex clustering is tried again with a finer cell while it keeps fewer than this share of the budget
+CLUSTER_FLOOR = 0.7
+#: ... at most this many times
+CLUSTER_TRIES = 3
+
+
 def display_mesh(vertices: np.ndarray, faces: np.ndarray, max_faces: int = DISPLAY_FACES) -> tuple[np.ndarray, np.ndarray]:
     """A copy of the mesh with at most about ``max_faces`` faces, for drawing only.
 
     vertices: (n, 3) float64; faces: (m, 3) int. Open3D vertex clustering with a
     cell sized from the surface area brings big meshes close to the budget in
-    milliseconds; quadric decimation of that (small) result finishes the job.
-    Returns ``(vertices (n', 3) float64, faces (m', 3) int64)``.
+    milliseconds (a finer cell again while it keeps less than
+    :data:`CLUSTER_FLOOR` of it); quadric decimation of that (small) result
+    finishes the job. Returns ``(vertices (n', 3) float64, faces (m', 3) int64)``.
     """
     v = np.asarray(vertices, dtype=np.float64)
     f = np.asarray(faces, dtype=np.int64)
@@ -74,9 +81,14 @@ def display_mesh(vertices: np.ndarray, faces: np.ndarray, max_faces: int = DISPL
     mesh = o3d.geometry.TriangleMesh(
         o3d.utility.Vector3dVector(np.array(v, copy=True)), o3d.utility.Vector3iVector(np.array(f, dtype=np.int32))
     )
-    area = float(face_areas(v, f).sum())
-    cell = np.sqrt(2.0 * area / max_faces) * 0.7
-    simple = mesh.simplify_vertex_clustering(cell) if cell > 0 else mesh
+    cell = np.sqrt(2.0 * float(face_areas(v, f).sum()) / max_faces) * 0.7
+    simple = mesh
+    for _ in range(CLUSTER_TRIES if cell > 0 else 0):
+        simple = mesh.simplify_vertex_clustering(cell)
+        kept = len(simple.triangles)
+        if kept >= CLUSTER_FLOOR * max_faces:
+            break
+        cell *= 0.9 * np.sqrt(max(kept, 1) / max_faces)
     if len(simple.triangles) > 1.3 * max_faces or len(simple.triangles) < 0.2 * max_faces:
         simple = (simple if len(simple.triangles) > max_faces else mesh).simplify_quadric_decimation(max_faces)
     simple.remove_degenerate_triangles()

@@ -22,6 +22,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from o3dcage.records import CageResult, Joints, Section, Skeleton
+from o3dcage.report.polylines import edge_strips, polyline_xyz, strips_xyz
 from o3dcage.report.render import UNRINGED_COLOR, display_mesh, unique_edges
 
 #: faces of the mesh drawn at most; a larger mesh is shown simplified (the page says so)
@@ -77,31 +78,22 @@ class MovingTraces:
 
 @dataclass(frozen=True, eq=False, slots=True)
 class View3d:
-    """A built 3D view: the plotly figure, the displayed mesh and the traces that move."""
+    """A built 3D view: the plotly figure, the displayed mesh and the traces that move.
+
+    frames: plotly frames as plain dicts (their arrays already plotly.js typed-array specs), written
+    into the page beside the figure without plotly.py's validation (see :mod:`o3dcage.report.bend_frames`).
+    """
 
     figure: Any
     mesh: DisplayedMesh
     moving: MovingTraces
+    frames: tuple[dict[str, Any], ...] = ()
 
 
 def displayed_mesh(vertices: np.ndarray, faces: np.ndarray, max_faces: int = VIEW3D_FACES) -> DisplayedMesh:
     """The mesh simplified to about ``max_faces`` faces when it has more (vertices (n, 3), faces (m, 3))."""
     shown_v, shown_f = display_mesh(vertices, faces, max_faces=max_faces)
     return DisplayedMesh(vertices=shown_v, faces=shown_f, input_faces=len(faces))
-
-
-def polyline_xyz(points: np.ndarray, paths: np.ndarray, closed: bool = False) -> np.ndarray:
-    """Points of many polylines in one array, a NaN row after each (plotly draws a gap there).
-
-    points: (p, 3) float64; paths: (l, k) int indices, k points per polyline;
-    closed repeats the first point at the end. Returns (l * (k + 1 + closed), 3) float64.
-    """
-    paths = np.asarray(paths, dtype=np.int64)
-    if closed:
-        paths = np.concatenate([paths, paths[:, :1]], axis=1)
-    xyz = np.asarray(points, dtype=np.float64)[paths]
-    gap = np.full((len(paths), 1, 3), np.nan)
-    return np.concatenate([xyz, gap], axis=1).reshape(-1, 3)
 
 
 def unit_sphere(resolution: int = 6) -> tuple[np.ndarray, np.ndarray]:
@@ -133,13 +125,19 @@ def mesh_trace(mesh: DisplayedMesh) -> Any:
                      lightposition={"x": 3e4, "y": 6e4, "z": 9e4})
 
 
+def cage_edge_strips(faces: np.ndarray) -> np.ndarray:
+    """(q,) int64 the cage's edges (faces (f, 3)) as strips: see :func:`o3dcage.report.polylines.edge_strips`."""
+    return edge_strips(unique_edges(faces))
+
+
 def cage_traces(vertices: np.ndarray, faces: np.ndarray) -> tuple[Any, Any]:
-    """The cage's translucent shell and its edges (vertices (c, 3), faces (f, 3))."""
+    """The cage's translucent shell and its edges (vertices (c, 3), faces (f, 3)); the edges are
+    :func:`cage_edge_strips` (pose frames redraw them with the same strips)."""
     import plotly.graph_objects as go
 
     shell = go.Mesh3d(**_xyz(vertices), **_ijk(faces), name=f"cage shell ({len(faces)} faces)", color=CAGE_COLOR,
                       opacity=CAGE_OPACITY, flatshading=True, hoverinfo="skip", showlegend=True, legendgroup="cage shell")
-    edges = go.Scatter3d(**_xyz(polyline_xyz(vertices, unique_edges(faces))), mode="lines", name="cage edges",
+    edges = go.Scatter3d(**_xyz(strips_xyz(vertices, cage_edge_strips(faces))), mode="lines", name="cage edges",
                          line={"color": CAGE_COLOR, "width": 3}, hoverinfo="skip", legendgroup="cage edges",
                          connectgaps=False)
     return shell, edges
@@ -253,14 +251,20 @@ def build_view3d(result: CageResult, max_faces: int = VIEW3D_FACES) -> View3d:
 
 
 def view3d_html(view: View3d) -> str:
-    """The view as an HTML fragment: a ``<div id="view3d">`` and plotly's scripts, plotly.js inline."""
+    """The view as an HTML fragment: a ``<div id="view3d">`` and plotly's scripts, plotly.js inline.
+
+    The frames (if any) wait for a slider: nothing plays when the page opens."""
     import plotly.io as pio
 
     config = {"displaylogo": False, "responsive": True, "scrollZoom": True,
               "toImageButtonOptions": {"format": "png", "filename": "o3dcage_view3d"}}
-    return pio.to_html(view.figure, config=config, include_plotlyjs=True, include_mathjax=False, full_html=False,
-                       default_width="100%", default_height=f"{VIEW3D_HEIGHT}px", div_id=VIEW3D_DIV_ID,
-                       validate=True)
+    height = view.figure.layout.height or VIEW3D_HEIGHT
+    figure = view.figure.to_dict()
+    if view.frames:
+        figure["frames"] = list(view.frames)
+    return pio.to_html(figure, config=config, include_plotlyjs=True, include_mathjax=False, full_html=False,
+                       default_width="100%", default_height=f"{height}px", div_id=VIEW3D_DIV_ID,
+                       validate=False, auto_play=False)
 
 
 def view3d_note(view: View3d) -> str:
