@@ -18,7 +18,7 @@ import pytest
 
 pytestmark = pytest.mark.slow
 
-#: a busy machine with software WebGL needs a while for the 5 MB page
+#: a busy machine with software WebGL needs a while for the 10 MB page
 PAGE_TIMEOUT_MS = 240_000
 CHROMIUM_ARGS = (
     "--no-sandbox",  # Chromium refuses to run as root with its sandbox
@@ -47,10 +47,11 @@ def browser():
 
 @pytest.fixture(scope="module")
 def tpose_report(tmp_path_factory) -> Path:
-    """report.html of the built-in T-pose character, written by the CLI."""
+    """report.html of the built-in T-pose character with bend sliders, written by the CLI (one run for
+    every test here)."""
     out = tmp_path_factory.mktemp("tpose")
-    run = subprocess.run([sys.executable, "-m", "o3dcage.apps.cli", f"output.dir={out}"], cwd=out,
-                         capture_output=True, text=True, timeout=1800)
+    run = subprocess.run([sys.executable, "-m", "o3dcage.apps.cli", f"output.dir={out}", "output.bend=true",
+                          "skeleton_metrics=false"], cwd=out, capture_output=True, text=True, timeout=1800)
     assert run.returncode == 0, run.stderr
     return out / "report.html"
 
@@ -112,6 +113,57 @@ def test_report_of_the_builtin_character_draws_its_3d_view(browser, tpose_report
         hidden = rgb_pixels(plot.screenshot())[:, shot.shape[1] // 4:]
         assert np.abs(hidden - figure).max() > 0.2  # the picture changed
         assert cage_orange(hidden) < 0.5 * drawn_orange  # the edges went (the faint shell stays)
+        assert errors == [] and outside == []
+    finally:
+        page.close()
+
+
+def slider_state(page) -> list[int]:
+    """The step each bend slider shows (plotly's own record of it)."""
+    return page.evaluate("() => document.getElementById('view3d')._fullLayout.sliders.map(s => s.active)")
+
+
+def click_slider(page, index: int, fraction: float) -> None:
+    """A click on bend slider ``index``'s rail at ``fraction`` of its length (0: -60°, 1: +60°)."""
+    rail = page.locator("#view3d .slider-group .slider-rail-rect").nth(index)
+    rail.scroll_into_view_if_needed()
+    box = rail.bounding_box()
+    page.mouse.click(box["x"] + fraction * box["width"], box["y"] + box["height"] / 2)
+    page.wait_for_timeout(2000)  # the frame is drawn on the next animation frames
+
+
+def scene_pixels(plot) -> np.ndarray:
+    """The 3D scene of a screenshot of the plot: below its title, above the sliders, right of the legend."""
+    from o3dcage.report.view3d import VIEW3D_HEIGHT
+
+    shot = rgb_pixels(plot.screenshot())
+    return shot[40:VIEW3D_HEIGHT - 10, shot.shape[1] // 4:]
+
+
+def changed_share(a: np.ndarray, b: np.ndarray) -> float:
+    """The share of pixels whose colour differs clearly between two pictures of the same size."""
+    return float((np.abs(a - b).max(axis=-1) > 0.2).mean())
+
+
+def test_a_bend_slider_bends_the_picture(browser, tpose_report):
+    page, errors, outside = open_report(browser, tpose_report)
+    try:
+        assert "Each slider bends one joint" in page.locator("#bend-note").inner_text()
+        count = page.locator("#view3d .slider-group").count()
+        assert 2 <= count <= 12 and slider_state(page) == [6] * count  # every joint at 0°
+        plot = page.locator("#view3d")
+        rest = scene_pixels(plot)
+        click_slider(page, 0, 0.98)
+        assert slider_state(page) == [12] + [6] * (count - 1)  # +60°
+        assert "+60°" in (page.locator("#view3d .slider-group").first.text_content() or "")
+        bent = scene_pixels(plot)
+        assert changed_share(bent, rest) > 0.005  # the limb moved: a visible share of the picture changed
+        click_slider(page, 1, 0.02)
+        assert slider_state(page) == [6, 0] + [6] * (count - 2)  # -60°, and the first joint back at rest
+        assert changed_share(scene_pixels(plot), bent) > 0.005
+        click_slider(page, 1, 0.5)
+        assert slider_state(page) == [6] * count
+        assert changed_share(scene_pixels(plot), rest) < 0.002  # the rest pose again
         assert errors == [] and outside == []
     finally:
         page.close()
