@@ -79,17 +79,17 @@ def test_the_largest_limb_comes_first(l_run):
     assert [j.index for j in bendable_joints(l_run, v, f, most=1)] == [0]
 
 def test_the_frames_mesh_fits_the_budget():
-    faces = [bend_mesh_faces(300, BendOptions(joints=n), most=40_000) for n in (1, 6, 12)]
+    faces = [bend_mesh_faces(300, n, 13, most=40_000) for n in (1, 6, 12)]
     assert faces[0] == 40_000 and faces[0] > faces[1] > faces[2] > MIN_BEND_FACES
     for n, kept in zip((6, 12), faces[1:]):
         frames = 12 * n + 1
         assert 0.95 * POSE_BYTES < frames * (kept / 2 + 300) * 3 * 4 <= POSE_BYTES  # float32 x, y, z per point
-    assert bend_mesh_faces(10**6, BendOptions(), most=40_000) == MIN_BEND_FACES  # a huge cage: the floor
+    assert bend_mesh_faces(10**6, 12, 13, most=40_000) == MIN_BEND_FACES  # a huge cage: the floor
 
 
 def test_poses_turn_the_cage_beyond_the_joint_and_the_mesh_follows(l_run):
     v, f = l_run.shape.vertices, l_run.shape.faces
-    poses = bend_poses(l_run, v, f, BendOptions())
+    poses = bend_poses(l_run, v, bendable_joints(l_run, v, f, most=12), BendOptions())
     assert len(poses.poses) == 2 * 12 and {p.angle for p in poses.poses} == set(BEND_ANGLES) - {0}
     cage = l_run.cage.vertices
     diagonal = np.linalg.norm(np.ptp(v, axis=0))

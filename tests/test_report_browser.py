@@ -7,8 +7,6 @@ browser is missing, naming which.
 from __future__ import annotations
 
 import io
-import os
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -16,21 +14,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from o3dcage.testing.browser import CHROMIUM_ARGS, PAGE_TIMEOUT_MS, chromium_path
+
 pytestmark = pytest.mark.slow
-
-#: a busy machine with software WebGL needs a while for the 10 MB page
-PAGE_TIMEOUT_MS = 240_000
-CHROMIUM_ARGS = (
-    "--no-sandbox",  # Chromium refuses to run as root with its sandbox
-    "--enable-unsafe-swiftshader",  # software WebGL when there is no GPU
-)
-
-
-def chromium_path() -> str | None:
-    """The Chromium executable: ``$O3DCAGE_CHROMIUM``, else ``chromium`` on the PATH, else None."""
-    candidates = [os.environ.get("O3DCAGE_CHROMIUM"), shutil.which("chromium"), shutil.which("chromium-browser"),
-                  "/usr/bin/chromium"]
-    return next((c for c in candidates if c and os.access(c, os.X_OK)), None)
 
 
 @pytest.fixture(scope="module")

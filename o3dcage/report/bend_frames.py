@@ -1,8 +1,9 @@
 """Bend sliders for the 3D view of ``report.html``: precomputed poses as plotly frames.
 
-:func:`build_bend_view` builds the view of :mod:`o3dcage.report.view3d` with
-its mesh simplified to fit the frames' budget (:func:`o3dcage.report.
-bend_poses.bend_mesh_faces`), computes the poses of
+:func:`build_bend_view` picks the joints, builds the view of
+:mod:`o3dcage.report.view3d` with its mesh simplified to fit the frames'
+budget for that many sliders (:func:`o3dcage.report.bend_poses.
+bend_mesh_faces`), computes the poses of
 :mod:`o3dcage.report.bend_poses` and adds, per joint, a slider whose steps
 animate to a frame. A frame restyles only the moving traces (mesh, cage shell,
 cage edges) with the pose's float32 coordinates, and sets every other slider
@@ -21,9 +22,11 @@ from typing import Any
 import numpy as np
 
 from o3dcage.records import CageResult
-from o3dcage.report.bend_poses import BendOptions, BendPoses, bend_mesh_faces, bend_poses
+from o3dcage.report.bend_poses import (MIN_BEND_FACES, BendOptions, BendPoses, bend_mesh_faces, bend_poses,
+                                      bendable_joints)
 from o3dcage.report.polylines import strips_xyz
-from o3dcage.report.view3d import VIEW3D_FACES, VIEW3D_HEIGHT, View3d, build_view3d, cage_edge_strips
+from o3dcage.report.view3d import (VIEW3D_FACES, VIEW3D_HEIGHT, View3d, build_view3d, cage_edge_strips,
+                                   displayed_mesh)
 
 #: the name of the frame of the rest pose
 REST_FRAME = "rest"
@@ -112,11 +115,15 @@ def bend_sliders(poses: BendPoses, plot_height_px: float) -> list[dict[str, Any]
 
 
 def build_bend_view(result: CageResult, options: BendOptions) -> BendView:
-    """The 3D view of ``result`` with a bend slider per joint :func:`bendable_joints` picks."""
+    """The 3D view of ``result`` with a bend slider per joint :func:`bendable_joints` picks (ranked on
+    the mesh simplified to :data:`MIN_BEND_FACES`); the view's mesh fits the frames' budget."""
+    mesh_v, mesh_f = result.shape.input_vertices(), result.shape.faces
+    coarse = displayed_mesh(mesh_v, mesh_f, MIN_BEND_FACES)
+    joints = bendable_joints(result, coarse.vertices, coarse.faces, options.joints)
     cage_points = len(result.cage.vertices) + len(cage_edge_strips(result.cage.faces))
-    faces = bend_mesh_faces(cage_points, options, most=VIEW3D_FACES)
+    faces = bend_mesh_faces(cage_points, len(joints), len(options.angles), most=VIEW3D_FACES)
     view = build_view3d(result, max_faces=faces)
-    poses = bend_poses(result, view.mesh.vertices, view.mesh.faces, options)
+    poses = bend_poses(result, view.mesh.vertices, joints, options)
     rows = slider_rows(len(poses.joints))
     plot_height = VIEW3D_HEIGHT - TOP_MARGIN_PX
     view.figure.update_layout(height=VIEW3D_HEIGHT + rows * SLIDER_ROW_PX,

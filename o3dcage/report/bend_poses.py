@@ -4,7 +4,7 @@ A slider bends one joint of the run's skeleton. :func:`bendable_joints`
 takes the joints whose skeleton branch has a distal side that moves cage
 vertices (:func:`o3dcage.deform.joint_bend.bend_at_joint`, the one distal
 rule), one per skeleton node, the largest limbs first: ranked by the surface
-area of the displayed mesh that the same rule puts on the distal side.
+area of a (simplified) mesh that the same rule puts on the distal side.
 :func:`bend_poses` binds the displayed mesh's vertices to the cage once (mean
 value coordinates by default) and deforms them for every joint and angle; the
 poses are float32, as the page stores them.
@@ -90,14 +90,14 @@ class BendPoses:
     seconds: dict[str, float]
 
 
-def bend_mesh_faces(cage_points: int, options: BendOptions, most: int) -> int:
-    """Faces the mesh of the pose frames may keep so that they fit :data:`POSE_BYTES`, between
-    :data:`MIN_BEND_FACES` and ``most``.
+def bend_mesh_faces(cage_points: int, sliders: int, steps: int, most: int) -> int:
+    """Faces the mesh of the pose frames may keep so that the frames of ``sliders`` sliders of
+    ``steps`` steps fit :data:`POSE_BYTES`, between :data:`MIN_BEND_FACES` and ``most``.
 
     cage_points: cage vertices + points of its edge strips, redrawn in every frame too; a mesh
     has about half as many vertices as faces.
     """
-    frames = options.joints * (len(options.angles) - 1) + 1
+    frames = sliders * (steps - 1) + 1
     points = POSE_BYTES // (3 * 4 * frames)
     return int(min(most, max(MIN_BEND_FACES, 2 * (points - cage_points))))
 
@@ -136,10 +136,10 @@ def bendable_joints(result: CageResult, vertices: np.ndarray, faces: np.ndarray,
     return tuple(found[:most])
 
 
-def bend_poses(result: CageResult, vertices: np.ndarray, faces: np.ndarray, options: BendOptions) -> BendPoses:
-    """The displayed mesh (n, 3) / (m, 3) and the cage of ``result`` at every angle of every
-    joint :func:`bendable_joints` picks; the mesh is bound to the cage once."""
-    joints = bendable_joints(result, vertices, faces, options.joints)
+def bend_poses(result: CageResult, vertices: np.ndarray, joints: tuple[BendJoint, ...],
+               options: BendOptions) -> BendPoses:
+    """The displayed mesh's vertices (n, 3) and the cage of ``result`` at every angle of every one
+    of ``joints`` (:func:`bendable_joints`); the mesh is bound to the cage once."""
     cage_v = np.asarray(result.cage.vertices, dtype=np.float64)
     start = time.perf_counter()
     binding = bind(cage_v, result.cage.faces, vertices, options.method)
