@@ -1,8 +1,10 @@
 """Screenshots of report.html's 3D view with its bend sliders, for the docs.
 
 Writes ``docs/images/report_tpose.png`` (the built-in T-pose character, one
-joint bent by a slider) and ``docs/images/report_<mesh>.png`` (a public mesh
-of ``../shared/meshes``, default ``oded_human_man.obj``; left out when absent).
+joint bent by a slider; the skeleton, joints and sections, which stay at rest,
+hidden through the legend) and ``docs/images/report_<mesh>.png`` (a public
+mesh of ``../shared/meshes``, default ``oded_human_man.obj``, at rest with
+every layer; left out when absent).
 Each page is written by the pipeline and ``report_html`` with the default bend
 sliders, opened in headless Chromium (Debian's ``chromium`` through
 playwright: :mod:`o3dcage.testing.browser`), a slider is moved by a click
@@ -66,8 +68,20 @@ def move_slider(page, joint: int, degrees: int) -> None:
     page.wait_for_timeout(2500)
 
 
-def screenshot(browser, page_path: Path, bend: tuple[int, int] | None) -> bytes:
-    """PNG bytes of the page's 3D view (with its sliders), after moving a slider when ``bend`` says so."""
+def hide_layers(page, names: list[str]) -> None:
+    """Click the legend entries whose text holds one of ``names`` (plotly hides those layers), one at a
+    time: two clicks within plotly's double-click delay would show one layer alone instead."""
+    for name in names:
+        entries = page.locator("#view3d .legend .traces", has_text=name)
+        for k in range(entries.count()):
+            entries.nth(k).click()
+            page.wait_for_timeout(800)
+    page.wait_for_timeout(1500)
+
+
+def screenshot(browser, page_path: Path, bend: tuple[int, int] | None, hidden: list[str]) -> bytes:
+    """PNG bytes of the page's 3D view (with its sliders), after moving a slider when ``bend`` says so
+    and hiding the ``hidden`` layers."""
     page = browser.new_page(viewport=VIEWPORT)
     page.set_default_timeout(PAGE_TIMEOUT_MS)
     try:
@@ -76,6 +90,7 @@ def screenshot(browser, page_path: Path, bend: tuple[int, int] | None) -> bytes:
         page.wait_for_timeout(2500)
         if bend is not None:
             move_slider(page, *bend)
+        hide_layers(page, hidden)
         return page.locator("#view3d").screenshot()
     finally:
         page.close()
@@ -95,7 +110,9 @@ def small_png(png: bytes, width: int) -> bytes:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--mesh", type=Path, default=DEFAULT_MESH, help="a public mesh of ../shared/meshes")
-    ap.add_argument("--tpose-bend", default="12:40", help="JOINT:DEGREES of the T-pose picture ('' for none)")
+    ap.add_argument("--tpose-bend", default="12:-40", help="JOINT:DEGREES of the T-pose picture ('' for none)")
+    ap.add_argument("--tpose-hide", default="skeleton,joints,sections",
+                    help="legend entries to hide in the T-pose picture (they stay at rest when a joint bends)")
     ap.add_argument("--mesh-bend", default="", help="JOINT:DEGREES of the mesh's picture ('' for none)")
     ap.add_argument("--width", type=int, default=1000)
     ap.add_argument("--out-dir", type=Path, default=ROOT / "docs" / "images")
@@ -105,16 +122,16 @@ def main() -> int:
     executable = chromium_path()
     if executable is None:
         raise SystemExit("no Chromium installed (Debian: apt-get install chromium; or set O3DCAGE_CHROMIUM)")
-    cases = [("tpose", None, bend_spec(args.tpose_bend))]
+    cases = [("tpose", None, bend_spec(args.tpose_bend), [n for n in args.tpose_hide.split(",") if n])]
     if args.mesh.exists():
-        cases.append((args.mesh.stem, str(args.mesh), bend_spec(args.mesh_bend)))
+        cases.append((args.mesh.stem, str(args.mesh), bend_spec(args.mesh_bend), []))
     else:
         print(f"{args.mesh} absent: only the T-pose picture", file=sys.stderr)
     args.out_dir.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as folder, sync_playwright() as playwright:
         browser = playwright.chromium.launch(executable_path=executable, args=list(CHROMIUM_ARGS))
-        for name, source, bend in cases:
-            png = small_png(screenshot(browser, write_page(source, Path(folder)), bend), args.width)
+        for name, source, bend, hidden in cases:
+            png = small_png(screenshot(browser, write_page(source, Path(folder)), bend, hidden), args.width)
             target = args.out_dir / f"report_{name}.png"
             target.write_bytes(png)
             print(f"{target}: {len(png) / 1000:.0f} kB")

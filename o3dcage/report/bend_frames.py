@@ -140,4 +140,5 @@ def bend_note(bend: BendView) -> str:
     return (f"Each slider bends one joint (the largest limbs first; the other joints go back to rest) from "
             f"{angle_label(poses.angles[0])} to {angle_label(poses.angles[-1])}: the cage vertices beyond the "
             f"joint turn about it, and the mesh follows through its {poses.method.upper()} coordinates to the "
-            f"cage. The poses are computed when the page is written; {shown}.")
+            f"cage; the skeleton, joints and sections stay at rest. The poses are computed when the page is written; "
+            f"{shown}.")

@@ -213,7 +213,8 @@ def section_traces(sections: Sequence[Section], unringed: Sequence[int] | None) 
 
 
 def scene_layout(title: str) -> dict[str, Any]:
-    """Layout of the view: y up, seen from the front and a little from the side and above (like the PNGs)."""
+    """Layout of the view: y up, seen from the front and a little from the side and above (like the PNGs),
+    from far enough that a tall figure's head and feet stay in the picture."""
     hidden = {"visible": False}
     return {
         "template": "none",
@@ -224,7 +225,7 @@ def scene_layout(title: str) -> dict[str, Any]:
         "legend": {"x": 0.0, "y": 0.98, "bgcolor": "rgba(255,255,255,0.8)", "itemclick": "toggle",
                    "itemdoubleclick": "toggleothers", "groupclick": "togglegroup"},
         "scene": {"xaxis": hidden, "yaxis": hidden, "zaxis": hidden, "aspectmode": "data",
-                  "camera": {"up": {"x": 0, "y": 1, "z": 0}, "eye": {"x": 0.75, "y": 0.45, "z": 1.65},
+                  "camera": {"up": {"x": 0, "y": 1, "z": 0}, "eye": {"x": 0.95, "y": 0.55, "z": 2.05},
                              "projection": {"type": "perspective"}},
                   "dragmode": "orbit"},
         "uirevision": "view3d",
