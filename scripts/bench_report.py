@@ -99,8 +99,8 @@ def page_figures(result: CageResult, sliders: int, folder: Path, repeats: int) -
     bend = BendOptions(joints=sliders) if sliders else None
     report = build_report(result=result, input_path=result.shape.name)
     path = folder / f"{result.shape.name}_{sliders}.html"
-    out: dict[str, Any] = {"sliders_asked": sliders, "page": timed(lambda: write_report_html(path, report, result, bend),
-                                                                    repeats)}
+    page = timed(lambda: write_report_html(path, report, result, bend), repeats)
+    out: dict[str, Any] = {"sliders_asked": sliders, "page": page}
     out["size_mb"] = path.stat().st_size / 1e6
     if bend is None:
         out["view3d"] = timed(lambda: view3d_html(build_view3d(result)), repeats)
@@ -129,12 +129,12 @@ def case_results(shared: bool) -> dict[str, CageResult]:
 
 
 def markdown(rows: list[dict[str, Any]]) -> str:
-    lines = ["| case | mesh faces | sliders | frames' mesh faces | size MB | page s (first / best) | 1e7 loop s |"
+    lines = ["| case | mesh faces | sliders (asked) | frames' mesh faces | size MB | page s (first / best) | 1e7 loop s |"
              " 3D view s (first / best) | PNG renders s (first / best) |", "|---|---|---|---|---|---|---|---|---|"]
     for row in rows:
         page, view = row["page"], row.get("bend_view") or row.get("view3d")
         pngs = f"{row['pngs']['first_s']:.2f} / {row['pngs']['best_s']:.2f}" if "pngs" in row else "-"
-        lines.append(f"| {row['case']} | {row['input_faces']} | {row.get('sliders', 0)} | "
+        lines.append(f"| {row['case']} | {row['input_faces']} | {row.get('sliders', 0)} ({row['sliders_asked']}) | "
                      f"{row.get('frame_mesh_faces', '-')} | {row['size_mb']:.2f} | {page['first_s']:.2f} / "
                      f"{page['best_s']:.2f} | {page['loop_s']:.2f} | {view['first_s']:.2f} / {view['best_s']:.2f} | "
                      f"{pngs} |")

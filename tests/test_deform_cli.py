@@ -149,7 +149,8 @@ def test_bend_rotates_the_distal_arm_and_keeps_the_rest(l_shape, bent_l):
     assert np.array_equal(df, f) and dv.shape == v.shape
     report = json.loads((out / "report.json").read_text())
     page = (out / "report.html").read_text()
-    assert 'id="bend-note"' in page and '"name":"joint0+60"' in page and "sliders failed" not in page  # a slider for the joint
+    assert 'id="bend-note"' in page and '"name":"joint0+60"' in page  # a slider for the joint
+    assert "sliders failed" not in page
     assert report["files"]["report_html"] == str(out / "report.html")
     bone = np.asarray(report["joint"]["bone"])
     arm = int(np.abs(bone).argmax())

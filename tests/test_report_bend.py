@@ -33,8 +33,8 @@ def l_run() -> CageResult:
     coarse = build_coarse_cage(shape, skeleton, cut_sections(shape, skeleton, joints, SectionsConfig()))
     cv, cf = np.asarray(coarse.cage.vertices), np.asarray(coarse.cage.faces)
     halfway = int(np.argmin(np.linalg.norm(skeleton.nodes - [0.18, -0.55, 0.0], axis=1)))
-    two = Joints(centers=np.stack([joints.centers[0], skeleton.nodes[halfway]]), radii=np.r_[joints.radii, joints.radii],
-                 source="manual")
+    two = Joints(centers=np.stack([joints.centers[0], skeleton.nodes[halfway]]),
+                 radii=np.r_[joints.radii, joints.radii], source="manual")
     flat = Shape(vertices=shape.vertices, faces=shape.faces, normalization=Normalization.identity(), name="L")
     return CageResult(cage=Cage.unlabelled(cv, cf), verification=verify_arrays(flat.vertices, flat.faces, cv, cf),
                       shape=flat, method="mat", skeleton=skeleton, joints=two, timings={"total": 1.0})

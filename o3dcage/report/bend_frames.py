@@ -25,8 +25,8 @@ from o3dcage.records import CageResult
 from o3dcage.report.bend_poses import (MIN_BEND_FACES, BendOptions, BendPoses, bend_mesh_faces, bend_poses,
                                       bendable_joints)
 from o3dcage.report.polylines import strips_xyz
-from o3dcage.report.view3d import (VIEW3D_FACES, VIEW3D_HEIGHT, View3d, build_view3d, cage_edge_strips,
-                                   displayed_mesh)
+from o3dcage.report.view3d import (VIEW3D_FACES, VIEW3D_HEIGHT, VIEW3D_TOP_MARGIN, View3d, build_view3d,
+                                   cage_edge_strips, displayed_mesh)
 
 #: the name of the frame of the rest pose
 REST_FRAME = "rest"
@@ -34,14 +34,12 @@ REST_FRAME = "rest"
 SLIDER_COLUMNS = 2
 #: CSS pixels per row of sliders (current value above the rail, angle labels below)
 SLIDER_ROW_PX = 78
-#: the plot's top margin (its title), as in :func:`o3dcage.report.view3d.scene_layout`
-TOP_MARGIN_PX = 36
 
 
 @dataclass(frozen=True, eq=False, slots=True)
 class BendView:
-    """A 3D view with bend sliders: the ``view`` (its figure holds the frames and sliders) and the
-    ``poses`` behind them."""
+    """A 3D view with bend sliders: the ``view`` (its figure holds the sliders, its frames the poses)
+    and the ``poses`` behind them."""
 
     view: View3d
     poses: BendPoses
@@ -125,7 +123,7 @@ def build_bend_view(result: CageResult, options: BendOptions) -> BendView:
     view = build_view3d(result, max_faces=faces)
     poses = bend_poses(result, view.mesh.vertices, joints, options)
     rows = slider_rows(len(poses.joints))
-    plot_height = VIEW3D_HEIGHT - TOP_MARGIN_PX
+    plot_height = VIEW3D_HEIGHT - VIEW3D_TOP_MARGIN
     view.figure.update_layout(height=VIEW3D_HEIGHT + rows * SLIDER_ROW_PX,
                               margin={"b": rows * SLIDER_ROW_PX}, sliders=bend_sliders(poses, plot_height))
     return BendView(view=dataclasses.replace(view, frames=tuple(pose_frames(view, result, poses))), poses=poses)
@@ -140,5 +138,5 @@ def bend_note(bend: BendView) -> str:
     return (f"Each slider bends one joint (the largest limbs first; the other joints go back to rest) from "
             f"{angle_label(poses.angles[0])} to {angle_label(poses.angles[-1])}: the cage vertices beyond the "
             f"joint turn about it, and the mesh follows through its {poses.method.upper()} coordinates to the "
-            f"cage; the skeleton, joints and sections stay at rest. The poses are computed when the page is written; "
-            f"{shown}.")
+            f"cage; the skeleton, joints and sections stay at rest. The poses are computed when the page is "
+            f"written; {shown}.")

@@ -29,6 +29,8 @@ from o3dcage.report.render import UNRINGED_COLOR, display_mesh, unique_edges
 VIEW3D_FACES = 40_000
 #: height of the plot in CSS pixels
 VIEW3D_HEIGHT = 640
+#: CSS pixels above the scene (the plot's title)
+VIEW3D_TOP_MARGIN = 36
 #: the element id of the plot, for links and the browser test
 VIEW3D_DIV_ID = "view3d"
 
@@ -220,7 +222,7 @@ def scene_layout(title: str) -> dict[str, Any]:
         "template": "none",
         "title": {"text": title, "x": 0.01, "font": {"size": 14}},
         "height": VIEW3D_HEIGHT,
-        "margin": {"l": 0, "r": 0, "t": 36, "b": 0},
+        "margin": {"l": 0, "r": 0, "t": VIEW3D_TOP_MARGIN, "b": 0},
         "paper_bgcolor": "white",
         "legend": {"x": 0.0, "y": 0.98, "bgcolor": "rgba(255,255,255,0.8)", "itemclick": "toggle",
                    "itemdoubleclick": "toggleothers", "groupclick": "togglegroup"},
