@@ -606,9 +606,14 @@ class OutputConfig:
     html: bool = True
     #: the CLI refuses an output folder whose disk has less free space (MB) before it starts
     min_free_mb: float = 32.0
+    #: give report.html's 3D view a bend slider per joint (-60..+60 degrees; needs output.html)
+    bend: bool = False
+    #: sliders at most, the largest limbs first (each adds 12 poses to the page)
+    bend_joints: int = 12
 
     def __post_init__(self) -> None:
         _require(self.min_free_mb >= 0, "output.min_free_mb", self.min_free_mb, ">= 0")
+        _require(1 <= self.bend_joints <= 12, "output.bend_joints", self.bend_joints, "in 1..12")
 
 
 @dataclass
