@@ -28,7 +28,7 @@ sys.path.insert(0, str(ROOT))
 
 from o3dcage.testing.browser import CHROMIUM_ARGS, PAGE_TIMEOUT_MS, chromium_path  # noqa: E402
 
-DEFAULT_MESH = ROOT.parent / "shared" / "meshes" / "oded_human_man.obj"
+DEFAULT_MESH = ROOT.parent / "shared" / "meshes" / "oded_cat-low-resolution.obj"
 #: the screenshot's viewport, CSS pixels
 VIEWPORT = {"width": 1280, "height": 1000}
 
