@@ -37,6 +37,17 @@ class ComponentsPolicy(str, enum.Enum):
     error = "error"
 
 
+class InputMode(str, enum.Enum):
+    """How an input mesh is taken (``input.mode``)."""
+
+    #: one closed 2-manifold after the safe repairs; anything else is refused
+    closed = "closed"
+    #: any triangle set: the pipeline runs on a closed proxy that contains every triangle
+    soup = "soup"
+    #: ``closed`` when the safe repairs give one closed 2-manifold, ``soup`` otherwise
+    auto = "auto"
+
+
 class CageMethod(str, enum.Enum):
     hull = "hull"
     obb = "obb"
@@ -119,10 +130,50 @@ class MeshFormat(str, enum.Enum):
 
 
 @dataclass
+class ProxyConfig:
+    """The closed solid built around a triangle soup (``input.proxy``).
+
+    The proxy is the level set ``distance = margin`` of the unsigned distance to
+    the soup's triangles, with the enclosed space filled, sampled at about
+    ``grid_points`` points (the cost of the proxy is about proportional to it)."""
+
+    #: points of the sampling grid (both lattices of manifold3d's body-centred grid)
+    grid_points: int = 250000
+    #: bounds of the grid cells along the longest side of the bounding box
+    min_resolution: int = 24
+    max_resolution: int = 256
+    #: offset of the proxy surface from the triangles, in grid cells (>= 1 keeps every
+    #: triangle inside the sampled field; the containment is verified after)
+    margin_cells: float = 1.5
+    #: directions of the visibility rays that fill space enclosed by a surface with holes
+    rays: int = 16
+    #: a grid point the outside reaches is filled when at least this fraction of its rays hit the soup
+    enclosed_fraction: float = 0.9
+    #: margin growth per retry when the proxy fails to contain a triangle
+    growth: float = 1.5
+    #: proxies built before giving up
+    attempts: int = 4
+
+    def __post_init__(self) -> None:
+        _require(self.grid_points >= 1000, "input.proxy.grid_points", self.grid_points, ">= 1000")
+        _require(8 <= self.min_resolution <= self.max_resolution, "input.proxy.min_resolution",
+                 self.min_resolution, f"in [8, input.proxy.max_resolution={self.max_resolution}]")
+        _require(self.margin_cells >= 0.5, "input.proxy.margin_cells", self.margin_cells, ">= 0.5")
+        _require(self.rays >= 1, "input.proxy.rays", self.rays, ">= 1")
+        _require(0.0 < self.enclosed_fraction <= 1.0, "input.proxy.enclosed_fraction", self.enclosed_fraction,
+                 "in (0, 1]")
+        _require(self.growth > 1.0, "input.proxy.growth", self.growth, "> 1")
+        _require(self.attempts >= 1, "input.proxy.attempts", self.attempts, ">= 1")
+
+
+@dataclass
 class InputConfig:
-    """``input.path`` (the CLI also takes ``input=PATH``) and the repair policy."""
+    """``input.path`` (the CLI also takes ``input=PATH``), the input mode and the repair policy."""
 
     path: Optional[str] = None
+    #: ``closed`` | ``soup`` | ``auto`` (closed when the safe repairs give one closed 2-manifold)
+    mode: InputMode = InputMode.auto
+    proxy: ProxyConfig = field(default_factory=ProxyConfig)
     #: apply the safe repairs: weld duplicates, drop degenerate/duplicate faces, orient
     repair: bool = True
     components: ComponentsPolicy = ComponentsPolicy.union

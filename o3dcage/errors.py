@@ -41,6 +41,11 @@ class InvalidMeshError(O3dcageError):
     status = "invalid_input"
 
 
+class NotClosedError(InvalidMeshError):
+    """A usable triangle set that is not one closed 2-manifold (open, non-manifold,
+    non-orientable, flat, ...): ``input.mode=auto`` takes it as a soup."""
+
+
 class ConfigError(O3dcageError):
     """A configuration value is out of range or inconsistent."""
 

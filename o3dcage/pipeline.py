@@ -14,7 +14,7 @@ from typing import Any, Callable, Iterator, Sequence, Union
 
 import numpy as np
 
-from o3dcage.config import CageMethod, Config, compose, to_object
+from o3dcage.config import CageMethod, Config, InputMode, compose, to_object
 from o3dcage.errors import ConfigError, StageError
 from o3dcage.records import (
     CageResult,
@@ -28,8 +28,8 @@ from o3dcage.records import (
     Skeleton,
 )
 from o3dcage.kernels import load_kernels
-from o3dcage.mesh.shape import load_shape, make_shape
-from o3dcage.verify.checks import verify_arrays
+from o3dcage.mesh.input import LoadedInput, load_arrays, load_input
+from o3dcage.verify.checks import verify_arrays, with_input_enclosure
 
 #: what ``generate_cage`` accepts as its source
 Source = Union[str, os.PathLike, Shape, tuple, None]
@@ -62,21 +62,22 @@ def resolve_config(cfg: Any = None, overrides: Sequence[str] = ()) -> Config:
     return to_object(cfg)
 
 
-def load_source(source: Source, cfg: Config) -> Shape:
-    """Path, Shape, (vertices, faces) tuple, or None (the built-in character) -> Shape."""
+def load_source(source: Source, cfg: Config) -> LoadedInput:
+    """Path, Shape, (vertices, faces) tuple, or None (the built-in character) -> LoadedInput
+    (a closed mesh, or a soup and its proxy, by ``input.mode``)."""
     if isinstance(source, Shape):
-        return source
+        return LoadedInput(shape=source, mode=InputMode.closed)
     if source is None:
         source = cfg.input.path
     if source is None:
         from data_synth.character import tpose_character
 
         character = tpose_character(seed=cfg.seed)
-        return make_shape(character.vertices, character.faces, cfg.input, name=character.name)
+        return load_arrays(character.vertices, character.faces, cfg.input, name=character.name)
     if isinstance(source, tuple) and len(source) == 2:
-        return make_shape(np.asarray(source[0]), np.asarray(source[1]), cfg.input, name="arrays")
+        return load_arrays(np.asarray(source[0]), np.asarray(source[1]), cfg.input, name="arrays")
     if isinstance(source, (str, os.PathLike)):
-        return load_shape(Path(source), cfg.input)
+        return load_input(Path(source), cfg.input)
     raise ConfigError(f"cannot make a mesh from a {type(source).__name__}")
 
 
@@ -94,7 +95,8 @@ def generate_cage(source: Source = None, cfg: Any = None, overrides: Sequence[st
     with timer.stage("kernels"):  # numba's cache load (a compile on an install's first run)
         load_kernels()
     with timer.stage("load"):
-        shape = load_source(source, config)
+        loaded = load_source(source, config)
+    shape = loaded.shape
 
     method = CageMethod(config.cage.method)
     mat: MatOutputs | None = None
@@ -118,16 +120,22 @@ def generate_cage(source: Source = None, cfg: Any = None, overrides: Sequence[st
         verification = verify_arrays(
             shape.input_vertices(), shape.faces, cage.vertices, cage.faces, config.verify
         )
+        if loaded.soup is not None:
+            verification = with_input_enclosure(
+                verification, loaded.soup.vertices, loaded.soup.faces, cage.vertices, cage.faces)
     timer.timings["total"] = time.perf_counter() - total_start
+    input_facts = loaded.facts()
     if mat is None:
         return CageResult(
-            cage=cage, verification=verification, shape=shape, method=method.value, timings=dict(timer.timings)
+            cage=cage, verification=verification, shape=shape, method=method.value, timings=dict(timer.timings),
+            input_facts=input_facts,
         )
     return CageResult(
         cage=cage,
         verification=verification,
         shape=shape,
         method=method.value,
+        input_facts=input_facts,
         skeleton=skeleton_to_input(mat.skeleton, norm),
         joints=Joints(
             centers=norm.from_unit(mat.joints.centers), radii=mat.joints.radii * norm.scale, source=mat.joints.source
@@ -230,7 +238,7 @@ def skeleton_and_joints(source: Source = None, cfg: Any = None, overrides: Seque
     with timer.stage("kernels"):
         load_kernels()
     with timer.stage("load"):
-        shape = load_source(source, config)
+        shape = load_source(source, config).shape
     stages = _skeleton_stages(shape, config, timer)
     norm = shape.normalization
     joints = Joints(centers=norm.from_unit(stages.joints.centers), radii=stages.joints.radii * norm.scale,

@@ -118,6 +118,53 @@ class Shape:
 
 
 @dataclass(frozen=True, eq=False, slots=True)
+class Soup:
+    """An input taken as a set of triangles: open, multi-part, non-manifold or
+    self-intersecting, in the input's own coordinates.
+
+    vertices: (n, 3) float64; faces: (m, 3) int32, each with three distinct
+    vertices (orientation is not used); name: a label for reports;
+    reason: why it was not taken as one closed 2-manifold (one line);
+    dropped_faces: faces left out because they repeat a vertex (no area).
+    """
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    name: str = "soup"
+    reason: str = ""
+    dropped_faces: int = 0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "vertices", _frozen(self.vertices, np.float64, (None, 3), "vertices"))
+        object.__setattr__(self, "faces", _frozen(self.faces, np.int32, (None, 3), "faces"))
+
+    @property
+    def bbox_diagonal(self) -> float:
+        """Length of the axis-aligned bounding-box diagonal (input units)."""
+        return float(np.linalg.norm(self.vertices.max(axis=0) - self.vertices.min(axis=0)))
+
+
+@dataclass(frozen=True, eq=False, slots=True)
+class ProxyFacts:
+    """How the closed proxy of a soup was built (input units).
+
+    margin: offset of the proxy surface from the triangles; edge_length: grid
+    spacing; attempts: proxies built (the margin grows after a failed
+    containment check); faces: triangles of the proxy; seconds: build time.
+    """
+
+    margin: float
+    edge_length: float
+    attempts: int
+    faces: int
+    seconds: float
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"margin": float(self.margin), "edge_length": float(self.edge_length),
+                "attempts": int(self.attempts), "faces": int(self.faces), "seconds": float(self.seconds)}
+
+
+@dataclass(frozen=True, eq=False, slots=True)
 class Samples:
     """Dense surface samples with outward unit normals.
 
@@ -343,6 +390,10 @@ class Verification:
     ``max_outside_distance`` is the largest signed distance of a mesh vertex
     outside the cage (0 when none is outside); ``min_gap`` the smallest distance
     between mesh and cage surfaces (0 when they touch or cross).
+    ``enclosing_input``: the cage encloses the input itself (None: the same as
+    ``enclosing``, the input being the closed mesh checked); for a triangle
+    soup, whose ``enclosing`` is measured on its closed proxy, every input
+    vertex is inside the cage and no input triangle crosses a cage triangle.
     """
 
     watertight: bool
@@ -357,17 +408,24 @@ class Verification:
     min_gap: float
     vertices: int = 0
     details: dict[str, Any] = field(default_factory=dict)
+    enclosing_input: bool | None = None
+
+    @property
+    def encloses_input(self) -> bool:
+        """``enclosing_input``, or ``enclosing`` when the input is the mesh checked."""
+        return bool(self.enclosing if self.enclosing_input is None else self.enclosing_input)
 
     @property
     def ok(self) -> bool:
-        """Watertight, enclosing and free of self-intersection."""
-        return bool(self.watertight and self.enclosing and not self.self_intersecting)
+        """Watertight, enclosing (the mesh and the input) and free of self-intersection."""
+        return bool(self.watertight and self.enclosing and self.encloses_input and not self.self_intersecting)
 
     def to_dict(self) -> dict[str, Any]:
         return {
             "ok": self.ok,
             "watertight": bool(self.watertight),
             "enclosing": bool(self.enclosing),
+            "enclosing_input": self.encloses_input,
             "self_intersecting": bool(self.self_intersecting),
             "volume_ratio": float(self.volume_ratio),
             "cage_volume": float(self.cage_volume),
@@ -390,7 +448,9 @@ class CageResult:
     ``medial``, ``skeleton``, ``joints``, ``sections`` and ``coarse_cage``
     (cage=mat only) are in input coordinates too; ``symmetry_plane`` is
     (4,) [n, d] with n.x = d in input coordinates, or None;
-    ``stats`` holds stage facts for the report (skeleton metrics, counts, ...).
+    ``stats`` holds stage facts for the report (skeleton metrics, counts, ...);
+    ``input_facts`` how the input was taken (``mode`` closed | soup, and for a
+    soup its triangles and proxy).
     """
 
     cage: Cage
@@ -405,6 +465,7 @@ class CageResult:
     medial: MedialAxis | None = None
     coarse_cage: Cage | None = None
     symmetry_plane: np.ndarray | None = None
+    input_facts: dict[str, Any] = field(default_factory=lambda: {"mode": "closed"})
 
 
 def mesh_volume(vertices: np.ndarray, faces: np.ndarray) -> float:

@@ -11,7 +11,10 @@ in range; duplicate vertices (weld); degenerate faces (drop); duplicate faces
 (drop); boundary edges; non-manifold edges; pinched vertices (split); face
 orientation (make consistent); components (``union`` | ``largest`` | ``error``);
 inside-out components (flip); near-zero volume.  ``repair=False`` turns every
-repair into an error naming the defect.
+repair into an error naming the defect.  A defect that leaves a usable triangle
+set (open, non-manifold, non-orientable, flat) raises its subclass
+:class:`~o3dcage.errors.NotClosedError`, which ``input.mode=auto`` answers by
+taking the triangles as a soup (:mod:`o3dcage.mesh.soup`).
 """
 from __future__ import annotations
 
@@ -23,7 +26,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import breadth_first_order
 
 from o3dcage.config import ComponentsPolicy, InputConfig
-from o3dcage.errors import InvalidMeshError
+from o3dcage.errors import InvalidMeshError, NotClosedError
 from o3dcage.mesh.io import read_mesh
 from o3dcage.geometry.manifold_ops import from_manifold, status_name, to_manifold
 from o3dcage.geometry.normals import face_areas
@@ -39,18 +42,15 @@ def load_shape(path: str | os.PathLike[str], cfg: InputConfig | None = None) -> 
     return make_shape(vertices, faces, cfg, name=Path(path).stem)
 
 
-def make_shape(
-    vertices: np.ndarray, faces: np.ndarray, cfg: InputConfig | None = None, name: str = "shape"
-) -> Shape:
-    """Validate and normalise raw arrays.
+def checked_arrays(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The checks every input passes, closed or soup: vertices and triangles present, face
+    indices in range, finite coordinates of used vertices, non-zero extent.
 
-    vertices: (n, 3) float; faces: (m, 3) int, in the input's coordinates.
-    Returns a Shape in unit-sphere space with the repairs it applied.
+    vertices: (n, 3) float; faces: (m, 3) int. Returns (vertices (k, 3) float64,
+    faces (m, 3) int64) with the unreferenced vertices dropped.
     """
-    cfg = cfg or InputConfig()
     v = np.asarray(vertices, dtype=np.float64)
     f = np.asarray(faces)
-    repairs: list[str] = []
 
     if v.ndim != 2 or v.shape[1] != 3 or len(v) == 0:
         raise InvalidMeshError(f"mesh has no vertices (array shape {v.shape})", vertices=int(v.size // 3))
@@ -82,6 +82,22 @@ def make_shape(
     if diagonal <= 0.0:
         raise InvalidMeshError("mesh has zero extent: all vertices coincide", vertices=len(v))
 
+    return v, f
+
+
+def make_shape(
+    vertices: np.ndarray, faces: np.ndarray, cfg: InputConfig | None = None, name: str = "shape"
+) -> Shape:
+    """Validate and normalise raw arrays.
+
+    vertices: (n, 3) float; faces: (m, 3) int, in the input's coordinates.
+    Returns a Shape in unit-sphere space with the repairs it applied.
+    """
+    cfg = cfg or InputConfig()
+    v, f = checked_arrays(vertices, faces)
+    diagonal = float(np.linalg.norm(v.max(axis=0) - v.min(axis=0)))
+    repairs: list[str] = []
+
     v, f = _weld_duplicates(v, f, cfg.weld_tolerance * diagonal, cfg.repair, repairs)
     f = _drop_degenerate(v, f, cfg.degenerate_area * diagonal**2, cfg.repair, repairs)
     f = _drop_duplicate_faces(f, cfg.repair, repairs)
@@ -99,7 +115,7 @@ def make_shape(
     volume = mesh_volume(v, f)
     cube = float(np.linalg.norm(v.max(axis=0) - v.min(axis=0))) ** 3
     if abs(volume) <= cfg.min_volume_fraction * cube:
-        raise InvalidMeshError(
+        raise NotClosedError(
             f"mesh volume {volume:.3g} is {abs(volume) / cube:.2g} of its bounding-box diagonal cubed: "
             "near zero (flat)",
             volume=volume,
@@ -210,7 +226,7 @@ def _drop_duplicate_faces(f: np.ndarray, repair: bool, repairs: list[str]) -> np
         repairs.append(f"dropped {fins // 2} back-to-back face pairs (zero-volume fins)")
         f = f[~back_to_back]
     if len(f) == 0:
-        raise InvalidMeshError(
+        raise NotClosedError(
             f"all {fins} faces are back-to-back pairs: the mesh encloses no volume", back_to_back_pairs=fins // 2
         )
     return f
@@ -222,13 +238,13 @@ def _check_edges(f: np.ndarray) -> None:
     nonmanifold = int(np.count_nonzero(counts > 2))
     if boundary:
         loops = boundary_loops(edges, counts)
-        raise InvalidMeshError(
+        raise NotClosedError(
             f"mesh has {boundary} boundary edges in {loops} loops: not closed",
             boundary_edges=boundary,
             boundary_loops=loops,
         )
     if nonmanifold:
-        raise InvalidMeshError(
+        raise NotClosedError(
             f"mesh has {nonmanifold} non-manifold edges (shared by more than 2 faces)",
             nonmanifold_edges=nonmanifold,
         )
@@ -327,7 +343,7 @@ def _orient(f: np.ndarray, repair: bool, repairs: list[str]) -> np.ndarray:
     f = f.copy()
     f[flip_needed] = f[flip_needed][:, ::-1]
     if not _winding_consistent(f):
-        raise InvalidMeshError("mesh is not orientable (a Moebius-like surface)", orientable=False)
+        raise NotClosedError("mesh is not orientable (a Moebius-like surface)", orientable=False)
     repairs.append(f"reoriented {int(np.count_nonzero(flip_needed))} faces for consistent winding")
     return f
 
@@ -386,7 +402,7 @@ def _components(
         remap[used] = np.arange(len(used))
         part = to_manifold(v[used], remap[f[rows]])
         if status_name(part) != "NoError":
-            raise InvalidMeshError(
+            raise NotClosedError(
                 f"component {c} of {n} is not a closed 2-manifold ({status_name(part)}); cannot union",
                 components=n,
             )
@@ -394,6 +410,6 @@ def _components(
     union = m3d.Manifold.batch_boolean(parts, m3d.OpType.Add)
     uv, uf = from_manifold(union)
     if len(uf) == 0:
-        raise InvalidMeshError(f"union of {n} components is empty", components=n)
+        raise NotClosedError(f"union of {n} components is empty", components=n)
     repairs.append(f"united {n} components into one volume with manifold3d ({len(uf)} faces)")
     return uv, uf.astype(np.int64)

@@ -80,6 +80,7 @@ def build_report(
     report["input"] = {"path": input_path}
     if result is not None:
         report["input"].update(input_facts(result.shape))
+        report["input"].update(result.input_facts)
         report["cage"] = {
             "path": cage_path,
             "vertices": int(len(result.cage.vertices)),
@@ -126,6 +127,12 @@ def verification_failure(v: Verification) -> str:
         problems.append(
             f"cage does not enclose the mesh (outside volume {v.outside_volume:.3g}, "
             f"max outside distance {v.max_outside_distance:.3g})"
+        )
+    if v.enclosing_input is not None and not v.enclosing_input:
+        held = v.details.get("input", {})
+        problems.append(
+            f"cage does not enclose the input triangles ({held.get('outside_vertices', '?')} vertices outside, "
+            f"{held.get('crossing_pairs', '?')} triangles crossing it)"
         )
     if v.self_intersecting:
         problems.append(f"cage intersects itself ({v.details.get('self_intersecting_pairs', '?')} face pairs)")

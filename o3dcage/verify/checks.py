@@ -172,3 +172,25 @@ def _nonadjacent_crossings(vertices: np.ndarray, faces: np.ndarray) -> np.ndarra
     """(p, 2) pairs of cage faces that cross (touching and shared edges excluded)."""
     scale = float(np.linalg.norm(vertices.max(axis=0) - vertices.min(axis=0)))
     return self_intersecting_pairs(vertices, faces, eps=1e-9 * max(scale, 1e-12))
+
+
+def with_input_enclosure(
+    verification: Verification, input_vertices: np.ndarray, input_faces: np.ndarray,
+    cage_vertices: np.ndarray, cage_faces: np.ndarray,
+) -> Verification:
+    """``verification`` with ``enclosing_input`` measured on the input triangles themselves.
+
+    input_vertices (n, 3) float64 and input_faces (m, 3) int: any triangle set (a soup);
+    cage_vertices (c, 3) float64, cage_faces (f, 3) int: the cage, same coordinates.  The
+    input is enclosed when the cage is watertight, every input vertex is inside it and no
+    input triangle crosses a cage triangle (:func:`~o3dcage.geometry.enclosure.enclosure`);
+    the counts go to ``details["input"]``.
+    """
+    from dataclasses import replace
+
+    from o3dcage.geometry.enclosure import enclosure
+
+    held = enclosure(cage_vertices, cage_faces, input_vertices, input_faces) if verification.watertight else None
+    details = dict(verification.details)
+    details["input"] = held.to_dict() if held is not None else {"outside_vertices": None, "crossing_pairs": None}
+    return replace(verification, enclosing_input=bool(held is not None and held.encloses), details=details)
