@@ -26,8 +26,7 @@ def mesh_folder(tmp_path) -> Path:
     folder = tmp_path / "meshes"
     write_mesh(folder / "ball.obj", *sphere_arrays(1.0, 20))
     write_mesh(folder / "brick.off", *box_arrays((1.0, 2.0, 4.0)))
-    v, f = box_arrays()
-    write_mesh(folder / "open.obj", v, f[2:])  # 4 boundary edges: invalid input
+    (folder / "cloud.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\n")  # no faces: invalid input
     (folder / "notes.txt").write_text("not a mesh")
     return folder
 
@@ -39,12 +38,12 @@ def test_bench_runs_every_method_and_records_the_broken_mesh(tmp_path, mesh_fold
     results = run_bench(cfg)
     methods, default = resolve_methods(cfg.methods)
     assert results["methods"] == methods and results["default_method"] == default
-    assert results["mesh_names"] == ["ball", "brick", "open"]  # notes.txt is not a mesh
+    assert results["mesh_names"] == ["ball", "brick", "cloud"]  # notes.txt is not a mesh
     rows = {(r["mesh"], r["method"]): r for r in results["rows"]}
     assert len(rows) == 3 * len(methods)
     for method in methods:
-        broken = rows[("open", method)]
-        assert broken["status"] == "invalid_input" and "boundary edges" in broken["error"]["message"]
+        broken = rows[("cloud", method)]
+        assert broken["status"] == "invalid_input" and "point cloud" in broken["error"]["message"]
         for mesh in ("ball", "brick"):
             r = rows[(mesh, method)]
             assert r["status"] == "ok" and r["watertight"] and r["enclosing"] and not r["self_intersecting"]
@@ -66,12 +65,12 @@ def test_bench_runs_every_method_and_records_the_broken_mesh(tmp_path, mesh_fold
     md = (out / "results.md").read_text()
     assert re.search(r"\| mesh \| method \| v \| c \| c/v \| f \| T kernels \| T load \|.*\| T total \| watertight \| enclosing \| "
                      r"self-intersecting \| status \|", md)
-    assert "open / obb: invalid_input" in md
+    assert "cloud / obb: invalid_input" in md
     page = (out / "results.html").read_text()
     for method in methods:
         assert page.count(f'alt="ball {method} thumbnail"') == 1 and page.count(f'alt="brick {method} thumbnail"') == 1
-        assert f'alt="open {method} thumbnail"' not in page
-    assert "boundary edges" in page
+        assert f'alt="cloud {method} thumbnail"' not in page
+    assert "point cloud" in page
     assert 'alt="c/v versus faces scatter plot"' in page
 
 
@@ -213,11 +212,11 @@ def test_isolated_runs_survive_hangs_and_crashes(tmp_path, mesh_folder, monkeypa
     if "fork" not in mp.get_all_start_methods():
         pytest.skip("needs the fork start method to hand the stand-in run to the workers")
     monkeypatch.setattr(bench, "run_one", _misbehaving_run)
-    tasks = [(mesh_folder / "ball.obj", "obb"), (mesh_folder / "brick.off", "obb"), (mesh_folder / "open.obj", "obb")]
+    tasks = [(mesh_folder / "ball.obj", "obb"), (mesh_folder / "brick.off", "obb"), (mesh_folder / "cloud.obj", "obb")]
     done = []
     outcomes = bench.run_isolated(tasks, RunOptions(), jobs=2, timeout_s=3.0, on_done=done.append)
     rows = [row for row, _ in outcomes]
-    assert [r["mesh"] for r in rows] == ["ball", "brick", "open"] and len(done) == 3
+    assert [r["mesh"] for r in rows] == ["ball", "brick", "cloud"] and len(done) == 3
     assert rows[0]["error"]["type"] == "Timeout" and rows[0]["seconds"] >= 3.0
     assert rows[1]["error"]["type"] == "WorkerCrashed" and "exit code 7" in rows[1]["error"]["message"]
     assert rows[2]["status"] == "ok"

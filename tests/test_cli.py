@@ -45,7 +45,7 @@ def test_cli_bad_input_one_line_exit_2_no_cage(tmp_path):
     v, f = box_arrays()
     mesh = write_mesh(tmp_path / "open.obj", v, f[2:])
     out = tmp_path / "out"
-    r = run(f"input={mesh}", f"output.dir={out}", cwd=tmp_path)
+    r = run(f"input={mesh}", "input.mode=closed", f"output.dir={out}", cwd=tmp_path)
     assert r.returncode == 2
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and "boundary edges" in lines[0] and "Traceback" not in r.stderr

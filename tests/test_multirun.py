@@ -23,14 +23,13 @@ def o3dcage(*args: str, cwd: Path, timeout: int = 300) -> subprocess.CompletedPr
 
 @pytest.fixture
 def batch(tmp_path) -> Path:
-    """Four good meshes and one open (broken) one."""
+    """Four good meshes and one broken one (vertices, no faces)."""
     folder = tmp_path / "in"
     write_mesh(folder / "a_ball.obj", *sphere_arrays(1.0, 16))
     write_mesh(folder / "b_brick.obj", *box_arrays((1.0, 2.0, 3.0)))
     write_mesh(folder / "c_ball.obj", *sphere_arrays(2.0, 12))
     write_mesh(folder / "d_slab.obj", *box_arrays((3.0, 1.0, 0.5)))
-    v, f = box_arrays()
-    write_mesh(folder / "e_open.obj", v, f[2:])
+    (folder / "e_cloud.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\n")
     return folder
 
 
@@ -56,11 +55,11 @@ def test_joblib_multirun_over_a_glob_with_a_broken_file(tmp_path, batch):
     summary = json.loads((sweep / "sweep_summary.json").read_text())
     assert summary["ok"] == 4 and summary["failed"] == 1 and len(summary["jobs"]) == 5
     broken = [j for j in summary["jobs"] if j["status"] != "ok"]
-    assert len(broken) == 1 and broken[0]["input"].endswith("e_open.obj")
-    assert broken[0]["status"] == "invalid_input" and "boundary edges" in broken[0]["error"]["message"]
+    assert len(broken) == 1 and broken[0]["input"].endswith("e_cloud.obj")
+    assert broken[0]["status"] == "invalid_input" and "point cloud" in broken[0]["error"]["message"]
     md = (sweep / "sweep_summary.md").read_text()
-    assert "4 verified, 1 failed" in md and "e_open.obj): invalid_input" in md
-    assert "job 4 (" in r.stdout or "e_open" in r.stdout  # the broken one is reported on the console
+    assert "4 verified, 1 failed" in md and "e_cloud.obj): invalid_input" in md
+    assert "job 4 (" in r.stdout or "e_cloud" in r.stdout  # the broken one is reported on the console
 
 
 def test_submitit_local_runs_two_jobs(tmp_path, batch):

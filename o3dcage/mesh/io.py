@@ -109,7 +109,10 @@ def read_mesh(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray]:
     """Read a triangle mesh file.
 
     Returns ``(vertices (n, 3) float64, faces (m, 3) int64)`` exactly as stored
-    (polygons triangulated by the loader; no welding, no validation).
+    (polygons triangulated by the loader; no validation).  A GLB/glTF scene is
+    flattened by Open3D's reader: every mesh of every node, each placed by the
+    product of its node's transforms (matrix or translation, rotation, scale)
+    down from the root (it may merge vertices at identical positions).  FBX is refused.
     Raises InvalidMeshError for a missing, empty or unreadable file and for a
     file with vertices but no faces.
     """
@@ -119,6 +122,12 @@ def read_mesh(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray]:
     if p.is_dir():
         raise InvalidMeshError(f"{p}: is a directory, not a mesh file", path=str(p))
     suffix = p.suffix.lower()
+    if suffix == ".fbx":
+        raise InvalidMeshError(
+            f"{p}: FBX is out of scope (a closed format without a permissive reader); "
+            f"export the mesh as GLB/glTF or OBJ (e.g. from Blender) and pass that",
+            path=str(p), format="fbx",
+        )
     if suffix not in MESH_SUFFIXES:
         raise InvalidMeshError(
             f"{p}: unsupported format {suffix or '(none)'}; use one of {', '.join(MESH_SUFFIXES)}",
