@@ -144,7 +144,7 @@ class ProxyConfig:
     max_resolution: int = 256
     #: offset of the proxy surface from the triangles, in grid cells (>= 1 keeps every
     #: triangle inside the sampled field; the containment is verified after)
-    margin_cells: float = 1.5
+    margin_cells: float = 1.1
     #: directions of the visibility rays that fill space enclosed by a surface with holes
     rays: int = 16
     #: a grid point the outside reaches is filled when at least this fraction of its rays hit the soup
@@ -540,10 +540,14 @@ class ShrinkConfig:
     #: ... but only this many while the cage is still above max_faces (its next decimation
     #: undoes part of it, so the full sweeps there cost time for little volume)
     sweeps_between: int = 1
+    #: a soup's cage (built around its proxy) gets this many sweeps toward the input triangles
+    #: themselves at the end (0 = off)
+    soup_sweeps: int = 8
 
     def __post_init__(self) -> None:
         _require(self.repairs >= 0, "inflate.shrink.repairs", self.repairs, ">= 0")
         _require(self.rounds >= 0, "inflate.shrink.rounds", self.rounds, ">= 0")
+        _require(self.soup_sweeps >= 0, "inflate.shrink.soup_sweeps", self.soup_sweeps, ">= 0")
         _require(self.sweeps <= 0 or 0 <= self.sweeps_between <= self.sweeps, "inflate.shrink.sweeps_between",
                  self.sweeps_between, f"in 0..inflate.shrink.sweeps ({self.sweeps})")
 

@@ -26,6 +26,7 @@ from o3dcage.records import (
     Section,
     Shape,
     Skeleton,
+    Soup,
 )
 from o3dcage.kernels import load_kernels
 from o3dcage.mesh.input import LoadedInput, load_arrays, load_input
@@ -111,7 +112,7 @@ def generate_cage(source: Source = None, cfg: Any = None, overrides: Sequence[st
         with timer.stage("cage"):
             unit_cage = obb_cage(shape, config.cage.offset * shape.bbox_diagonal)
     else:
-        mat = _mat_cage(shape, config, timer)
+        mat = _mat_cage(shape, config, timer, loaded.soup)
         unit_cage = mat.cage
 
     norm = shape.normalization
@@ -261,8 +262,9 @@ class MatOutputs:
     stats: dict[str, Any]
 
 
-def _mat_cage(shape: Shape, config: Config, timer: StageTimer) -> MatOutputs:
-    """The medial-axis pipeline, stages 2-7, in unit space."""
+def _mat_cage(shape: Shape, config: Config, timer: StageTimer, soup: Soup | None = None) -> MatOutputs:
+    """The medial-axis pipeline, stages 2-7, in unit space; the cage of a soup's proxy (``shape``)
+    is shrunk toward the soup's own triangles at the end."""
     import importlib.util
 
     needed = ("mesh.sampling", "medial", "skeleton", "joints", "sections", "symmetry", "coarse", "inflate")
@@ -287,12 +289,19 @@ def _mat_cage(shape: Shape, config: Config, timer: StageTimer) -> MatOutputs:
     skeleton, joints, sections, plane, coarse = plan.skeleton, plan.joints, plan.sections, plan.plane, plan.coarse
     with timer.stage("inflate"):
         inflation = inflate_cage(shape, coarse, config.inflate, config.verify)
+    cage, soup_facts = inflation.cage, None
+    if soup is not None:
+        from o3dcage.inflate.soup_shrink import shrink_to_soup
+
+        with timer.stage("soup_shrink"):
+            shrunk = shrink_to_soup(cage, shape.normalization.to_unit(soup.vertices), soup.faces, config.inflate)
+        cage, soup_facts = shrunk.cage, shrunk.facts
     stats: dict[str, Any] = {
         "sections": {
             "count": len(sections),
             "symmetry_plane": None if plane is None else plane_to_input(plane, shape.normalization).tolist(),
             "exact_mirror": plan.facts["exact_mirror"],
-            **check_rings(inflation.cage.vertices, sections).to_dict(),
+            **check_rings(cage.vertices, sections).to_dict(),
             "coarse": check_rings(coarse.cage.vertices, sections).to_dict(),
         },
         "coarse_cage": {
@@ -304,6 +313,7 @@ def _mat_cage(shape: Shape, config: Config, timer: StageTimer) -> MatOutputs:
             "iterations": int(inflation.iterations),
             "repair_rounds": int(inflation.repair_rounds),
             **{k: v for k, v in inflation.stats.items() if isinstance(v, (int, float, str, bool))},
+            **({"soup_shrink": soup_facts} if soup_facts is not None else {}),
         },
         "medial": {"samples": int(len(samples.points)), "balls": int(len(medial.centers))},
     }
@@ -318,6 +328,6 @@ def _mat_cage(shape: Shape, config: Config, timer: StageTimer) -> MatOutputs:
         with timer.stage("skeleton_metrics"):
             stats["skeleton"] = skeleton_quality(shape, skeleton, seed=seed)
     return MatOutputs(
-        cage=inflation.cage, medial=medial, skeleton=skeleton, joints=joints, sections=tuple(sections),
+        cage=cage, medial=medial, skeleton=skeleton, joints=joints, sections=tuple(sections),
         coarse=coarse, plane=plane, stats=stats,
     )

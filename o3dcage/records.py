@@ -392,8 +392,9 @@ class Verification:
     between mesh and cage surfaces (0 when they touch or cross).
     ``enclosing_input``: the cage encloses the input itself (None: the same as
     ``enclosing``, the input being the closed mesh checked); for a triangle
-    soup, whose ``enclosing`` is measured on its closed proxy, every input
-    vertex is inside the cage and no input triangle crosses a cage triangle.
+    soup, whose ``enclosing`` and volumes are measured on its closed proxy,
+    every input vertex is inside the cage and no input triangle crosses a cage
+    triangle.
     """
 
     watertight: bool
@@ -417,8 +418,9 @@ class Verification:
 
     @property
     def ok(self) -> bool:
-        """Watertight, enclosing (the mesh and the input) and free of self-intersection."""
-        return bool(self.watertight and self.enclosing and self.encloses_input and not self.self_intersecting)
+        """Watertight, enclosing the input and free of self-intersection (for a closed mesh the
+        input is the mesh checked; a soup's cage need not enclose its proxy, only its triangles)."""
+        return bool(self.watertight and self.encloses_input and not self.self_intersecting)
 
     def to_dict(self) -> dict[str, Any]:
         return {

@@ -54,7 +54,8 @@ def cage_row(name: str, vertices: np.ndarray, faces: np.ndarray, source, overrid
         "name": name, "mode": result.input_facts.get("mode"), "ok": v.ok, "watertight": v.watertight,
         "enclosing": v.enclosing, "enclosing_input": v.encloses_input, "self_intersecting": v.self_intersecting,
         "faces": v.faces, "input_faces": int(len(faces)), "cage_over_hull": float(v.cage_volume / hull),
-        "proxy_seconds": proxy.get("seconds"), "proxy_faces": proxy.get("faces"),
+        "proxy_seconds": proxy.get("seconds"), "proxy_faces": proxy.get("faces"), "proxy_attempts": proxy.get("attempts"),
+        "soup_shrink": result.stats.get("inflation", {}).get("soup_shrink"),
         "load_seconds": result.timings.get("load"), "seconds": time.perf_counter() - start,
     }
 

@@ -128,3 +128,22 @@ def test_a_soup_cage_is_verified_on_the_input():
     assert held.encloses
     report = build_report(result=result)
     assert report["input"]["mode"] == "soup" and report["verification"]["enclosing_input"] is True
+
+
+def test_the_shrink_toward_the_soup_keeps_every_triangle_inside_and_tightens():
+    from o3dcage.config import InflateConfig
+    from o3dcage.inflate.soup_shrink import shrink_to_soup
+    from o3dcage.mesh.proxy import build_proxy
+    from o3dcage.records import Cage, mesh_volume
+
+    v, f = _soup_arrays()
+    soup = make_soup(v, f)
+    proxy = build_proxy(soup, ProxyConfig(grid_points=40000))
+    # the proxy as the cage to shrink: it holds the soup a margin away
+    cage = Cage.unlabelled(proxy.vertices, proxy.faces)
+    shrunk = shrink_to_soup(cage, soup.vertices, soup.faces, InflateConfig())
+    assert shrunk.facts["kept"]
+    moved = shrunk.cage
+    assert enclosure(moved.vertices, moved.faces, soup.vertices, soup.faces).encloses
+    assert mesh_volume(moved.vertices, moved.faces) < mesh_volume(proxy.vertices, proxy.faces)
+    assert status_name(to_manifold(moved.vertices, moved.faces)) == "NoError"

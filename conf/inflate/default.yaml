@@ -48,3 +48,4 @@ shrink:
   rounds: 1             # decimate-then-shrink rounds per cap level
   sweeps: 4             # shrink sweeps after every decimation (0 = off)
   sweeps_between: 1     # ... only this many while the cage is still above max_faces
+  soup_sweeps: 8        # a soup's cage: sweeps toward the input triangles after its proxy's cage (0 = off)

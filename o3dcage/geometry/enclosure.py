@@ -48,13 +48,22 @@ def enclosure(
     mf = np.asarray(faces, dtype=np.int64)
     used = np.unique(mf)
     scene = distance_scene(sv, sf)
-    query = o3d.core.Tensor(np.array(mv[used], dtype=np.float32))
-    outside = scene.compute_occupancy(query, nsamples=5).numpy() <= 0.5
-    worst = float(scene.compute_distance(query).numpy()[outside].max()) if outside.any() else 0.0
+    outside = outside_mask(scene, mv[used])
+    query = o3d.core.Tensor(np.array(mv[used][outside], dtype=np.float32))
+    worst = float(scene.compute_distance(query).numpy().max()) if outside.any() else 0.0
     scale = float(np.linalg.norm(np.ptp(np.vstack([sv, mv[used]]), axis=0)))
     crossings = crossing_pairs(sv, sf, mv, mf, eps=1e-9 * max(scale, 1e-12))
     return Enclosure(outside_vertices=int(np.count_nonzero(outside)), crossing_pairs=int(len(crossings)),
                      max_outside_distance=worst)
+
+
+def outside_mask(scene, points: np.ndarray) -> np.ndarray:
+    """(k,) bool: which of ``points`` (k, 3) lie outside the closed surface of ``scene`` (an Open3D
+    RaycastingScene): at most 2 of 5 ray parities say inside."""
+    import open3d as o3d
+
+    query = o3d.core.Tensor(np.array(points, dtype=np.float32))
+    return scene.compute_occupancy(query, nsamples=5).numpy() <= 0.5
 
 
 def crossing_pairs(

@@ -29,6 +29,7 @@ from o3dcage.errors import StageError
 from o3dcage.geometry.bcc_grid import bcc_grid
 from o3dcage.geometry.distance_scene import distance_scene
 from o3dcage.geometry.enclosure import Enclosure, enclosure
+from o3dcage.geometry.grid_distance import distances_near
 from o3dcage.geometry.manifold_ops import from_manifold, status_name
 from o3dcage.geometry.visibility import enclosed_mask
 from o3dcage.records import ProxyFacts, Soup
@@ -94,8 +95,8 @@ def _proxy_surface(scene, unit: np.ndarray, margin: float, edge: float, cfg: Pro
     lo, hi = unit.min(axis=0), unit.max(axis=0)
     pad = margin + 2.0 * edge
     grid, passed = bcc_grid(lo - pad, hi + pad, edge)
-    corner_values = _field(scene, grid.corners(), margin, lo, hi, cfg)
-    centre_values = _field(scene, grid.centres(), margin, lo, hi, cfg)
+    corner_values = _field(scene, grid.corners(), margin, edge, lo, hi, cfg)
+    centre_values = _field(scene, grid.centres(), margin, edge, lo, hi, cfg)
     solid = m3d.Manifold.level_set(grid.lookup(corner_values, centre_values), grid.bounds, passed)
     if solid.is_empty() or status_name(solid) != "NoError":
         raise StageError("proxy", f"the level set of the soup is not a closed manifold ({status_name(solid)})")
@@ -106,14 +107,17 @@ def _proxy_surface(scene, unit: np.ndarray, margin: float, edge: float, cfg: Pro
     return vertices, faces
 
 
-def _field(scene, points: np.ndarray, margin: float, lo: np.ndarray, hi: np.ndarray, cfg: ProxyConfig) -> np.ndarray:
-    """(a, b, c) float64 field at grid points (a, b, c, 3): positive inside the proxy."""
-    import open3d as o3d
+def _field(
+    scene, points: np.ndarray, margin: float, edge: float, lo: np.ndarray, hi: np.ndarray, cfg: ProxyConfig
+) -> np.ndarray:
+    """(a, b, c) float64 field at grid points (a, b, c, 3) of spacing ``edge``: positive inside the proxy.
+
+    Distances are exact up to two cells beyond the margin (the surface's tetrahedra reach one
+    cell); beyond, a lower bound stands in: it keeps the sign, which is all that matters there."""
     from scipy import ndimage
 
-    shape = points.shape[:3]
     flat = np.ascontiguousarray(points.reshape(-1, 3), dtype=np.float32)
-    distance = scene.compute_distance(o3d.core.Tensor(flat)).numpy().astype(np.float64).reshape(shape)
+    distance = distances_near(scene, points, margin + 2.0 * edge, 3.0 * edge)
     free = distance > margin
     labels, _ = ndimage.label(free)
     border = np.unique(np.concatenate([

@@ -123,7 +123,7 @@ def verification_failure(v: Verification) -> str:
     problems = []
     if not v.watertight:
         problems.append(f"cage is not a closed 2-manifold ({v.details.get('manifold_status', '?')})")
-    if not v.enclosing:
+    if not v.enclosing and v.enclosing_input is None:
         problems.append(
             f"cage does not enclose the mesh (outside volume {v.outside_volume:.3g}, "
             f"max outside distance {v.max_outside_distance:.3g})"
