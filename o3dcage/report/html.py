@@ -22,7 +22,8 @@ from o3dcage.records import Cage, CageResult, Shape, Verification
 #: the verification facts shown first, with their labels
 FACTS: tuple[tuple[str, str], ...] = (
     ("watertight", "watertight (closed 2-manifold)"),
-    ("enclosing", "encloses the mesh"),
+    ("enclosing", "encloses the mesh (a soup: its closed proxy)"),
+    ("enclosing_input", "encloses the input (every vertex inside, no triangle crossing)"),
     ("self_intersecting", "self-intersecting"),
     ("volume_ratio", "c/v (cage volume / mesh volume)"),
     ("faces", "cage faces f"),

@@ -155,8 +155,16 @@ def report_markdown(report: dict[str, Any]) -> str:
             f"- vertices / faces: {inp['vertices']} / {inp['faces']}",
             f"- volume: {inp['volume']:.6g}; bbox diagonal: {inp['bbox_diagonal']:.6g}",
             f"- repairs: {', '.join(inp.get('repairs') or []) or 'none'}",
+            f"- mode: {inp.get('mode', 'closed')}",
             "",
         ]
+        if "soup" in inp:
+            soup, proxy = inp["soup"], inp.get("proxy", {})
+            lines[-1:-1] = [
+                f"- soup: {soup['vertices']} vertices, {soup['faces']} triangles; not closed: {soup['not_closed']}",
+                f"- proxy (the vertices, faces and volume above): margin {proxy.get('margin', 0.0):.4g}, "
+                f"grid spacing {proxy.get('edge_length', 0.0):.4g}, {proxy.get('attempts')} attempt(s)",
+            ]
     if "cage" in report:
         c = report["cage"]
         lines += ["## Cage", "", f"- method: {c.get('method')}; vertices {c.get('vertices')}; faces {c.get('faces')}",
@@ -169,8 +177,8 @@ def report_markdown(report: dict[str, Any]) -> str:
             "| fact | value |",
             "| --- | --- |",
         ]
-        for key in ("watertight", "enclosing", "self_intersecting", "volume_ratio", "faces", "cage_volume",
-                    "mesh_volume", "outside_volume", "max_outside_distance", "min_gap"):
+        for key in ("watertight", "enclosing", "enclosing_input", "self_intersecting", "volume_ratio", "faces",
+                    "cage_volume", "mesh_volume", "outside_volume", "max_outside_distance", "min_gap"):
             value = v.get(key)
             lines.append(f"| {key} | {value:.6g} |" if isinstance(value, float) else f"| {key} | {value} |")
         lines.append("")
