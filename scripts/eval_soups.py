@@ -4,7 +4,8 @@
     python scripts/eval_soups.py --synth 50 --out synth_soups.json
 
 A row gives how the input was taken (``closed`` | ``soup``), whether the cage verified
-(watertight, enclosing the input itself, no self-intersection), its faces, and its
+(watertight, enclosing the input itself, no self-intersection), whether it holds the raw
+triangles as read (every vertex inside, none crossing it), its faces, and its
 tightness as cage volume over the volume of the input's convex hull (volume has no
 meaning for an open mesh).  An input o3dcage refuses gets its one-line error instead.
 Times are given beside the time of a pure-Python loop of 1e7 squares run first.
@@ -47,8 +48,12 @@ def cage_row(name: str, vertices: np.ndarray, faces: np.ndarray, source, overrid
         result = o3dcage.generate_cage(source, overrides=overrides)
     except O3dcageError as error:
         return {"name": name, "error": error.message, "status": error.status}
+    from o3dcage.geometry.enclosure import enclosure
+
     v = result.verification
     hull = hull_volume(vertices)
+    # the raw input triangles, as read (closed inputs too: the pipeline checked their repaired mesh)
+    raw = enclosure(result.cage.vertices, result.cage.faces, vertices, faces)
     proxy = result.input_facts.get("proxy", {})
     return {
         "name": name, "mode": result.input_facts.get("mode"), "ok": v.ok, "watertight": v.watertight,
@@ -56,7 +61,9 @@ def cage_row(name: str, vertices: np.ndarray, faces: np.ndarray, source, overrid
         "faces": v.faces, "input_faces": int(len(faces)), "cage_over_hull": float(v.cage_volume / hull),
         "proxy_seconds": proxy.get("seconds"), "proxy_faces": proxy.get("faces"), "proxy_attempts": proxy.get("attempts"),
         "soup_shrink": result.stats.get("inflation", {}).get("soup_shrink"),
+        "raw_input_enclosed": raw.encloses, "raw_input": raw.to_dict(),
         "load_seconds": result.timings.get("load"), "seconds": time.perf_counter() - start,
+        "timings": {k: round(float(t), 3) for k, t in result.timings.items()},
     }
 
 
