@@ -147,3 +147,31 @@ def test_the_shrink_toward_the_soup_keeps_every_triangle_inside_and_tightens():
     assert enclosure(moved.vertices, moved.faces, soup.vertices, soup.faces).encloses
     assert mesh_volume(moved.vertices, moved.faces) < mesh_volume(proxy.vertices, proxy.faces)
     assert status_name(to_manifold(moved.vertices, moved.faces)) == "NoError"
+
+
+def test_o3dcage_verify_checks_an_external_cage_against_a_soup(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    from o3dcage import api
+    from o3dcage.mesh.io import write_mesh
+
+    v, f = _soup_arrays()
+    lo, hi = v.min(axis=0) - 0.1, v.max(axis=0) + 0.1
+    cv, cf = box_arrays(tuple(hi - lo))
+    cv = cv + 0.5 * (lo + hi)
+    mesh = write_mesh(tmp_path / "soup.obj", v, f)
+    cage = write_mesh(tmp_path / "box.obj", cv, cf)
+    assert api.verify_cage((v, f), (cv, cf), overrides=["input.proxy.grid_points=40000"]).ok
+    short = cv.copy()
+    short[:, 0] = np.minimum(short[:, 0], 1.9)  # leaves the lone triangle out
+    assert not api.verify_cage((v, f), (short, cf), overrides=["input.proxy.grid_points=40000"]).enclosing_input
+    code = "import sys; from o3dcage.apps.cli import verify_main; sys.argv[0] = 'o3dcage-verify'; verify_main()"
+    out = tmp_path / "out"
+    r = subprocess.run([sys.executable, "-c", code, f"input={mesh}", f"cage={cage}", f"output.dir={out}",
+                        "output.html=false", "input.proxy.grid_points=40000"],
+                       cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    report = json.loads((out / "report.json").read_text())
+    assert report["input"]["mode"] == "soup" and report["verification"]["enclosing_input"] is True

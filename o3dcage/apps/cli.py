@@ -233,9 +233,10 @@ def run_verify(cfg: Any) -> int:
         if not mesh_path or not cage_path:
             raise ConfigError("o3dcage-verify needs input=MESH and cage=CAGE")
         start = time.perf_counter()
-        shape = api.load_mesh(mesh_path, cfg=config.input)
+        taken = api.load_input(mesh_path, cfg=config.input)
+        shape = taken.shape
         loaded = time.perf_counter()
-        verification = api.verify_cage(shape, cage_path, verify_cfg=config.verify)
+        verification = api.verify_cage(taken, cage_path, verify_cfg=config.verify)
         timings = {"load": loaded - start, "verify": time.perf_counter() - loaded, "total": time.perf_counter() - start}
     except O3dcageError as error:
         report = build_report(error=error, cfg=cfg, input_path=mesh_path)
@@ -243,13 +244,14 @@ def run_verify(cfg: Any) -> int:
         write_outputs(out_dir, report, html=False, render=None)
         _error_line("o3dcage-verify", error)
         return EXIT_INVALID
-    report = api.verification_report(shape, mesh_path, cage_path, verification, config)
+    report = api.verification_report(shape, mesh_path, cage_path, verification, config, taken.facts())
     report["timings"] = timings
     write_outputs(out_dir, report, html=config.output.html,
                   render=_verify_html_renderer(out_dir, report, shape, cage_path, verification))
     v = verification
     print(
         f"o3dcage-verify: {'ok' if v.ok else 'failed'}: watertight={v.watertight} enclosing={v.enclosing} "
+        f"enclosing_input={v.encloses_input} "
         f"self_intersecting={v.self_intersecting} c/v={v.volume_ratio:.4f} faces={v.faces} -> {out_dir / 'report.json'}"
     )
     return EXIT_OK if v.ok else EXIT_FAILED
