@@ -1,4 +1,4 @@
-"""o3dcage: automatic, verified, joint-aware coarse cages for closed triangle meshes.
+"""o3dcage: automatic, verified, joint-aware coarse cages for triangle meshes, closed or not.
 
 Public API::
 
@@ -7,10 +7,11 @@ Public API::
     result.verification.ok, result.cage.vertices, result.cage.faces
     shape = o3dcage.load_mesh("mesh.obj")
     facts = o3dcage.verify_cage("mesh.obj", "cage.obj")
+    taken = o3dcage.load_input("open.obj")  # closed, or a soup with its closed proxy
 """
-from o3dcage.api import generate_cage, load_mesh, verify_cage
+from o3dcage.api import generate_cage, load_input, load_mesh, verify_cage
 from o3dcage.config import compose
-from o3dcage.errors import ConfigError, InvalidMeshError, O3dcageError, StageError
+from o3dcage.errors import ConfigError, InvalidMeshError, NotClosedError, O3dcageError, StageError
 from o3dcage.records import (
     Cage,
     CageResult,
@@ -22,6 +23,7 @@ from o3dcage.records import (
     Section,
     Shape,
     Skeleton,
+    Soup,
     Verification,
 )
 
@@ -29,11 +31,13 @@ __version__ = "0.1.0"
 
 __all__ = [
     "generate_cage",
+    "load_input",
     "load_mesh",
     "verify_cage",
     "compose",
     "O3dcageError",
     "InvalidMeshError",
+    "NotClosedError",
     "ConfigError",
     "StageError",
     "Cage",
@@ -46,5 +50,6 @@ __all__ = [
     "Section",
     "Shape",
     "Skeleton",
+    "Soup",
     "Verification",
 ]
