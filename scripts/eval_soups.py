@@ -59,7 +59,8 @@ def cage_row(name: str, vertices: np.ndarray, faces: np.ndarray, source, overrid
         "name": name, "mode": result.input_facts.get("mode"), "ok": v.ok, "watertight": v.watertight,
         "enclosing": v.enclosing, "enclosing_input": v.encloses_input, "self_intersecting": v.self_intersecting,
         "faces": v.faces, "input_faces": int(len(faces)), "cage_over_hull": float(v.cage_volume / hull),
-        "proxy_seconds": proxy.get("seconds"), "proxy_faces": proxy.get("faces"), "proxy_attempts": proxy.get("attempts"),
+        "proxy_seconds": proxy.get("seconds"), "proxy_faces": proxy.get("faces"),
+        "proxy_attempts": proxy.get("attempts"),
         "soup_shrink": result.stats.get("inflation", {}).get("soup_shrink"),
         "raw_input_enclosed": raw.encloses, "raw_input": raw.to_dict(),
         "load_seconds": result.timings.get("load"), "seconds": time.perf_counter() - start,
@@ -71,7 +72,8 @@ def file_rows(paths: list[Path], overrides: list[str]) -> list[dict]:
     from o3dcage.errors import O3dcageError
     from o3dcage.mesh.io import read_mesh
 
-    files = [q for p in paths for q in (sorted(p.iterdir()) if p.is_dir() else [p]) if q.suffix.lower() in MESH_SUFFIXES]
+    files = [q for p in paths for q in (sorted(p.iterdir()) if p.is_dir() else [p])
+             if q.suffix.lower() in MESH_SUFFIXES]
     rows = []
     for path in files:
         try:

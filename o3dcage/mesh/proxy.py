@@ -87,7 +87,9 @@ def grid_spacing(extent: np.ndarray, cfg: ProxyConfig) -> float:
     return float(np.clip(edge, longest / cfg.max_resolution, longest / cfg.min_resolution))
 
 
-def _proxy_surface(scene, unit: np.ndarray, margin: float, edge: float, cfg: ProxyConfig) -> tuple[np.ndarray, np.ndarray]:
+def _proxy_surface(
+    scene, unit: np.ndarray, margin: float, edge: float, cfg: ProxyConfig
+) -> tuple[np.ndarray, np.ndarray]:
     """(vertices (n, 3) float64, faces (m, 3) int32) of the level set ``distance = margin`` of the
     soup in ``scene`` (its vertices ``unit`` (k, 3)), simplified within the slack of the margin."""
     import manifold3d as m3d
