@@ -14,7 +14,7 @@ from typing import Any, Callable, Iterator, Sequence, Union
 
 import numpy as np
 
-from o3dcage.config import CageMethod, Config, compose, to_object
+from o3dcage.config import CageMethod, Config, InputMode, compose, to_object
 from o3dcage.errors import ConfigError, StageError
 from o3dcage.records import (
     CageResult,
@@ -26,11 +26,12 @@ from o3dcage.records import (
     Section,
     Shape,
     Skeleton,
+    Soup,
 )
 from o3dcage.kernels import load_kernels
 from o3dcage.limits import check_memory, deadline
-from o3dcage.mesh.shape import load_shape, make_shape
-from o3dcage.verify.checks import verify_arrays
+from o3dcage.mesh.input import LoadedInput, load_arrays, load_input
+from o3dcage.verify.checks import verify_arrays, with_input_enclosure
 
 #: what ``generate_cage`` accepts as its source
 Source = Union[str, os.PathLike, Shape, tuple, None]
@@ -74,31 +75,33 @@ def resolve_config(cfg: Any = None, overrides: Sequence[str] = ()) -> Config:
     return to_object(cfg)
 
 
-def load_source(source: Source, cfg: Config) -> Shape:
-    """Path, Shape, (vertices, faces) tuple, or None (the built-in character) -> Shape."""
+def load_source(source: Source, cfg: Config) -> LoadedInput:
+    """Path, Shape, (vertices, faces) tuple, or None (the built-in character) -> LoadedInput
+    (a closed mesh, or a soup and its proxy, by ``input.mode``)."""
     if isinstance(source, Shape):
-        return source
+        return LoadedInput(shape=source, mode=InputMode.closed)
     if source is None:
         source = cfg.input.path
     if source is None:
         from data_synth.character import tpose_character
 
         character = tpose_character(seed=cfg.seed)
-        return make_shape(character.vertices, character.faces, cfg.input, name=character.name)
+        return load_arrays(character.vertices, character.faces, cfg.input, name=character.name)
     if isinstance(source, tuple) and len(source) == 2:
-        return make_shape(np.asarray(source[0]), np.asarray(source[1]), cfg.input, name="arrays")
+        return load_arrays(np.asarray(source[0]), np.asarray(source[1]), cfg.input, name="arrays")
     if isinstance(source, (str, os.PathLike)):
-        return load_shape(Path(source), cfg.input)
+        return load_input(Path(source), cfg.input)
     raise ConfigError(f"cannot make a mesh from a {type(source).__name__}")
 
 
-def _build_cage(source: Source, config: Config, timer: StageTimer) -> tuple[Shape, Cage, MatOutputs | None]:
+def _build_cage(source: Source, config: Config, timer: StageTimer) -> tuple[LoadedInput, Cage, MatOutputs | None]:
     """Load the source and build its cage in unit space by ``config.cage.method``; the mesh is
     checked against ``run.max_memory_gb`` before the heavy stages."""
     with timer.stage("kernels"):  # numba's cache load (a compile on an install's first run)
         load_kernels()
     with timer.stage("load"):
-        shape = load_source(source, config)
+        loaded = load_source(source, config)
+    shape = loaded.shape
     method = CageMethod(config.cage.method)
     samples = config.sampling.points if method == CageMethod.mat else 0
     check_memory(len(shape.faces), samples, config.run)
@@ -106,14 +109,14 @@ def _build_cage(source: Source, config: Config, timer: StageTimer) -> tuple[Shap
         from o3dcage.baselines import hull_cage
 
         with timer.stage("cage"):
-            return shape, hull_cage(shape, config.cage.offset * shape.bbox_diagonal), None
+            return loaded, hull_cage(shape, config.cage.offset * shape.bbox_diagonal), None
     if method == CageMethod.obb:
         from o3dcage.baselines import obb_cage
 
         with timer.stage("cage"):
-            return shape, obb_cage(shape, config.cage.offset * shape.bbox_diagonal), None
-    mat = _mat_cage(shape, config, timer)
-    return shape, mat.cage, mat
+            return loaded, obb_cage(shape, config.cage.offset * shape.bbox_diagonal), None
+    mat = _mat_cage(shape, config, timer, loaded.soup)
+    return loaded, mat.cage, mat
 
 
 def generate_cage(source: Source = None, cfg: Any = None, overrides: Sequence[str] = ()) -> CageResult:
@@ -133,24 +136,31 @@ def generate_cage(source: Source = None, cfg: Any = None, overrides: Sequence[st
     import open3d  # noqa: F401
 
     with deadline(config.run.timeout_s, timer.where):
-        shape, unit_cage, mat = _build_cage(source, config, timer)
+        loaded, unit_cage, mat = _build_cage(source, config, timer)
+        shape = loaded.shape
         norm = shape.normalization
         cage = unit_cage.transformed(norm)
         with timer.stage("verify"):
             verification = verify_arrays(
                 shape.input_vertices(), shape.faces, cage.vertices, cage.faces, config.verify
             )
+            if loaded.soup is not None:
+                verification = with_input_enclosure(
+                    verification, loaded.soup.vertices, loaded.soup.faces, cage.vertices, cage.faces)
     timer.timings["total"] = time.perf_counter() - total_start
     method = CageMethod(config.cage.method)
+    input_facts = loaded.facts()
     if mat is None:
         return CageResult(
-            cage=cage, verification=verification, shape=shape, method=method.value, timings=dict(timer.timings)
+            cage=cage, verification=verification, shape=shape, method=method.value, timings=dict(timer.timings),
+            input_facts=input_facts,
         )
     return CageResult(
         cage=cage,
         verification=verification,
         shape=shape,
         method=method.value,
+        input_facts=input_facts,
         skeleton=skeleton_to_input(mat.skeleton, norm),
         joints=Joints(
             centers=norm.from_unit(mat.joints.centers), radii=mat.joints.radii * norm.scale, source=mat.joints.source
@@ -253,7 +263,7 @@ def skeleton_and_joints(source: Source = None, cfg: Any = None, overrides: Seque
     with timer.stage("kernels"):
         load_kernels()
     with timer.stage("load"):
-        shape = load_source(source, config)
+        shape = load_source(source, config).shape
     stages = _skeleton_stages(shape, config, timer)
     norm = shape.normalization
     joints = Joints(centers=norm.from_unit(stages.joints.centers), radii=stages.joints.radii * norm.scale,
@@ -318,8 +328,9 @@ def plan_mat(shape: Shape, config: Config, timer: StageTimer) -> MatPlan:
     return MatPlan(samples=samples, medial=medial, plan=plan, joint_facts=joint_facts)
 
 
-def _mat_cage(shape: Shape, config: Config, timer: StageTimer) -> MatOutputs:
-    """The medial-axis pipeline, stages 2-7, in unit space."""
+def _mat_cage(shape: Shape, config: Config, timer: StageTimer, soup: Soup | None = None) -> MatOutputs:
+    """The medial-axis pipeline, stages 2-7, in unit space; the cage of a soup's proxy (``shape``)
+    is shrunk toward the soup's own triangles at the end."""
     from o3dcage.inflate.driver import inflate_cage
     from o3dcage.verify.rings import check_rings
 
@@ -331,6 +342,13 @@ def _mat_cage(shape: Shape, config: Config, timer: StageTimer) -> MatOutputs:
     planned = len(sections)
     gone = {d.index for d in inflation.dropped}
     sections = tuple(sec for k, sec in enumerate(sections) if k not in gone)  # dropped for the face budget
+    cage, soup_facts = inflation.cage, None
+    if soup is not None:
+        from o3dcage.inflate.soup_shrink import shrink_to_soup
+
+        with timer.stage("soup_shrink"):
+            shrunk = shrink_to_soup(cage, shape.normalization.to_unit(soup.vertices), soup.faces, config.inflate)
+        cage, soup_facts = shrunk.cage, shrunk.facts
     stats: dict[str, Any] = {
         "sections": {
             "count": len(sections),
@@ -338,7 +356,7 @@ def _mat_cage(shape: Shape, config: Config, timer: StageTimer) -> MatOutputs:
             "dropped": [d.to_dict() for d in inflation.dropped],
             "symmetry_plane": None if plane is None else plane_to_input(plane, shape.normalization).tolist(),
             "exact_mirror": plan.facts["exact_mirror"],
-            **check_rings(inflation.cage.vertices, sections).to_dict(),
+            **check_rings(cage.vertices, sections).to_dict(),
             "coarse": check_rings(coarse.cage.vertices, sections).to_dict(),
         },
         "coarse_cage": {
@@ -350,6 +368,7 @@ def _mat_cage(shape: Shape, config: Config, timer: StageTimer) -> MatOutputs:
             "iterations": int(inflation.iterations),
             "repair_rounds": int(inflation.repair_rounds),
             **{k: v for k, v in inflation.stats.items() if isinstance(v, (int, float, str, bool))},
+            **({"soup_shrink": soup_facts} if soup_facts is not None else {}),
         },
         "medial": {"samples": int(len(samples.points)), "balls": int(len(medial.centers))},
     }
@@ -361,6 +380,6 @@ def _mat_cage(shape: Shape, config: Config, timer: StageTimer) -> MatOutputs:
         with timer.stage("skeleton_metrics"):
             stats["skeleton"] = skeleton_quality(shape, skeleton, seed=config.seed)
     return MatOutputs(
-        cage=inflation.cage, medial=medial, skeleton=skeleton, joints=joints, sections=tuple(sections),
+        cage=cage, medial=medial, skeleton=skeleton, joints=joints, sections=tuple(sections),
         coarse=coarse, plane=plane, stats=stats,
     )

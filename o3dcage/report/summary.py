@@ -80,6 +80,7 @@ def build_report(
     report["input"] = {"path": input_path}
     if result is not None:
         report["input"].update(input_facts(result.shape))
+        report["input"].update(result.input_facts)
         report["cage"] = {
             "path": cage_path,
             "vertices": int(len(result.cage.vertices)),
@@ -122,10 +123,16 @@ def verification_failure(v: Verification) -> str:
     problems = []
     if not v.watertight:
         problems.append(f"cage is not a closed 2-manifold ({v.details.get('manifold_status', '?')})")
-    if not v.enclosing:
+    if not v.enclosing and v.enclosing_input is None:
         problems.append(
             f"cage does not enclose the mesh (outside volume {v.outside_volume:.3g}, "
             f"max outside distance {v.max_outside_distance:.3g})"
+        )
+    if v.enclosing_input is not None and not v.enclosing_input:
+        held = v.details.get("input", {})
+        problems.append(
+            f"cage does not enclose the input triangles ({held.get('outside_vertices', '?')} vertices outside, "
+            f"{held.get('crossing_pairs', '?')} triangles crossing it)"
         )
     if v.self_intersecting:
         problems.append(f"cage intersects itself ({v.details.get('self_intersecting_pairs', '?')} face pairs)")
@@ -148,8 +155,16 @@ def report_markdown(report: dict[str, Any]) -> str:
             f"- vertices / faces: {inp['vertices']} / {inp['faces']}",
             f"- volume: {inp['volume']:.6g}; bbox diagonal: {inp['bbox_diagonal']:.6g}",
             f"- repairs: {', '.join(inp.get('repairs') or []) or 'none'}",
+            f"- mode: {inp.get('mode', 'closed')}",
             "",
         ]
+        if "soup" in inp:
+            soup, proxy = inp["soup"], inp.get("proxy", {})
+            lines[-1:-1] = [
+                f"- soup: {soup['vertices']} vertices, {soup['faces']} triangles; not closed: {soup['not_closed']}",
+                f"- proxy (the vertices, faces and volume above): margin {proxy.get('margin', 0.0):.4g}, "
+                f"grid spacing {proxy.get('edge_length', 0.0):.4g}, {proxy.get('attempts')} attempt(s)",
+            ]
     if "cage" in report:
         c = report["cage"]
         lines += ["## Cage", "", f"- method: {c.get('method')}; vertices {c.get('vertices')}; faces {c.get('faces')}",
@@ -162,8 +177,8 @@ def report_markdown(report: dict[str, Any]) -> str:
             "| fact | value |",
             "| --- | --- |",
         ]
-        for key in ("watertight", "enclosing", "self_intersecting", "volume_ratio", "faces", "cage_volume",
-                    "mesh_volume", "outside_volume", "max_outside_distance", "min_gap"):
+        for key in ("watertight", "enclosing", "enclosing_input", "self_intersecting", "volume_ratio", "faces",
+                    "cage_volume", "mesh_volume", "outside_volume", "max_outside_distance", "min_gap"):
             value = v.get(key)
             lines.append(f"| {key} | {value:.6g} |" if isinstance(value, float) else f"| {key} | {value} |")
         lines.append("")
