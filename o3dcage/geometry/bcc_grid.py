@@ -57,9 +57,15 @@ class BccGrid:
         ox, oy, oz = (float(c) for c in self.lo - 0.5 * self.spacing)
         kx, ky, kz = (float(c) for c in 2.0 / self.spacing)
         sy, sz = int(half[1] * half[2]), int(half[2])
+        nx, ny, nz = (int(h) for h in half)
 
         def value(x: float, y: float, z: float) -> float:
-            return flat[int((x - ox) * kx + 0.5) * sy + int((y - oy) * ky + 0.5) * sz + int((z - oz) * kz + 0.5)]
+            # a point off the table (level_set may ask just past the bounds) is outside; an
+            # exception raised here would reach manifold3d's C++ and end the process
+            i, j, k = int((x - ox) * kx + 0.5), int((y - oy) * ky + 0.5), int((z - oz) * kz + 0.5)
+            if 0 <= i < nx and 0 <= j < ny and 0 <= k < nz:
+                return flat[i * sy + j * sz + k]
+            return -1.0
 
         return value
 

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from o3dcage.config import ProxyConfig
-from o3dcage.errors import StageError
+from o3dcage.errors import InvalidMeshError, StageError
 from o3dcage.geometry.bcc_grid import bcc_grid
 from o3dcage.geometry.distance_scene import distance_scene
 from o3dcage.geometry.enclosure import Enclosure, enclosure
@@ -50,6 +50,7 @@ def build_proxy(soup: Soup, cfg: ProxyConfig | None = None) -> Proxy:
     """The closed proxy of ``soup``; raises StageError when no margin tried contains it."""
     cfg = cfg or ProxyConfig()
     start = time.perf_counter()
+    _refuse_flat_sheet(soup)
     lo, hi = soup.vertices.min(axis=0), soup.vertices.max(axis=0)
     centre = 0.5 * (lo + hi)
     scale = float(np.linalg.norm(soup.vertices - centre, axis=1).max())
@@ -74,6 +75,17 @@ def build_proxy(soup: Soup, cfg: ProxyConfig | None = None) -> Proxy:
         f"{containment.crossing_pairs} crossing triangle pairs",
         **containment.to_dict(),
     )
+
+
+def _refuse_flat_sheet(soup: Soup) -> None:
+    """InvalidMeshError when every vertex of the soup lies in one plane: manifold3d's level set
+    of such a sheet ends the process, so it is refused with the measured flatness instead."""
+    centred = soup.vertices - soup.vertices.mean(axis=0)
+    singular = np.linalg.svd(centred, compute_uv=False) if len(centred) >= 3 else np.zeros(3)
+    if len(singular) < 3 or singular[2] <= 1e-9 * max(float(singular[0]), 1e-300):
+        raise InvalidMeshError(
+            f"all {len(soup.vertices)} vertices of {soup.name} lie in one plane: a sheet without "
+            "thickness is not wrapped", vertices=int(len(soup.vertices)))
 
 
 def grid_spacing(extent: np.ndarray, cfg: ProxyConfig) -> float:
