@@ -30,7 +30,8 @@ demo: $(STAMP)
 	@echo "cage and report written to $(DEMO_DIR)/, the character with its left elbow bent by 60° to $(DEMO_DIR)/bend_left_elbow/"
 
 test: $(STAMP)
-	$(PY) -m pytest -q
+	@# two workers: the suite's pipeline runs are CPU-bound and independent
+	$(PY) -m pytest -q -n 2
 
 bench: $(STAMP)
 	@# writes $(BENCH_DIR)/results.*, regenerates docs/benchmarks.md and adds a run to benchmarks/history/
