@@ -71,6 +71,21 @@ def _threads(workers: int) -> int:
     return max(1, os.cpu_count() or 1) if workers <= 0 else workers
 
 
+def _cone_reach(length: np.ndarray, along: np.ndarray, cos_lim: float, sin_lim: float
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """How far points reach into a cone of half-angle ``lim`` about an axis, and how far outside it.
+
+    length: (k,) distance of each point from the apex; along: (k,) its component on the axis.
+    Returns (reach (k,): the length of its projection on the cone (the point itself inside it),
+    side (k,): the sine of its angle beyond the cone, 0 inside)."""
+    cos_t = np.where(length > 0, along / np.maximum(length, 1e-30), 1.0)
+    sin_t = np.sqrt(np.maximum(1.0 - cos_t * cos_t, 0.0))
+    inside = cos_t >= cos_lim
+    reach = np.where(inside, length, length * (cos_t * cos_lim + sin_t * sin_lim))
+    side = np.where(inside, 0.0, np.maximum(sin_t * cos_lim - cos_t * sin_lim, 0.0))
+    return reach, side
+
+
 def shrink_radius_to(p: np.ndarray, inward: np.ndarray, q: np.ndarray) -> np.ndarray:
     """Radius of the ball tangent at ``p`` (centre on ``p + r inward``) through ``q``.
 
@@ -203,24 +218,14 @@ class SurfaceTree:
                 out[sel] = axial * axial + radial * radial
             elif kind == SPHERE:
                 delta = np.sqrt(dx * dx + dy * dy + dz * dz)
-                cos_a, sin_a = g(8), g(9)
-                cos_t = np.where(delta > 0, a / np.maximum(delta, 1e-30), 1.0)
-                sin_t = np.sqrt(np.maximum(1.0 - cos_t * cos_t, 0.0))
-                inside = cos_t >= cos_a
-                reach = np.where(inside, delta, delta * (cos_t * cos_a + sin_t * sin_a))
-                side = np.where(inside, 0.0, np.maximum(sin_t * cos_a - cos_t * sin_a, 0.0))
+                reach, side = _cone_reach(delta, a, g(8), g(9))
                 rho = np.clip(reach, g(6), g(7))
                 out[sel] = (rho - reach) ** 2 + (delta * side) ** 2
             else:
                 px, py, pz = dx - a * ux, dy - a * uy, dz - a * uz
                 rc = np.sqrt(px * px + py * py + pz * pz)
                 cu = px * g(12) + py * g(13) + pz * g(14)
-                cos_b, sin_b = g(10), g(11)
-                cos_t = np.where(rc > 0, cu / np.maximum(rc, 1e-30), 1.0)
-                sin_t = np.sqrt(np.maximum(1.0 - cos_t * cos_t, 0.0))
-                inside = cos_t >= cos_b
-                reach = np.where(inside, rc, rc * (cos_t * cos_b + sin_t * sin_b))
-                side = np.where(inside, 0.0, np.maximum(sin_t * cos_b - cos_t * sin_b, 0.0))
+                reach, side = _cone_reach(rc, cu, g(10), g(11))
                 rho = np.clip(reach, g(6), g(7))
                 ez = np.maximum(np.maximum(g(8) - a, a - g(9)), 0.0)
                 out[sel] = (rho - reach) ** 2 + (rc * side) ** 2 + ez * ez
